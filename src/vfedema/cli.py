@@ -1,0 +1,97 @@
+"""Command-line interface: a thin layer over :mod:`vfedema.api`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+
+def _print_json(obj) -> None:
+    print(json.dumps(obj, indent=2))
+
+
+def _cmd_mesh_m5(args) -> int:
+    from .api import generate_mesh
+
+    path = generate_mesh(
+        args.output, size_factor=args.size_factor, nz=args.nz, glottal_angle_deg=args.glottal_angle, length=args.length
+    )
+    from .mesh import read_msh
+
+    info = read_msh(path).info()
+    info.pop("plane_z_cm")
+    _print_json(info)
+    return 0
+
+
+def _cmd_mesh_info(args) -> int:
+    from .mesh import read_msh
+
+    _print_json(read_msh(args.file).info())
+    return 0
+
+
+def _cmd_static(args) -> int:
+    from .api import static_swollen
+
+    out = static_swollen(args.mesh, mu_cover=args.mu_cover, mu_body=args.mu_body, m=args.m, nu=args.nu)
+    if args.json:
+        _print_json(out)
+    else:
+        print(f"mesh              {out['mesh']}")
+        print(f"swelling mu       cover {out['mu_cover']}, body {out['mu_body']} (m = {out['m']}, nu = {out['nu']})")
+        print(f"max |u|           {out['max_abs_u_cm']:.6e} cm")
+        print(f"max u_y           {out['max_uy_cm']:.6e} cm")
+        print(f"medial u_y (z~0.7){out['medial_uy_mid_cm']:.6e} cm")
+        print(f"Newton            {out['newton_iterations']} iterations in {out['load_steps']} load steps")
+        print(f"wall              {out['wall_s']:.2f} s")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="vfedema", description="Vocal fold edema progression model (CGS units).")
+    p.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    pm = sub.add_parser("mesh", help="generate or inspect meshes")
+    msub = pm.add_subparsers(dest="mesh_command", required=True)
+    g = msub.add_parser("m5", help="generate the parametric M5 vocal-fold mesh (gmsh)")
+    g.add_argument("--size-factor", type=float, default=0.75, help="mesh size factor (paper: 0.75)")
+    g.add_argument("--nz", type=int, default=15, help="number of coronal element layers (paper: 15)")
+    g.add_argument("--glottal-angle", type=float, default=3.0, help="medial surface glottal angle, deg (paper: 3)")
+    g.add_argument("--length", type=float, default=1.5, help="fold length in z, cm (paper: 1.5)")
+    g.add_argument("-o", "--output", required=True, type=Path, help="output .msh file")
+    g.set_defaults(func=_cmd_mesh_m5)
+    i = msub.add_parser("info", help="JSON summary of a .msh file")
+    i.add_argument("file", type=Path)
+    i.set_defaults(func=_cmd_mesh_info)
+
+    s = sub.add_parser("static", help="static equilibrium of a swollen fold (p = 0)")
+    s.add_argument("--mesh", default="paper", help="a .msh file, or 'paper' for the generated paper mesh")
+    s.add_argument("--mu-cover", type=float, default=1.1, help="cover swelling volume ratio (1 = unswollen)")
+    s.add_argument("--mu-body", type=float, default=1.0, help="body swelling volume ratio")
+    s.add_argument("--m", type=float, default=-0.8, help="swelling stiffness exponent m of eq. 4")
+    s.add_argument("--nu", type=float, default=0.4, help="bulk Poisson ratio (the membrane keeps 0.4)")
+    s.add_argument("--json", action="store_true", help="print JSON")
+    s.set_defaults(func=_cmd_static)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    from . import enable_x64
+
+    enable_x64()
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, RuntimeError, FileNotFoundError) as exc:
+        print(f"vfedema: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
