@@ -105,3 +105,101 @@ def static_swollen(
         "solve_wall_s": res.wall_s,
         "wall_s": time.perf_counter() - t0,
     }
+
+
+def mesh_from_config(mc) -> Mesh:
+    """The mesh a :class:`~vfedema.config.MeshConfig` names (generated or read)."""
+    if mc.source in ("m5", "paper"):
+        return load_mesh(
+            "m5", size_factor=mc.size_factor, nz=mc.nz, glottal_angle_deg=mc.glottal_angle_deg, length=mc.length
+        )
+    return read_msh(mc.source)
+
+
+def swelling_from_config(sc, mesh: Mesh) -> np.ndarray:
+    """Per-cell swelling volume ratio (n_cells,) from a :class:`~vfedema.config.SwellingConfig`."""
+    if sc.file:
+        p = Path(sc.file)
+        if not p.exists():
+            raise FileNotFoundError(f"swelling.file {sc.file!r} does not exist")
+        if p.suffix == ".npy":
+            mu = np.load(p)
+        else:
+            import h5py
+
+            with h5py.File(p, "r") as f:
+                if "mu" not in f:
+                    raise ValueError(f"swelling.file {sc.file!r} has no dataset 'mu'")
+                mu = f["mu"][()]
+        mu = np.asarray(mu, dtype=float).ravel()
+        if mu.size != mesh.n_cells:
+            raise ValueError(f"swelling.file {sc.file!r} has {mu.size} values for a mesh of {mesh.n_cells} cells")
+        return mu
+    return np.where(mesh.region_mask("cover"), sc.mu_cover, sc.mu_body)
+
+
+def run_voicing_case(
+    config="paper",
+    out_dir: str | Path | None = None,
+    *,
+    overrides: tuple[str, ...] = (),
+    n_steps: int | None = None,
+    psub_pa: float | None = None,
+    progress: bool = False,
+):
+    """Run one voicing simulation from a config (preset name, TOML path or Config).
+
+    Writes ``out_dir/voicing.h5`` and ``out_dir/summary.json`` if ``out_dir`` is given
+    (also when the run diverges: the history so far is kept, then the error is raised).
+    Returns the :class:`~vfedema.voicing.VoicingResult`.
+    """
+    enable_x64()
+    from .config import Config, load_config, to_toml, voicing_settings
+    from .io import write_json, write_voicing_h5
+    from .solid import Discretization, cell_fields
+    from .voicing import OutputOptions, VoicingFailed, VoicingModel, run_voicing
+
+    t0 = time.perf_counter()
+    cfg = config if isinstance(config, Config) else load_config(config, overrides)
+    if n_steps is not None:
+        cfg = dataclasses_replace(cfg, "time", n_steps=int(n_steps))
+    if psub_pa is not None:
+        cfg = dataclasses_replace(cfg, "voicing", psub_pa=float(psub_pa))
+    mesh = mesh_from_config(cfg.mesh)
+    settings = voicing_settings(cfg)
+    if not settings.output.probes:
+        out = settings.output
+        mid = medial_node(mesh, 0.5 * (mesh.planes.z[0] + mesh.planes.z[-1]))
+        settings = dataclasses_replace(settings, "output", probes=(mid,)) if isinstance(out, OutputOptions) else settings
+    disc = Discretization.build(mesh)
+    fields = cell_fields(mesh, settings.solid, swelling_from_config(cfg.swelling, mesh))
+    model = VoicingModel(disc, fields, settings)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=settings.n_steps, desc="voicing", unit="step", smoothing=0.05)
+    failure = None
+    try:
+        res = run_voicing(model, progress=bar.update if bar else None)
+    except VoicingFailed as exc:
+        res, failure = exc.partial, exc
+    finally:
+        if bar:
+            bar.close()
+    res.summary["wall_s_total"] = time.perf_counter() - t0
+    res.summary["mesh_tets"] = mesh.n_cells
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        write_voicing_h5(out_dir / "voicing.h5", res, model, to_toml(cfg))
+        write_json(out_dir / "summary.json", res.summary)
+    if failure is not None:
+        raise failure
+    return res
+
+
+def dataclasses_replace(obj, section: str, **kw):
+    """``obj`` with field ``section`` replaced by a copy with ``kw`` changed."""
+    import dataclasses
+
+    return dataclasses.replace(obj, **{section: dataclasses.replace(getattr(obj, section), **kw)})

@@ -51,6 +51,40 @@ def _cmd_static(args) -> int:
     return 0
 
 
+def _cmd_voicing(args) -> int:
+    from .api import run_voicing_case
+
+    res = run_voicing_case(
+        args.config,
+        args.out,
+        overrides=tuple(args.set or ()),
+        n_steps=args.steps,
+        psub_pa=args.psub,
+        progress=not args.no_progress,
+    )
+    s = res.summary
+    keys = [
+        ("f0_hz", "F0", "Hz"),
+        ("spl_db", "SPL at 1 m", "dB"),
+        ("mean_flow_cm3s", "mean flow", "cm^3/s"),
+        ("ac_flow_cm3s", "AC flow", "cm^3/s"),
+        ("closed_quotient", "closed quotient", ""),
+        ("max_abs_u_cm", "max |u|", "cm"),
+        ("psub_pa", "p_sub", "Pa"),
+        ("steps", "steps", ""),
+        ("wall_s", "wall", "s"),
+        ("s_per_step", "per step", "s"),
+        ("newton_iters_mean", "Newton iterations/step", ""),
+        ("factorizations", "factorizations", ""),
+    ]
+    for k, label, unit in keys:
+        if k in s:
+            v = s[k]
+            print(f"{label:24s} {v:.6g} {unit}" if isinstance(v, float) else f"{label:24s} {v} {unit}")
+    print(f"wrote {args.out}/voicing.h5 and {args.out}/summary.json")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="vfedema", description="Vocal fold edema progression model (CGS units).")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress details")
@@ -77,6 +111,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--nu", type=float, default=0.4, help="bulk Poisson ratio (the membrane keeps 0.4)")
     s.add_argument("--json", action="store_true", help="print JSON")
     s.set_defaults(func=_cmd_static)
+    v = sub.add_parser("voicing", help="one voicing run: flow, voice measures, phonotrauma")
+    v.add_argument("config", help="a TOML config or a preset name (paper, reference, coarse, ...)")
+    v.add_argument("--out", required=True, type=Path, help="output directory (voicing.h5, summary.json)")
+    v.add_argument("--steps", type=int, default=None, help="number of time steps (overrides time.n_steps)")
+    v.add_argument("--psub", type=float, default=None, help="subglottal pressure in Pa (overrides voicing.psub_pa)")
+    v.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key, e.g. solid.nu=0.45")
+    v.add_argument("--no-progress", action="store_true", help="no progress bar")
+    v.set_defaults(func=_cmd_voicing)
     return p
 
 
@@ -88,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     enable_x64()
     try:
         return int(args.func(args) or 0)
-    except (ValueError, RuntimeError, FileNotFoundError) as exc:
+    except (ValueError, RuntimeError, FileNotFoundError, KeyError) as exc:
         print(f"vfedema: error: {exc}", file=sys.stderr)
         return 2
 

@@ -1,0 +1,267 @@
+"""Typed configuration: TOML -> frozen dataclasses, validated at the edge.
+
+Sections map to the parameter dataclasses of the model; every Table I parameter has
+a key. Unknown sections or keys, wrong types and out-of-range values are refused
+with a message naming the key, its value and what is allowed. Presets shipped with
+the package (``vfedema/presets/*.toml``) are loaded by name.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import typing
+from dataclasses import dataclass, fields, is_dataclass, replace
+from importlib import resources
+from pathlib import Path
+
+from .acoustics import AcousticParameters
+from .contact import ContactParameters
+from .fluid import FluidParameters
+from .newmark import NewmarkParameters, SolverOptions
+from .solid import SolidParameters
+from .voicing import OutputOptions, VoicingSettings
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be used; the message names the key."""
+
+
+@dataclass(frozen=True)
+class MeshConfig:
+    """``source``: "m5" (generate with the parameters below) or a path to a .msh file."""
+
+    source: str = "m5"
+    size_factor: float = 0.75
+    nz: int = 15
+    glottal_angle_deg: float = 3.0
+    length: float = 1.5
+
+
+@dataclass(frozen=True)
+class SwellingConfig:
+    """Swelling volume ratio per region (1 = unswollen), or ``file``: a per-cell array
+    (.npy, or .h5 with dataset ``mu``) that overrides the uniform values."""
+
+    mu_cover: float = 1.0
+    mu_body: float = 1.0
+    file: str = ""
+
+
+@dataclass(frozen=True)
+class TimeConfig:
+    """Newmark time step (s), number of steps, and Newmark gamma, beta."""
+
+    dt: float = 5e-5
+    n_steps: int = 8191
+    gamma: float = 0.5
+    beta: float = 0.25
+
+
+@dataclass(frozen=True)
+class VoicingConfig:
+    """Subglottal pressure (Pa; 400 Pa nominal, Table I)."""
+
+    psub_pa: float = 400.0
+
+
+@dataclass(frozen=True)
+class Config:
+    mesh: MeshConfig = MeshConfig()
+    swelling: SwellingConfig = SwellingConfig()
+    solid: SolidParameters = SolidParameters()
+    fluid: FluidParameters = FluidParameters()
+    contact: ContactParameters = ContactParameters()
+    acoustics: AcousticParameters = AcousticParameters()
+    time: TimeConfig = TimeConfig()
+    solver: SolverOptions = SolverOptions()
+    output: OutputOptions = OutputOptions()
+    voicing: VoicingConfig = VoicingConfig()
+
+
+# allowed ranges (inclusive) of numeric keys; None = unbounded on that side
+RANGES: dict[str, tuple[float | None, float | None]] = {
+    "mesh.size_factor": (0.2, 5.0),
+    "mesh.nz": (2, 200),
+    "mesh.glottal_angle_deg": (-10.0, 15.0),
+    "mesh.length": (0.1, 5.0),
+    "swelling.mu_cover": (0.5, 3.0),
+    "swelling.mu_body": (0.5, 3.0),
+    "solid.e_body": (1.0, 1e9),
+    "solid.e_cover": (1.0, 1e9),
+    "solid.nu": (0.0, 0.499),
+    "solid.eta": (0.0, 1e4),
+    "solid.rho": (1e-3, 100.0),
+    "solid.m_body": (-5.0, 5.0),
+    "solid.m_cover": (-5.0, 5.0),
+    "solid.e_epi": (0.0, 1e10),
+    "solid.nu_epi": (0.0, 0.499),
+    "solid.d_epi": (0.0, 0.1),
+    "fluid.rho_air": (1e-5, 1.0),
+    "fluid.p_sup": (-1e5, 1e5),
+    "fluid.r_sep": (1.0, 5.0),
+    "fluid.area_floor": (1e-6, 0.1),
+    "fluid.half_gap": (1e-4, 0.5),
+    "contact.k": (0.0, 1e20),
+    "contact.offset": (0.0, 0.1),
+    "acoustics.rho": (1e-5, 1.0),
+    "acoustics.c": (1.0, 1e7),
+    "acoustics.r": (1.0, 1e5),
+    "acoustics.tukey_alpha": (0.0, 1.0),
+    "time.dt": (1e-7, 1e-3),
+    "time.n_steps": (1, 10_000_000),
+    "time.gamma": (0.5, 1.0),
+    "time.beta": (0.25, 0.5),
+    "solver.abs_tol": (1e-14, 1.0),
+    "solver.rel_tol": (0.0, 1e-2),
+    "solver.max_iter": (1, 200),
+    "solver.slow_ratio": (1e-3, 1.0),
+    "solver.max_reuse_iters": (1, 100),
+    "output.field_every": (0, 10_000_000),
+    "voicing.psub_pa": (0.0, 5000.0),
+}
+
+
+def _coerce(section: str, f: dataclasses.Field, value):
+    key = f"{section}.{f.name}"
+    tp = typing.get_type_hints(_SECTION_TYPES[section])[f.name]
+    origin = typing.get_origin(tp)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key} = {value!r} must be true or false")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key} = {value!r} must be an integer")
+    elif tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key} = {value!r} must be a number")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ConfigError(f"{key} = {value!r} must be finite")
+    elif tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key} = {value!r} must be a string")
+    elif origin is tuple:
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+            raise ConfigError(f"{key} = {value!r} must be a list of integers")
+        value = tuple(value)
+    if key in RANGES and isinstance(value, (int, float)):
+        lo, hi = RANGES[key]
+        if (lo is not None and value < lo) or (hi is not None and value > hi):
+            raise ConfigError(f"{key} = {value!r} is out of range: allowed [{lo}, {hi}]")
+    return value
+
+
+_SECTION_TYPES = typing.get_type_hints(Config)
+
+
+def config_from_dict(data: dict, base: Config | None = None) -> Config:
+    """Build a :class:`Config` from nested dicts (as read from TOML) over ``base``."""
+    base = base or Config()
+    unknown = [k for k in data if k not in _SECTION_TYPES]
+    if unknown:
+        raise ConfigError(f"unknown configuration section(s) {unknown}; allowed: {sorted(_SECTION_TYPES)}")
+    new = {}
+    for section, values in data.items():
+        if not isinstance(values, dict):
+            raise ConfigError(f"[{section}] must be a table of key = value pairs")
+        cls = _SECTION_TYPES[section]
+        allowed = {f.name: f for f in fields(cls)}
+        bad = [k for k in values if k not in allowed]
+        if bad:
+            raise ConfigError(f"unknown key(s) {[f'{section}.{k}' for k in bad]}; allowed in [{section}]: {sorted(allowed)}")
+        kw = {k: _coerce(section, allowed[k], v) for k, v in values.items()}
+        try:
+            new[section] = replace(getattr(base, section), **kw)
+        except ValueError as exc:
+            raise ConfigError(f"[{section}]: {exc}") from exc
+    return replace(base, **new)
+
+
+def preset_names() -> list[str]:
+    return sorted(p.name[:-5] for p in resources.files("vfedema.presets").iterdir() if p.name.endswith(".toml"))
+
+
+def _read_toml(source: str | Path) -> tuple[dict, str]:
+    p = Path(source)
+    if p.suffix == ".toml" and p.exists():
+        text = p.read_text()
+    elif str(source) in preset_names():
+        text = resources.files("vfedema.presets").joinpath(f"{source}.toml").read_text()
+    else:
+        raise ConfigError(f"configuration {str(source)!r} is neither a .toml file nor a preset ({preset_names()})")
+    try:
+        return tomllib.loads(text), text
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: invalid TOML: {exc}") from exc
+
+
+def parse_override(item: str) -> tuple[str, str, object]:
+    """``section.key=value`` (value as a TOML literal, else a string)."""
+    if "=" not in item or "." not in item.split("=", 1)[0]:
+        raise ConfigError(f"--set {item!r}: expected section.key=value")
+    lhs, rhs = item.split("=", 1)
+    section, key = lhs.strip().split(".", 1)
+    try:
+        value = tomllib.loads(f"v = {rhs.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = rhs.strip()
+    return section, key, value
+
+
+def load_config(source: str | Path = "paper", overrides: list[str] | tuple[str, ...] = ()) -> Config:
+    """A preset name or TOML path, with ``section.key=value`` overrides applied on top."""
+    data, _ = _read_toml(source)
+    extends = data.pop("extends", None)
+    base = load_config(extends) if extends else Config()
+    cfg = config_from_dict(data, base)
+    extra: dict[str, dict] = {}
+    for item in overrides:
+        section, key, value = parse_override(item)
+        extra.setdefault(section, {})[key] = value
+    return config_from_dict(extra, cfg) if extra else cfg
+
+
+def config_to_dict(cfg) -> dict:
+    """Nested plain dict (TOML-ready) of a config dataclass."""
+    out = {}
+    for f in fields(cfg):
+        v = getattr(cfg, f.name)
+        out[f.name] = config_to_dict(v) if is_dataclass(v) else (list(v) if isinstance(v, tuple) else v)
+    return out
+
+
+def to_toml(cfg: Config) -> str:
+    """Serialise a config to TOML text (used for provenance in outputs)."""
+    lines = []
+    for section, values in config_to_dict(cfg).items():
+        lines.append(f"[{section}]")
+        for k, v in values.items():
+            if isinstance(v, bool):
+                s = "true" if v else "false"
+            elif isinstance(v, str):
+                s = '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+            elif isinstance(v, list):
+                s = "[" + ", ".join(str(x) for x in v) + "]"
+            else:
+                s = repr(v)
+            lines.append(f"{k} = {s}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def voicing_settings(cfg: Config) -> VoicingSettings:
+    """The physics and numerics of a voicing run (psub converted Pa -> dyn/cm^2)."""
+    return VoicingSettings(
+        solid=cfg.solid,
+        fluid=cfg.fluid,
+        contact=cfg.contact,
+        acoustics=cfg.acoustics,
+        newmark=NewmarkParameters(dt=cfg.time.dt, gamma=cfg.time.gamma, beta=cfg.time.beta),
+        solver=cfg.solver,
+        output=cfg.output,
+        psub=cfg.voicing.psub_pa * 10.0,
+        n_steps=cfg.time.n_steps,
+    )

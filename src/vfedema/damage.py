@@ -1,0 +1,36 @@
+"""Phonotrauma measures per cell (paper eqs. 7-8), erg cm^-3 s^-1.
+
+* viscous dissipation  d = eta eps(v) : eps(v)                       (eq. 7)
+* positive strain energy rate  d = [S(E, e, nu, mu, m) : E_dot]_+     (eq. 8)
+
+with eps(v) = sym grad v and E_dot = sym(F^T grad v) for P1 fields (constant per cell).
+The tissue model uses their means over the latter half of the voicing run.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from .solid.forms import deformation_gradient, green_lagrange, small_strain
+from .solid.materials import swelling_svk_stress
+
+MEASURES = ("viscous_dissipation", "strain_energy_rate")
+
+
+def _cell_rates(ue, ve, dN, lam, g, mu, m, eta):
+    ev = small_strain(ve, dN)
+    vd = eta * jnp.sum(ev * ev)
+    F = deformation_gradient(ue, dN)
+    S = swelling_svk_stress(green_lagrange(F), lam, g, mu, m)
+    Gv = ve.T @ dN
+    Edot = 0.5 * (F.T @ Gv + Gv.T @ F)
+    ser = jnp.maximum(jnp.sum(S * Edot), 0.0)
+    return vd, ser
+
+
+@jax.jit
+def damage_rates(u, v, tets, dN, lam, g, mu, m, eta):
+    """(viscous dissipation, positive strain energy rate), each (n_cells,), erg/(cm^3 s),
+    at nodal displacement ``u`` (cm) and velocity ``v`` (cm/s), both (n_nodes, 3)."""
+    return jax.vmap(_cell_rates)(u[tets], v[tets], dN, lam, g, mu, m, eta)

@@ -1,0 +1,153 @@
+"""Newmark time stepping (gamma = 1/2, beta = 1/4 by default) with a Newton solve per
+step that reuses its factorized tangent across steps.
+
+A step maps an immutable :class:`NewmarkState` (u, v, a as free-dof vectors, cm, cm/s,
+cm/s^2) to the next one. For M a + C v + f(u) = 0 with
+
+    a_{n+1} = (u_{n+1} - u_n - dt v_n) / (beta dt^2) - (1/(2 beta) - 1) a_n
+    v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1})
+
+the step solves R(u_{n+1}) = M a_{n+1} + C v_{n+1} + f(u_{n+1}) = 0 with Jacobian
+J = M / (beta dt^2) + gamma C / (beta dt) + K(u).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spl
+
+log = logging.getLogger(__name__)
+
+
+class DivergenceError(RuntimeError):
+    """A time step that failed (Newton, NaN or an inverted element); says where."""
+
+
+@dataclass(frozen=True)
+class NewmarkState:
+    t: float
+    u: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+
+@dataclass(frozen=True)
+class NewmarkParameters:
+    dt: float = 5e-5
+    gamma: float = 0.5
+    beta: float = 0.25
+
+    def __post_init__(self):
+        if not self.dt > 0:
+            raise ValueError(f"time.dt = {self.dt} must be > 0 (s)")
+        if not (0 < self.beta <= 0.5 and 0 < self.gamma <= 1):
+            raise ValueError(f"Newmark beta = {self.beta}, gamma = {self.gamma} out of range (0,0.5], (0,1]")
+
+    @property
+    def c_a(self) -> float:
+        return 1.0 / (self.beta * self.dt**2)
+
+    @property
+    def c_v(self) -> float:
+        return self.gamma / (self.beta * self.dt)
+
+    def kinematics(self, u_new: np.ndarray, s: NewmarkState) -> tuple[np.ndarray, np.ndarray]:
+        """(v_{n+1}, a_{n+1}) for a trial u_{n+1}."""
+        dt, b, g = self.dt, self.beta, self.gamma
+        a = (u_new - s.u - dt * s.v) / (b * dt * dt) - (0.5 / b - 1.0) * s.a
+        v = s.v + dt * ((1.0 - g) * s.a + g * a)
+        return v, a
+
+    def predictor(self, s: NewmarkState) -> np.ndarray:
+        """Constant-acceleration predictor u_n + dt v_n + dt^2/2 a_n."""
+        return s.u + self.dt * s.v + 0.5 * self.dt**2 * s.a
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Newton options per time step.
+
+    Converged when ||R|| <= max(abs_tol, rel_tol ||R(predictor)||) (dyn).
+    ``reuse``: keep the factorized Jacobian across iterations and steps; refactor when
+    the residual falls by less than ``slow_ratio`` per iteration, or after
+    ``max_reuse_iters`` iterations of one step.
+    """
+
+    abs_tol: float = 1e-8
+    rel_tol: float = 1e-10
+    max_iter: int = 30
+    reuse: bool = True
+    slow_ratio: float = 0.25
+    max_reuse_iters: int = 6
+
+
+@dataclass
+class SolverStats:
+    iterations: int = 0
+    factorizations: int = 0
+    steps: int = 0
+    max_iterations: int = 0
+    per_step: list = field(default_factory=list)
+
+
+class ReusedLU:
+    """A sparse LU kept across Newton iterations and time steps."""
+
+    def __init__(self):
+        self.lu = None
+
+    def factor(self, J: sp.csr_matrix, stats: SolverStats) -> None:
+        self.lu = spl.splu(J.tocsc(), permc_spec="COLAMD")
+        stats.factorizations += 1
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return self.lu.solve(b)
+
+
+def newmark_newton_step(
+    s: NewmarkState,
+    p: NewmarkParameters,
+    opts: SolverOptions,
+    residual: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+    jacobian: Callable[[np.ndarray], sp.csr_matrix],
+    lu: ReusedLU,
+    stats: SolverStats,
+) -> NewmarkState:
+    """One Newmark step. ``residual(u, v, a)`` is M a + C v + f(u); ``jacobian(u)`` the
+    full step Jacobian. Raises :class:`DivergenceError` if Newton fails."""
+    x = p.predictor(s)
+    v, a = p.kinematics(x, s)
+    r = residual(x, v, a)
+    rn = float(np.linalg.norm(r))
+    tol = max(opts.abs_tol, opts.rel_tol * rn)
+    hist = [rn]
+    it = 0
+    if lu.lu is None or not opts.reuse:
+        lu.factor(jacobian(x), stats)
+    while rn > tol:
+        if it >= opts.max_iter or not np.isfinite(rn):
+            raise DivergenceError(
+                f"Newton did not converge at t = {s.t + p.dt:.6g} s after {it} iterations: "
+                f"|R| {hist[0]:.3e} -> {hist[-1]:.3e} dyn (tolerance {tol:.3e})"
+            )
+        dx = lu.solve(-r)
+        x = x + dx
+        v, a = p.kinematics(x, s)
+        r = residual(x, v, a)
+        new = float(np.linalg.norm(r))
+        it += 1
+        ratio = new / rn if rn > 0 else 0.0
+        hist.append(new)
+        rn = new
+        if rn > tol and (not opts.reuse or ratio > opts.slow_ratio or it % opts.max_reuse_iters == 0):
+            lu.factor(jacobian(x), stats)  # at the current iterate: never twice at one point
+    stats.iterations += it
+    stats.steps += 1
+    stats.max_iterations = max(stats.max_iterations, it)
+    stats.per_step.append(it)
+    return NewmarkState(s.t + p.dt, x, v, a)

@@ -1,0 +1,377 @@
+"""The voicing time-scale model: swollen solid + Bernoulli flow per plane + contact,
+integrated by Newmark over one voicing run (paper Sec. II A, eqs. 3-10).
+
+Data flow: ``Discretization`` (mesh) + ``CellFields`` (material, swelling) ->
+:class:`VoicingModel` -> :func:`run_voicing` -> :class:`VoicingResult` (histories,
+voice measures, per-cell phonotrauma), which the tissue model consumes.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import jax.numpy as jnp
+import numpy as np
+
+from . import acoustics, damage
+from .acoustics import AcousticParameters
+from .contact import ContactParameters, contact_force_y, contact_pressure, contact_stiffness_y
+from .fluid import FluidParameters, bernoulli, channel_area, total_flow
+from .newmark import (
+    DivergenceError,
+    NewmarkParameters,
+    NewmarkState,
+    ReusedLU,
+    SolverOptions,
+    SolverStats,
+    newmark_newton_step,
+)
+from .solid import Discretization, SolidModel, SolidParameters
+from .solid.materials import lame
+from .solid.properties import CellFields
+from .solid.static import NewtonOptions, solve_static
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class OutputOptions:
+    """field_every: store full u, v every N steps (0 = never); probes: node indices whose
+    displacement history is recorded."""
+
+    field_every: int = 100
+    probes: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True)
+class VoicingSettings:
+    """Everything but the mesh and the swelling field that defines a voicing run."""
+
+    solid: SolidParameters = SolidParameters()
+    fluid: FluidParameters = FluidParameters()
+    contact: ContactParameters = ContactParameters()
+    acoustics: AcousticParameters = AcousticParameters()
+    newmark: NewmarkParameters = NewmarkParameters()
+    solver: SolverOptions = SolverOptions()
+    output: OutputOptions = OutputOptions()
+    psub: float = 4000.0  # dyn/cm^2 (400 Pa)
+    n_steps: int = 8191
+
+
+class VoicingFailed(RuntimeError):
+    """A voicing run that stopped early; ``partial`` holds what was computed."""
+
+    def __init__(self, message: str, partial: "VoicingResult"):
+        super().__init__(message)
+        self.partial = partial
+
+
+class VoicingModel:
+    """The coupled voicing system on one mesh for one swelling field."""
+
+    def __init__(self, disc: Discretization, fields: CellFields, settings: VoicingSettings):
+        self.disc = disc
+        self.fields = fields
+        self.settings = settings
+        self.solid = SolidModel(disc, fields, settings.solid)
+        mesh = disc.mesh
+        self.planes = mesh.planes
+        self.y_mid = float(mesh.points[:, 1].max() + settings.fluid.half_gap)
+        self.y_c = self.y_mid - settings.contact.offset
+        # contact acts on the free y dofs of the pressure-surface nodes
+        nodes = mesh.surface_node_set("pressure")
+        ydof = disc.dofmap.free_of_dof[3 * nodes + 1]
+        keep = ydof >= 0
+        self.contact_nodes = nodes[keep]
+        self.contact_dofs = ydof[keep]
+        self.contact_y0 = mesh.points[self.contact_nodes, 1]
+        self.contact_area = disc.node_area[self.contact_nodes]
+        self.surf_nodes = self.planes.surface_nodes
+        self.surf_y0 = mesh.points[self.surf_nodes, 1]
+        lam, g = lame(fields.e, fields.nu)
+        self._dargs = tuple(jnp.asarray(a) for a in (mesh.tets, disc.dN, lam, g, fields.mu, fields.m, fields.eta))
+
+    @property
+    def n(self) -> int:
+        return self.solid.n
+
+    # --- fluid -----------------------------------------------------------------------
+    def flow(self, x: np.ndarray, psub: float):
+        """Bernoulli flow on all planes for the geometry of free displacement ``x``."""
+        uy = self.disc.dofmap.expand(x)[:, 1]
+        y = self.surf_y0 + uy[self.surf_nodes]
+        st = bernoulli(channel_area(y, self.y_mid, self.settings.fluid.area_floor), psub, self.settings.fluid)
+        return st
+
+    def nodal_pressure(self, st) -> np.ndarray:
+        p = np.zeros(self.disc.mesh.n_nodes)
+        p[self.surf_nodes] = st.p
+        return p
+
+    # --- contact ----------------------------------------------------------------------
+    def contact_y(self, x: np.ndarray) -> np.ndarray:
+        return self.contact_y0 + x[self.contact_dofs]
+
+    def contact_residual(self, x: np.ndarray) -> np.ndarray:
+        r = np.zeros(self.n)
+        r[self.contact_dofs] = contact_force_y(self.contact_y(x), self.y_c, self.settings.contact.k, self.contact_area)
+        return r
+
+    def contact_tangent_diag(self, x: np.ndarray) -> np.ndarray:
+        d = np.zeros(self.n)
+        d[self.contact_dofs] = contact_stiffness_y(
+            self.contact_y(x), self.y_c, self.settings.contact.k, self.contact_area
+        )
+        return d
+
+    # --- step system -------------------------------------------------------------------
+    def residual(self, x, v, a, p_nodal) -> np.ndarray:
+        s = self.solid
+        return (
+            s.M @ a
+            + s.C @ v
+            + s.elastic_residual(x)
+            + s.membrane_residual(x)
+            + s.pressure_residual(x, p_nodal)
+            + self.contact_residual(x)
+        )
+
+    def jacobian(self, x, p_nodal, nm: NewmarkParameters):
+        s = self.solid
+        pat = self.disc.pattern
+        data = (
+            nm.c_a * s.M_data
+            + nm.c_v * s.C_data
+            + s.elastic_tangent_data(x)
+            + s.Kepi_data
+            + s.pressure_tangent_data(x, p_nodal)
+            + pat.diagonal_data(self.contact_tangent_diag(x))
+        )
+        return pat.csr(data)
+
+    def damage_rates(self, x, v) -> tuple[np.ndarray, np.ndarray]:
+        u = self.disc.dofmap.expand(x)
+        vn = self.disc.dofmap.expand(v)
+        vd, ser = damage.damage_rates(u, vn, *self._dargs)
+        return np.asarray(vd), np.asarray(ser)
+
+    def min_volume_ratio(self, x) -> float:
+        """Smallest det F over cells (an inverted element has det F <= 0)."""
+        u = self.disc.dofmap.expand(x)
+        F = np.eye(3) + np.einsum("eai,eaj->eij", u[self.disc.mesh.tets], self.disc.dN)
+        return float(np.min(np.linalg.det(F)))
+
+    def static_state(self, opts: NewtonOptions = NewtonOptions()) -> np.ndarray:
+        """Swollen equilibrium at zero pressure (load-stepped in mu)."""
+        if np.allclose(self.fields.mu, 1.0):
+            return np.zeros(self.n)
+        return solve_static(self.disc, self.fields, self.settings.solid, opts=opts).x
+
+
+@dataclass
+class VoicingResult:
+    """Histories, phonotrauma fields and voice measures of one run (CGS).
+
+    t (n_samples,) s; q (n_samples, n_planes) cm^2/s; flow (n_samples,) cm^3/s;
+    p_surface (n_samples, n_planes, n_surf) dyn/cm^2; probe_u (n_samples, n_probes, 3) cm;
+    field_t, field_u, field_v decimated nodal fields (cm, cm/s); damage means per cell
+    over the latter half (erg cm^-3 s^-1); contact_pressure_mean per pressure node
+    (dyn/cm^2); max_abs_u (n_samples,) max nodal |u| (cm).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    flow: np.ndarray
+    p_surface: np.ndarray
+    probe_u: np.ndarray
+    max_abs_u: np.ndarray
+    field_t: np.ndarray
+    field_u: np.ndarray
+    field_v: np.ndarray
+    viscous_dissipation: np.ndarray
+    strain_energy_rate: np.ndarray
+    contact_nodes: np.ndarray
+    contact_pressure_mean: np.ndarray
+    u0: np.ndarray
+    final_state: NewmarkState | None
+    psub: float
+    dt: float
+    n_steps_planned: int
+    stats: SolverStats
+    wall_s: float
+    status: str = "complete"
+    summary: dict = field(default_factory=dict)
+
+
+def latter_half_start(n_samples: int) -> int:
+    """First sample of the latter half: samples (n_samples // 2) ... n_samples - 1."""
+    return n_samples // 2
+
+
+def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
+    """Voice outputs over the latter half of the run (paper Sec. II A 2)."""
+    n = res.t.size
+    i0 = latter_half_start(n)
+    Q = res.flow[i0:]
+    ap = model.settings.acoustics
+    out = {"psub_pa": res.psub / 10.0, "psub_dyn_cm2": res.psub}
+    if Q.size >= 8:
+        p_rad = acoustics.radiated_pressure(Q, res.dt, ap)
+        p_rms = acoustics.rms(p_rad)
+        mid = model.planes.nearest(0.5 * (model.planes.z[0] + model.planes.z[-1]))
+        out.update(
+            f0_hz=acoustics.fundamental_frequency(Q, res.dt),
+            spl_db=acoustics.spl_db(p_rms),
+            p_rms_dyn_cm2=p_rms,
+            p_rms_pa=p_rms / 10.0,
+            mean_flow_cm3s=float(np.mean(Q)),
+            ac_flow_cm3s=float(np.ptp(Q)),
+            mean_q_mid_cm2s=float(np.mean(res.q[i0:, mid])),
+            closed_quotient=acoustics.closed_quotient(res.q[i0:, mid]),
+            end_plane_flow_cm2s=float(res.q[i0:, 0].mean()),
+            max_abs_u_cm=float(np.max(res.max_abs_u[i0:])),
+            vd_volume_mean=float(np.sum(res.viscous_dissipation * model.disc.vol) / model.disc.vol.sum()),
+            vd_max=float(np.max(res.viscous_dissipation)),
+            ser_volume_mean=float(np.sum(res.strain_energy_rate * model.disc.vol) / model.disc.vol.sum()),
+        )
+    st = res.stats
+    out.update(
+        steps=int(n - 1),
+        wall_s=res.wall_s,
+        s_per_step=res.wall_s / max(n - 1, 1),
+        newton_iters_mean=st.iterations / max(st.steps, 1),
+        newton_iters_max=st.max_iterations,
+        factorizations=st.factorizations,
+        status=res.status,
+    )
+    return out
+
+
+def run_voicing(
+    model: VoicingModel,
+    *,
+    psub: float | None = None,
+    n_steps: int | None = None,
+    u0: np.ndarray | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> VoicingResult:
+    """Integrate one voicing run from the static swollen state (v = a = 0) with p_sub
+    applied as a step at t = 0. Explicit (staggered) coupling: each step uses the
+    pressure of the previous geometry.
+
+    Raises :class:`VoicingFailed` (with the history so far) on divergence.
+    """
+    st_ = model.settings
+    psub = st_.psub if psub is None else float(psub)
+    n_steps = st_.n_steps if n_steps is None else int(n_steps)
+    if n_steps < 1:
+        raise ValueError(f"n_steps = {n_steps} must be >= 1")
+    if not psub >= 0:
+        raise ValueError(f"psub = {psub} dyn/cm^2 must be >= 0")
+    nm, opts, out = st_.newmark, st_.solver, st_.output
+    t_start = time.perf_counter()
+    x0 = model.static_state() if u0 is None else np.asarray(u0, dtype=float)
+    n_samples = n_steps + 1
+    i_half = latter_half_start(n_samples)
+    pl = model.planes
+    probes = np.asarray(out.probes, dtype=np.int64)
+    t = np.zeros(n_samples)
+    q = np.zeros((n_samples, pl.n_planes))
+    p_surf = np.zeros((n_samples, pl.n_planes, pl.n_surface), dtype=np.float32)
+    probe_u = np.zeros((n_samples, probes.size, 3))
+    max_u = np.zeros(n_samples)
+    field_idx = list(range(0, n_samples, out.field_every)) if out.field_every > 0 else []
+    field_u = np.zeros((len(field_idx), model.disc.mesh.n_nodes, 3))
+    field_v = np.zeros_like(field_u)
+    vd_sum = np.zeros(model.disc.mesh.n_cells)
+    ser_sum = np.zeros_like(vd_sum)
+    cp_sum = np.zeros(model.contact_nodes.size)
+    n_avg = 0
+    stats = SolverStats()
+    lu = ReusedLU()
+    state = NewmarkState(0.0, x0, np.zeros_like(x0), np.zeros_like(x0))
+    status = "complete"
+    done = 0
+
+    def record(i: int, s: NewmarkState, flow) -> None:
+        nonlocal n_avg
+        u = model.disc.dofmap.expand(s.u)
+        t[i] = s.t
+        q[i] = flow.q
+        p_surf[i] = flow.p
+        if probes.size:
+            probe_u[i] = u[probes]
+        max_u[i] = np.sqrt(np.max(np.sum(u * u, axis=1)))
+        if i in field_pos:
+            k = field_pos[i]
+            field_u[k] = u
+            field_v[k] = model.disc.dofmap.expand(s.v)
+        if i >= i_half:
+            vd, ser = model.damage_rates(s.u, s.v)
+            vd_sum[:] += vd
+            ser_sum[:] += ser
+            cp_sum[:] += contact_pressure(model.contact_y(s.u), model.y_c, st_.contact.k)
+            n_avg += 1
+
+    field_pos = {i: k for k, i in enumerate(field_idx)}
+    flow = model.flow(state.u, psub)
+    record(0, state, flow)
+    message = ""
+    try:
+        for i in range(1, n_samples):
+            p_nodal = model.nodal_pressure(flow)
+            state = newmark_newton_step(
+                state,
+                nm,
+                opts,
+                lambda x, v, a: model.residual(x, v, a, p_nodal),
+                lambda x: model.jacobian(x, p_nodal, nm),
+                lu,
+                stats,
+            )
+            if not np.all(np.isfinite(state.u)):
+                raise DivergenceError(f"non-finite displacement at t = {state.t:.6g} s")
+            flow = model.flow(state.u, psub)
+            record(i, state, flow)
+            done = i
+            if i % 50 == 0 or i == n_samples - 1:
+                jmin = model.min_volume_ratio(state.u)
+                if jmin <= 0:
+                    raise DivergenceError(f"inverted element (det F = {jmin:.3g}) at t = {state.t:.6g} s")
+            if progress is not None:
+                progress(1)
+    except DivergenceError as exc:
+        status = f"failed: {exc}"
+        message = str(exc)
+    keep = done + 1
+    nav = max(n_avg, 1)
+    res = VoicingResult(
+        t=t[:keep],
+        q=q[:keep],
+        flow=total_flow(q[:keep], pl.z),
+        p_surface=p_surf[:keep],
+        probe_u=probe_u[:keep],
+        max_abs_u=max_u[:keep],
+        field_t=t[[i for i in field_idx if i < keep]],
+        field_u=field_u[: sum(1 for i in field_idx if i < keep)],
+        field_v=field_v[: sum(1 for i in field_idx if i < keep)],
+        viscous_dissipation=vd_sum / nav,
+        strain_energy_rate=ser_sum / nav,
+        contact_nodes=model.contact_nodes,
+        contact_pressure_mean=cp_sum / nav,
+        u0=model.disc.dofmap.expand(x0),
+        final_state=state,
+        psub=psub,
+        dt=nm.dt,
+        n_steps_planned=n_steps,
+        stats=stats,
+        wall_s=time.perf_counter() - t_start,
+        status=status,
+    )
+    res.summary = voice_measures(res, model)
+    if message:
+        raise VoicingFailed(message, res)
+    return res
