@@ -17,10 +17,13 @@ from importlib import resources
 from pathlib import Path
 
 from .acoustics import AcousticParameters
+from .compensation import CompensationOptions
 from .contact import ContactParameters
 from .fluid import FluidParameters
+from .growth import GrowthParameters
 from .newmark import NewmarkParameters, SolverOptions
 from .solid import SolidParameters
+from .tissue import TissueParameters
 from .voicing import OutputOptions, VoicingSettings
 
 
@@ -78,6 +81,9 @@ class Config:
     solver: SolverOptions = SolverOptions()
     output: OutputOptions = OutputOptions()
     voicing: VoicingConfig = VoicingConfig()
+    tissue: TissueParameters = TissueParameters()
+    compensation: CompensationOptions = CompensationOptions()
+    growth: GrowthParameters = GrowthParameters()
 
 
 # allowed ranges (inclusive) of numeric keys; None = unbounded on that side
@@ -120,6 +126,20 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "solver.max_reuse_iters": (1, 100),
     "output.field_every": (0, 10_000_000),
     "voicing.psub_pa": (0.0, 5000.0),
+    "tissue.K": (0.0, 1.0),
+    "tissue.H": (0.0, 100.0),
+    "tissue.dt_max_h": (1e-6, 100.0),
+    "tissue.dmu_max": (1e-4, 0.5),
+    "tissue.t_final_h": (0.0, 1000.0),
+    "compensation.dp_fd_pa": (0.01, 500.0),
+    "compensation.tol_pa": (1e-9, 1.0),
+    "compensation.max_iter": (1, 100),
+    "compensation.psub_min_pa": (1.0, 5000.0),
+    "compensation.psub_max_pa": (1.0, 10000.0),
+    "growth.cover_volume_increase": (1e-4, 0.2),
+    "growth.dpsub_pa": (0.01, 500.0),
+    "growth.lambda_fast": (-100.0, 100.0),
+    "growth.lambda_slow": (-100.0, 100.0),
 }
 
 

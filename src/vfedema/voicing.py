@@ -20,11 +20,11 @@ from . import acoustics, damage
 from .acoustics import AcousticParameters
 from .contact import ContactParameters, contact_force_y, contact_pressure, contact_stiffness_y
 from .fluid import FluidParameters, bernoulli, channel_area, total_flow
+from .linsolve import ContactUpdatedLU, ReusedLU
 from .newmark import (
     DivergenceError,
     NewmarkParameters,
     NewmarkState,
-    ReusedLU,
     SolverOptions,
     SolverStats,
     newmark_newton_step,
@@ -139,7 +139,8 @@ class VoicingModel:
             + self.contact_residual(x)
         )
 
-    def jacobian(self, x, p_nodal, nm: NewmarkParameters):
+    def jacobian(self, x, p_nodal, nm: NewmarkParameters, *, with_contact: bool = True):
+        """Step Jacobian c_a M + c_v C + K_el(x) + K_epi + K_p(x) (+ K_contact(x))."""
         s = self.solid
         pat = self.disc.pattern
         data = (
@@ -148,9 +149,22 @@ class VoicingModel:
             + s.elastic_tangent_data(x)
             + s.Kepi_data
             + s.pressure_tangent_data(x, p_nodal)
-            + pat.diagonal_data(self.contact_tangent_diag(x))
         )
+        if with_contact:
+            data = data + pat.diagonal_data(self.contact_tangent_diag(x))
         return pat.csr(data)
+
+    def contact_stiffness(self, x) -> np.ndarray:
+        """Contact stiffness (dyn/cm) of each candidate dof (``contact_dofs``)."""
+        return contact_stiffness_y(self.contact_y(x), self.y_c, self.settings.contact.k, self.contact_area)
+
+    def linear_solver(self, nm: NewmarkParameters, pressure: Callable[[], np.ndarray]):
+        """The step's linear solver; ``pressure()`` gives the current nodal pressure."""
+        if self.settings.solver.contact_update and self.contact_dofs.size:
+            return ContactUpdatedLU(
+                lambda x: self.jacobian(x, pressure(), nm, with_contact=False), self.contact_dofs, self.contact_stiffness
+            )
+        return ReusedLU(lambda x: self.jacobian(x, pressure(), nm))
 
     def damage_rates(self, x, v) -> tuple[np.ndarray, np.ndarray]:
         u = self.disc.dofmap.expand(x)
@@ -291,7 +305,8 @@ def run_voicing(
     cp_sum = np.zeros(model.contact_nodes.size)
     n_avg = 0
     stats = SolverStats()
-    lu = ReusedLU()
+    p_now = {"p": None}
+    lin = model.linear_solver(nm, lambda: p_now["p"])
     state = NewmarkState(0.0, x0, np.zeros_like(x0), np.zeros_like(x0))
     status = "complete"
     done = 0
@@ -323,14 +338,9 @@ def run_voicing(
     try:
         for i in range(1, n_samples):
             p_nodal = model.nodal_pressure(flow)
+            p_now["p"] = p_nodal
             state = newmark_newton_step(
-                state,
-                nm,
-                opts,
-                lambda x, v, a: model.residual(x, v, a, p_nodal),
-                lambda x: model.jacobian(x, p_nodal, nm),
-                lu,
-                stats,
+                state, nm, opts, lambda x, v, a: model.residual(x, v, a, p_nodal), lin, stats
             )
             if not np.all(np.isfinite(state.u)):
                 raise DivergenceError(f"non-finite displacement at t = {state.t:.6g} s")

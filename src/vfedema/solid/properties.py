@@ -36,11 +36,12 @@ class SolidParameters:
     density_swelling: bool = True
 
     def __post_init__(self):
-        for name in ("e_body", "e_cover", "eta", "rho", "e_epi"):
+        for name in ("e_body", "e_cover", "rho", "e_epi"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"solid parameter {name} = {getattr(self, name)} must be > 0")
-        if not self.d_epi >= 0:
-            raise ValueError(f"solid parameter d_epi = {self.d_epi} must be >= 0 (cm)")
+        for name in ("eta", "d_epi"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"solid parameter {name} = {getattr(self, name)} must be >= 0")
         for name in ("nu", "nu_epi"):
             v = getattr(self, name)
             if not -1.0 < v < 0.5:

@@ -1,0 +1,105 @@
+"""Compensation (paper Sec. II A 2): the subglottal pressure that keeps the SPL of the
+swollen fold at the unswollen target.
+
+Newton-Raphson on g(p_sub) = p_rms(p_sub) - p_rms_target (matching the radiated RMS
+pressure is matching the SPL). The first slope is a forward finite difference (step
+``dp_fd``) unless a slope is passed in (from the previous tissue step); every further
+evaluation updates the slope by the secant through the last two points, so most
+tissue steps need one or two voicing runs.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+log = logging.getLogger(__name__)
+
+
+class CompensationError(RuntimeError):
+    """Newton on p_sub did not converge; the message says how far it got."""
+
+
+@dataclass(frozen=True)
+class CompensationOptions:
+    """dp_fd_pa: finite-difference step (Pa); tol_pa: tolerance on p_rms (Pa);
+    max_iter: voicing runs allowed; psub bounds (Pa)."""
+
+    dp_fd_pa: float = 10.0
+    tol_pa: float = 1e-4
+    max_iter: int = 10
+    psub_min_pa: float = 50.0
+    psub_max_pa: float = 3000.0
+
+    def __post_init__(self):
+        if not (self.dp_fd_pa > 0 and self.tol_pa > 0 and self.max_iter >= 1):
+            raise ValueError("compensation.dp_fd_pa, tol_pa must be > 0 and max_iter >= 1")
+        if not 0 < self.psub_min_pa < self.psub_max_pa:
+            raise ValueError("compensation: need 0 < psub_min_pa < psub_max_pa")
+
+
+@dataclass
+class CompensationResult:
+    psub_pa: float
+    result: Any  # the voicing result at psub_pa
+    p_rms_pa: float
+    slope_pa_per_pa: float  # d p_rms / d p_sub at the solution (secant)
+    runs: int
+    history: list = field(default_factory=list)  # (psub_pa, p_rms_pa)
+
+
+def compensate(
+    evaluate: Callable[[float], tuple[float, Any]],
+    target_pa: float,
+    psub0_pa: float,
+    opts: CompensationOptions = CompensationOptions(),
+    slope0: float | None = None,
+) -> CompensationResult:
+    """Find p_sub (Pa) with |p_rms(p_sub) - target| <= tol.
+
+    ``evaluate(psub_pa) -> (p_rms_pa, result)`` runs the voicing model.
+    """
+    hist: list[tuple[float, float]] = []
+    results: dict[float, Any] = {}
+
+    def ev(p):
+        prms, res = evaluate(p)
+        hist.append((p, prms))
+        results[p] = res
+        log.info("compensation: p_sub %.6g Pa -> p_rms %.6g Pa (target %.6g)", p, prms, target_pa)
+        return prms
+
+    p = float(psub0_pa)
+    g = ev(p) - target_pa
+    slope = slope0
+    runs = 1
+    while abs(g) > opts.tol_pa:
+        if runs >= opts.max_iter:
+            raise CompensationError(
+                f"compensation did not converge in {runs} voicing runs: p_sub = {p:.6g} Pa gives "
+                f"p_rms {g + target_pa:.6g} Pa vs target {target_pa:.6g} Pa (|error| {abs(g):.3g} > {opts.tol_pa} Pa); "
+                f"history {hist}"
+            )
+        if slope is None:
+            p_fd = p + opts.dp_fd_pa
+            g_fd = ev(p_fd) - target_pa
+            runs += 1
+            slope = (g_fd - g) / opts.dp_fd_pa
+            if abs(g_fd) <= opts.tol_pa:
+                p, g = p_fd, g_fd
+                break
+            if abs(g_fd) < abs(g):
+                p, g = p_fd, g_fd
+        if not slope > 0:
+            raise CompensationError(
+                f"compensation: SPL does not increase with p_sub near {p:.6g} Pa (slope {slope:.3g}); history {hist}"
+            )
+        p_new = min(max(p - g / slope, opts.psub_min_pa), opts.psub_max_pa)
+        if p_new == p:
+            raise CompensationError(f"compensation: p_sub stuck at the bound {p:.6g} Pa; history {hist}")
+        g_new = ev(p_new) - target_pa
+        runs += 1
+        slope = (g_new - g) / (p_new - p) if p_new != p else slope
+        p, g = p_new, g_new
+    return CompensationResult(p, results[p], g + target_pa, slope if slope is not None else float("nan"), runs, hist)

@@ -1,0 +1,156 @@
+"""Linear solvers for the Newton iterations, with factorizations kept across steps.
+
+* :class:`ReusedLU`: sparse LU of the full Jacobian, refactored on demand.
+* :class:`ContactUpdatedLU`: sparse LU of the Jacobian *without* contact, plus an
+  exact low-rank (Woodbury) correction for the contact stiffness, a diagonal on the
+  y dofs of the contact-candidate nodes. Contact switching on and off then never
+  forces a refactorization: for the active set A with stiffnesses D_A,
+
+      (J0 + P_A D_A P_A^T)^-1 b = y - Z_A (D_A^-1 + S_AA)^-1 y_A,  y = J0^-1 b,
+
+  with Z = J0^-1 P and S = P^T Z. Columns of Z are computed when a candidate first
+  comes into contact and kept until the next factorization.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spl
+
+
+def nested_dissection(J: sp.spmatrix) -> np.ndarray | None:
+    """METIS nested-dissection ordering of the symmetric sparsity graph of ``J``
+    (pymetis); None if pymetis is unavailable. On the paper mesh it halves the LU fill
+    of SuperLU's COLAMD and makes factorization ~10x and each solve ~4x faster
+    (benchmarks/solid_speed.py)."""
+    try:
+        import pymetis
+    except ImportError:  # pragma: no cover - pymetis is a dependency
+        return None
+    A = sp.csr_matrix((np.ones(J.nnz), J.indices, J.indptr), shape=J.shape)
+    A = (A + A.T).tocsr()
+    A.setdiag(0)
+    A.eliminate_zeros()
+    adj = np.split(A.indices, A.indptr[1:-1])
+    perm, _ = pymetis.nested_dissection(adjacency=[a.tolist() for a in adj])
+    return np.asarray(perm, dtype=np.int64)
+
+
+class SparseLU:
+    """LU of a sparse matrix in a given symmetric ordering (diagonal pivots, SuperLU),
+    or SuperLU's own COLAMD ordering with partial pivoting if ``perm`` is None."""
+
+    def __init__(self, J: sp.spmatrix, perm: np.ndarray | None):
+        self.perm = perm
+        self.shape = J.shape
+        if perm is None:
+            self.lu = spl.splu(J.tocsc(), permc_spec="COLAMD")
+        else:
+            Jp = J.tocsr()[perm][:, perm].tocsc()
+            self.lu = spl.splu(Jp, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        if self.perm is None:
+            return self.lu.solve(b)
+        y = self.lu.solve(b[self.perm])
+        x = np.empty_like(y)
+        x[self.perm] = y
+        return x
+
+
+class _Ordering:
+    """A fill-reducing ordering computed once, on the first matrix seen."""
+
+    def __init__(self, enabled: bool = True):
+        self.enabled = enabled
+        self.perm = None
+        self.done = False
+
+    def __call__(self, J: sp.spmatrix):
+        if not self.done:
+            self.perm = nested_dissection(J) if self.enabled else None
+            self.done = True
+        return self.perm
+
+
+def _splu(J: sp.spmatrix, ordering: "_Ordering") -> SparseLU:
+    return SparseLU(J, ordering(J))
+
+
+class ReusedLU:
+    """Sparse LU of ``jacobian(x)``, kept until :meth:`factor` is called again."""
+
+    def __init__(self, jacobian: Callable[[np.ndarray], sp.spmatrix], *, nested_dissection: bool = True):
+        self.jacobian = jacobian
+        self.lu = None
+        self.factorizations = 0
+        self._ordering = _Ordering(nested_dissection)
+
+    @property
+    def ready(self) -> bool:
+        return self.lu is not None
+
+    def factor(self, x: np.ndarray) -> None:
+        self.lu = _splu(self.jacobian(x), self._ordering)
+        self.factorizations += 1
+
+    def solve(self, b: np.ndarray, x: np.ndarray) -> np.ndarray:
+        return self.lu.solve(b)
+
+
+class ContactUpdatedLU:
+    """LU of the contact-free Jacobian with an exact Woodbury update for contact.
+
+    ``jacobian0(x)``: Jacobian without the contact term; ``dofs``: the free dofs that
+    may carry contact stiffness; ``stiffness(x)``: their current contact stiffness
+    (>= 0, zero where not in contact).
+    """
+
+    def __init__(
+        self,
+        jacobian0: Callable[[np.ndarray], sp.spmatrix],
+        dofs: np.ndarray,
+        stiffness: Callable[[np.ndarray], np.ndarray],
+        *,
+        nested_dissection: bool = True,
+    ):
+        self._ordering = _Ordering(nested_dissection)
+        self.jacobian0 = jacobian0
+        self.dofs = np.asarray(dofs)
+        self.stiffness = stiffness
+        self.lu = None
+        self.factorizations = 0
+
+    @property
+    def ready(self) -> bool:
+        return self.lu is not None
+
+    def factor(self, x: np.ndarray) -> None:
+        self.lu = _splu(self.jacobian0(x), self._ordering)
+        n, m = self.lu.shape[0], self.dofs.size
+        self.Z = np.zeros((n, m))  # columns J0^-1 e_dof, filled on demand
+        self.have = np.zeros(m, dtype=bool)
+        self.factorizations += 1
+
+    def _columns(self, act: np.ndarray) -> None:
+        new = act[~self.have[act]]
+        if new.size:
+            E = np.zeros((self.Z.shape[0], new.size))
+            E[self.dofs[new], np.arange(new.size)] = 1.0
+            self.Z[:, new] = self.lu.solve(E)
+            self.have[new] = True
+
+    def solve(self, b: np.ndarray, x: np.ndarray) -> np.ndarray:
+        y = self.lu.solve(b)
+        d = self.stiffness(x)
+        act = np.flatnonzero(d > 0)
+        if act.size == 0:
+            return y
+        self._columns(act)
+        Za = self.Z[:, act]
+        cap = Za[self.dofs[act], :] + np.diag(1.0 / d[act])
+        w = np.linalg.solve(cap, y[self.dofs[act]])
+        return y - Za @ w

@@ -1,0 +1,157 @@
+"""The multi-time-scale pipeline (paper Fig. 1): voicing runs for a swelling field,
+compensation, the tissue loop and the growth-rate analysis.
+
+Data flows one way: config -> mesh -> :class:`VoicingEvaluator` (voicing model for a
+swelling field mu and a p_sub) -> outputs/damage -> tissue step -> next mu.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+import multiprocessing as mp
+
+import numpy as np
+
+from . import enable_x64
+from .compensation import compensate
+from .config import Config, config_from_dict, load_config, to_toml, voicing_settings
+from .growth import GrowthRate, apriori_swelling, growth_rate_terms
+from .tissue import euler_step_size, euler_update, swelling_rate
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class VoicingOutcome:
+    """What the tissue time scale needs from one voicing run (CGS, p in Pa)."""
+
+    psub_pa: float
+    p_rms_pa: float
+    viscous_dissipation: np.ndarray
+    strain_energy_rate: np.ndarray
+    summary: dict
+    u_static: np.ndarray  # (n_nodes, 3) swollen static state (cm)
+    q_mid_latter: np.ndarray  # mid-plane flow per unit depth over the latter half (cm^2/s)
+    flow_latter: np.ndarray  # total flow over the latter half (cm^3/s)
+
+    def damage(self, measure: str) -> np.ndarray:
+        return getattr(self, measure)
+
+
+class VoicingEvaluator:
+    """Voicing runs on one mesh for any swelling field and p_sub; the static swollen
+    state is computed once per swelling field."""
+
+    def __init__(self, cfg: Config):
+        enable_x64()
+        from .api import mesh_from_config
+        from .solid import Discretization
+
+        self.cfg = cfg
+        self.settings = voicing_settings(cfg)
+        self.mesh = mesh_from_config(cfg.mesh)
+        self.disc = Discretization.build(self.mesh)
+        self._static: dict[bytes, np.ndarray] = {}
+        self.runs = 0
+        self.voicing_wall_s = 0.0
+
+    @property
+    def cover(self) -> np.ndarray:
+        return self.mesh.region_mask("cover")
+
+    @property
+    def volumes(self) -> np.ndarray:
+        return self.disc.vol
+
+    def unswollen_mu(self) -> np.ndarray:
+        from .api import swelling_from_config
+
+        return swelling_from_config(self.cfg.swelling, self.mesh)
+
+    def run(self, mu: np.ndarray, psub_pa: float) -> VoicingOutcome:
+        from .solid import cell_fields
+        from .voicing import VoicingModel, run_voicing
+
+        t0 = time.perf_counter()
+        mu = np.asarray(mu, dtype=float)
+        model = VoicingModel(self.disc, cell_fields(self.mesh, self.settings.solid, mu), self.settings)
+        key = mu.tobytes()
+        if key not in self._static:
+            self._static = {key: model.static_state()}  # keep only the current field
+        res = run_voicing(model, psub=psub_pa * 10.0, u0=self._static[key])
+        self.runs += 1
+        self.voicing_wall_s += time.perf_counter() - t0
+        i0 = res.t.size // 2
+        mid = model.planes.nearest(0.5 * (model.planes.z[0] + model.planes.z[-1]))
+        return VoicingOutcome(
+            psub_pa=psub_pa,
+            p_rms_pa=res.summary["p_rms_pa"],
+            viscous_dissipation=res.viscous_dissipation,
+            strain_energy_rate=res.strain_energy_rate,
+            summary=res.summary,
+            u_static=res.u0,
+            q_mid_latter=res.q[i0:, mid].copy(),
+            flow_latter=res.flow[i0:].copy(),
+        )
+
+
+# ---------------------------------------------------------------- growth-rate analysis
+def _worker_run(cfg_toml: str, mu: np.ndarray, psub_pa: float) -> VoicingOutcome:
+    import tomllib
+
+    enable_x64()
+    cfg = config_from_dict(tomllib.loads(cfg_toml))
+    return VoicingEvaluator(cfg).run(mu, psub_pa)
+
+
+def run_parallel(cfg: Config, jobs: list[tuple[np.ndarray, float]], workers: int | None = None) -> list[VoicingOutcome]:
+    """Independent voicing runs on the machine's cores (spawned processes)."""
+    workers = workers or min(len(jobs), os.cpu_count() or 1)
+    if workers <= 1 or len(jobs) == 1:
+        ev = VoicingEvaluator(cfg)
+        return [ev.run(mu, p) for mu, p in jobs]
+    text = to_toml(cfg)
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+        futs = [pool.submit(_worker_run, text, mu, p) for mu, p in jobs]
+        return [f.result() for f in futs]
+
+
+def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[dict[str, GrowthRate], dict]:
+    """Eqs. (13)-(17) for both damage measures from three voicing runs; the base run and
+    the p_sub + dp run go in parallel, then the run with the a-priori swelling."""
+    ev = VoicingEvaluator(cfg)
+    mu1 = ev.unswollen_mu()
+    p0 = cfg.voicing.psub_pa
+    dp = cfg.growth.dpsub_pa
+    t0 = time.perf_counter()
+    base, plus = run_parallel(cfg, [(mu1, p0), (mu1, p0 + dp)], workers)
+    out: dict[str, GrowthRate] = {}
+    runs = {"base": base.summary, "psub_plus": plus.summary}
+    swollen_runs = []
+    dmus = {}
+    for measure in ("viscous_dissipation", "strain_energy_rate"):
+        dmus[measure] = apriori_swelling(base.damage(measure), ev.cover, ev.volumes, cfg.growth.cover_volume_increase)
+        swollen_runs.append((mu1 + dmus[measure], p0))
+    swollen = run_parallel(cfg, swollen_runs, workers)
+    for (measure, dmu), sw in zip(dmus.items(), swollen):
+        out[measure] = growth_rate_terms(
+            measure,
+            cfg.tissue.H,
+            dmu,
+            base.damage(measure),
+            plus.damage(measure),
+            sw.damage(measure),
+            base.p_rms_pa,
+            plus.p_rms_pa,
+            sw.p_rms_pa,
+            dp,
+            cfg.growth,
+        )
+        runs[f"swollen_{measure}"] = sw.summary
+    meta = {"wall_s": time.perf_counter() - t0, "runs": runs, "psub_pa": p0, "dpsub_pa": dp}
+    return out, meta

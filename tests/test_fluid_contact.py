@@ -1,0 +1,86 @@
+"""Closed-form checks of the Bernoulli flow and the penalty contact."""
+
+import numpy as np
+import pytest
+
+from vfedema.contact import contact_force_y, contact_stiffness_y
+from vfedema.fluid import FluidParameters, bernoulli, channel_area, total_flow
+
+FP = FluidParameters()
+PSUB = 4000.0  # dyn/cm^2
+
+
+def test_rigid_converging_diverging_channel():
+    """Area profile with a minimum: q = 1.2 a_min sqrt(2 dp / rho); p follows Bernoulli
+    upstream of separation and equals p_sup downstream."""
+    s = np.linspace(0, 1, 41)
+    area = 0.02 + 0.1 * (s - 0.4) ** 2  # minimum 0.02 cm at s = 0.4
+    st = bernoulli(area[None, :], PSUB, FP)
+    a_min = 0.02
+    q = 1.2 * a_min * np.sqrt(2 * PSUB / FP.rho_air)
+    assert st.q[0] == pytest.approx(q, rel=1e-12)
+    i_min = int(np.argmin(area))
+    assert st.i_min[0] == i_min
+    # separation node: downstream, area closest to 1.2 a_min
+    cand = np.arange(i_min, s.size)
+    i_sep = cand[np.argmin(np.abs(area[cand] - 1.2 * a_min))]
+    assert st.i_sep[0] == i_sep
+    up = np.arange(s.size) < i_sep
+    np.testing.assert_allclose(st.p[0, up], PSUB - 0.5 * FP.rho_air * q**2 / area[up] ** 2, rtol=1e-12, atol=1e-9 * PSUB)
+    np.testing.assert_allclose(st.p[0, ~up], FP.p_sup)
+    # at the minimum the pressure is below p_sup: p = p_sub - 1.44 (p_sub - p_sup)
+    assert st.p[0, i_min] == pytest.approx(PSUB - 1.44 * PSUB, rel=1e-12)
+
+
+def test_separation_moves_with_area_profile():
+    s = np.linspace(0, 1, 41)
+    seps = []
+    for s0 in (0.3, 0.5, 0.7):
+        area = 0.02 + 0.1 * (s - s0) ** 2
+        seps.append(int(bernoulli(area[None, :], PSUB, FP).i_sep[0]))
+    assert seps[0] < seps[1] < seps[2]
+
+
+def test_vectorised_over_planes_matches_single():
+    rng = np.random.default_rng(0)
+    area = rng.uniform(0.006, 0.1, (5, 32))
+    st = bernoulli(area, PSUB, FP)
+    for k in range(5):
+        one = bernoulli(area[k : k + 1], PSUB, FP)
+        np.testing.assert_allclose(st.p[k], one.p[0])
+        assert st.q[k] == one.q[0]
+
+
+def test_clamped_end_plane_flow():
+    """An undeformed end plane of the paper mesh (max y 0.5, y_mid 0.53) carries
+    1.2 * 0.06 * sqrt(2 * 4000 / 1.2e-3) = 185.90 cm^2/s."""
+    y = np.array([0.0, 0.3, 0.45, 0.49, 0.5, 0.495, 0.48, 0.4, 0.1])
+    st = bernoulli(channel_area(y, 0.53, FP.area_floor)[None, :], PSUB, FP)
+    assert st.q[0] == pytest.approx(185.9032, rel=1e-5)
+
+
+def test_closed_channel_uses_area_floor():
+    y = np.array([0.1, 0.4, 0.6, 0.6, 0.4])  # crosses y_mid: closed
+    a = channel_area(y, 0.53, FP.area_floor)
+    assert a.min() == FP.area_floor
+    st = bernoulli(a[None, :], PSUB, FP)
+    assert st.q[0] == pytest.approx(1.2 * 0.006 * np.sqrt(2 * PSUB / FP.rho_air))
+
+
+def test_total_flow_integrates_over_length():
+    z = np.linspace(0, 1.5, 16)
+    q = np.full((3, 16), 100.0)
+    np.testing.assert_allclose(total_flow(q, z), 150.0)
+
+
+def test_contact_force_and_tangent():
+    rng = np.random.default_rng(1)
+    y = 0.527 + rng.uniform(-0.002, 0.002, 50)
+    area = rng.uniform(1e-4, 1e-3, 50)
+    k, yc = 1e15, 0.527
+    f = contact_force_y(y, yc, k, area)
+    assert np.all(f[y <= yc] == 0)
+    np.testing.assert_allclose(f[y > yc], k * area[y > yc] * (y[y > yc] - yc) ** 3)
+    h = 1e-9
+    fd = (contact_force_y(y + h, yc, k, area) - contact_force_y(y - h, yc, k, area)) / (2 * h)
+    np.testing.assert_allclose(contact_stiffness_y(y, yc, k, area), fd, rtol=1e-5, atol=1e-3)

@@ -1,0 +1,87 @@
+"""Newmark time integration on the solid alone: energy balance and free vibration."""
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spl
+
+from vfedema.mesh import box_mesh
+from vfedema.linsolve import ReusedLU
+from vfedema.newmark import NewmarkParameters, NewmarkState, SolverOptions, SolverStats, newmark_newton_step
+from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
+
+
+def cantilever(eta=0.0):
+    mesh = box_mesh(0.3, 0.3, 1.5, 2, 2, 8, fixed=("z0",))
+    params = SolidParameters(eta=eta, d_epi=0.005)
+    disc = Discretization.build(mesh)
+    return mesh, disc, SolidModel(disc, cell_fields(mesh, params, 1.0), params)
+
+
+def integrate(model, x0, nm, n_steps, opts=SolverOptions(), v0=None):
+    res = lambda x, v, a: model.M @ a + model.C @ v + model.static_residual(x)
+    jac = lambda x: model.disc.pattern.csr(
+        nm.c_a * model.M_data + nm.c_v * model.C_data + model.elastic_tangent_data(x) + model.Kepi_data
+    )
+    v0 = np.zeros_like(x0) if v0 is None else v0
+    # consistent initial acceleration M a0 = -C v0 - f(u0)
+    s = NewmarkState(0.0, x0, v0, spl.spsolve(model.M.tocsc(), -model.C @ v0 - model.static_residual(x0)))
+    lu, stats, states = ReusedLU(jac), SolverStats(), [s]
+    for _ in range(n_steps):
+        s = newmark_newton_step(s, nm, opts, res, lu, stats)
+        states.append(s)
+    return states, stats
+
+
+def energy(model, s):
+    return 0.5 * s.v @ (model.M @ s.v) + model.elastic_energy(s.u) + 0.5 * s.u @ (model.Kepi @ s.u)
+
+
+def lowest_mode(model):
+    K0 = model.static_tangent(np.zeros(model.n)).tocsc()
+    w2, phi = spl.eigsh(K0, k=1, M=model.M.tocsc(), sigma=0.0, which="LM")
+    return float(np.sqrt(w2[0])) / (2 * np.pi), phi[:, 0]
+
+
+def test_energy_conserved_without_damping_or_load():
+    """Trapezoidal Newmark (gamma 1/2, beta 1/4) conserves energy exactly for a linear
+    system; launched from rest with the lowest mode's shape as velocity, the fold-like
+    beam swings to ~0.03 cm where SVK is mildly nonlinear: allow 0.5% over 3 periods."""
+    mesh, disc, model = cantilever(eta=0.0)
+    f1, phi = lowest_mode(model)
+    v0 = 2 * np.pi * f1 * 0.03 * phi / np.max(np.abs(phi))  # amplitude ~0.03 cm
+    nm = NewmarkParameters(dt=1 / (60 * f1))
+    states, _ = integrate(model, np.zeros(model.n), nm, 180, v0=v0)
+    assert max(np.max(np.abs(s.u)) for s in states) > 0.02
+    e = np.array([energy(model, s) for s in states])
+    assert np.max(np.abs(e - e[0])) / e[0] < 5e-3
+
+
+def test_viscosity_dissipates_energy():
+    mesh, disc, model = cantilever(eta=5.0)
+    f1, phi = lowest_mode(model)
+    v0 = 2 * np.pi * f1 * 0.01 * phi / np.max(np.abs(phi))
+    states, _ = integrate(model, np.zeros(model.n), NewmarkParameters(dt=1 / (60 * f1)), 120, v0=v0)
+    e = np.array([energy(model, s) for s in states])
+    assert np.all(np.diff(e) < 1e-9 * e[0])  # Kelvin-Voigt only ever removes energy
+    # modal damping ratio zeta = phi.C.phi / (2 omega phi.M.phi): E(t) ~ E0 exp(-2 zeta omega t)
+    w = 2 * np.pi * f1
+    zeta = (phi @ (model.C @ phi)) / (2 * w * (phi @ (model.M @ phi)))
+    t_end = states[-1].t
+    assert np.log(e[-1] / e[0]) == pytest.approx(-2 * zeta * w * t_end, rel=0.15)
+
+
+def test_free_vibration_at_lowest_eigenfrequency():
+    mesh, disc, model = cantilever(eta=0.0)
+    f1, phi = lowest_mode(model)
+    x0 = 1e-4 * phi / np.max(np.abs(phi))  # small: linear regime
+    nm = NewmarkParameters(dt=1 / (100 * f1))
+    states, _ = integrate(model, x0, nm, 600)
+    Mphi = model.M @ phi
+    c = np.array([s.u @ Mphi for s in states])
+    t = np.array([s.t for s in states])
+    # zero crossings of the modal coordinate -> period
+    zc = np.flatnonzero(np.sign(c[:-1]) != np.sign(c[1:]))
+    tz = t[zc] - c[zc] * (t[zc + 1] - t[zc]) / (c[zc + 1] - c[zc])
+    f_sim = 0.5 / np.mean(np.diff(tz))
+    assert f_sim == pytest.approx(f1, rel=0.02)
+    assert 1.0 < f1 < 1e4  # a sane number for a 1.5 cm soft-tissue beam

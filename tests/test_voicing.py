@@ -1,0 +1,98 @@
+"""The coupled voicing model: self-oscillation on a coarse M5 mesh, outputs, failures."""
+
+import json
+
+import numpy as np
+import pytest
+
+from vfedema.api import run_voicing_case
+from vfedema.io import read_voicing_h5
+from vfedema.voicing import VoicingFailed
+
+
+@pytest.fixture(scope="module")
+def coarse_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("coarse")
+    res = run_voicing_case("coarse", out)
+    return out, res
+
+
+@pytest.mark.slow
+def test_coarse_m5_self_oscillates(coarse_run):
+    """At 400 Pa the coarse fold oscillates with a physiological F0 and a closed phase."""
+    out, res = coarse_run
+    s = res.summary
+    assert 80.0 < s["f0_hz"] < 300.0
+    assert s["ac_flow_cm3s"] > 0.3 * s["mean_flow_cm3s"]  # a real oscillation, not a transient
+    assert 0.02 < s["closed_quotient"] < 0.6
+    assert s["max_abs_u_cm"] < 0.2
+    # the closed phase: the mid-plane flow drops to the leakage through the area floor
+    q_mid = res.q[res.t.size // 2 :, res.q.shape[1] // 2]
+    assert q_mid.min() < 0.2 * q_mid.max()
+    # damage fields are positive where the fold moves, and larger in the cover near contact
+    assert np.all(res.viscous_dissipation >= 0) and np.all(res.strain_energy_rate >= 0)
+    assert res.viscous_dissipation.max() > 0
+    # contact pressure is recorded and no node penetrates beyond the penalty scale
+    assert res.contact_pressure_mean.max() > 0
+    k = 1e15
+    g_max = (4 * 4000.0 / k) ** (1 / 3)  # penetration where t = 4 p_sub
+    u = read_voicing_h5(out / "voicing.h5")
+    y_mid = u["mesh/points"][:, 1].max() + 0.03
+    y_c = y_mid - 0.003
+    y = u["mesh/points"][None, :, 1] + u["fields/u"][:, :, 1]
+    assert y.max() - y_c < g_max
+
+
+@pytest.mark.slow
+def test_outputs_written(coarse_run):
+    out, res = coarse_run
+    summary = json.loads((out / "summary.json").read_text())
+    for key in (
+        "f0_hz",
+        "spl_db",
+        "mean_flow_cm3s",
+        "ac_flow_cm3s",
+        "closed_quotient",
+        "max_abs_u_cm",
+        "psub_pa",
+        "steps",
+        "wall_s",
+        "s_per_step",
+        "newton_iters_mean",
+        "factorizations",
+        "end_plane_flow_cm2s",
+    ):
+        assert key in summary, key
+    assert summary["end_plane_flow_cm2s"] == pytest.approx(185.9032, rel=1e-5)
+    d = read_voicing_h5(out / "voicing.h5")
+    n = summary["steps"] + 1
+    assert d["history/q"].shape[0] == n and d["history/flow"].shape == (n,)
+    assert d["damage/viscous_dissipation"].shape == d["mesh/tets"].shape[:1]
+    assert d["status"] == "complete"
+    assert "[solid]" in d["config"] and d["provenance"]["vfedema_version"]
+
+
+def test_divergence_keeps_history(tmp_path):
+    """A run whose Newton fails stops with a clear error and keeps what it computed."""
+    with pytest.raises(VoicingFailed, match="Newton did not converge"):
+        run_voicing_case(
+            "coarse",
+            tmp_path,
+            n_steps=20,
+            overrides=("solver.max_iter=1", "solver.abs_tol=1e-14", "solver.rel_tol=0.0"),
+        )
+    d = read_voicing_h5(tmp_path / "voicing.h5")
+    assert d["status"].startswith("failed")
+    assert d["history/t"].size >= 1
+    assert json.loads((tmp_path / "summary.json").read_text())["status"].startswith("failed")
+
+
+def test_bad_config_values_are_named():
+    from vfedema.config import ConfigError, load_config
+
+    with pytest.raises(ConfigError, match=r"solid.nu = 0.7 is out of range"):
+        load_config("paper", ["solid.nu=0.7"])
+    with pytest.raises(ConfigError, match="fluid.rhoair"):
+        load_config("paper", ["fluid.rhoair=1"])
+    with pytest.raises(ConfigError, match="time.n_steps"):
+        load_config("paper", ["time.n_steps=-3"])
