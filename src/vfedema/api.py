@@ -203,3 +203,82 @@ def dataclasses_replace(obj, section: str, **kw):
     import dataclasses
 
     return dataclasses.replace(obj, **{section: dataclasses.replace(getattr(obj, section), **kw)})
+
+
+TABLE_II = {
+    ("viscous_dissipation", "fast"): 1.2e-5,
+    ("viscous_dissipation", "slow"): 4.1e-7,
+    ("strain_energy_rate", "fast"): 1.5e-8,
+    ("strain_energy_rate", "slow"): 5.2e-10,
+}
+
+
+def growth_rate_case(config="paper", out_dir=None, *, overrides=(), workers=None) -> dict:
+    """Growth-rate analysis (paper Sec. II C) for both damage measures; writes
+    ``out_dir/growth_rate.json``. K in cm^3/erg, rates in 1/h."""
+    enable_x64()
+    from .config import Config, load_config
+    from .io import write_json
+    from .pipeline import growth_rate_analysis
+
+    cfg = config if isinstance(config, Config) else load_config(config, overrides)
+    rates, meta = growth_rate_analysis(cfg, workers=workers)
+    out = {
+        "chosen_measure": cfg.tissue.measure,
+        "measures": {m: g.as_dict() for m, g in rates.items()},
+        "table_ii_K": {f"{m}_{s}": v for (m, s), v in TABLE_II.items()},
+        **meta,
+    }
+    chosen = rates[cfg.tissue.measure]
+    out.update(D=chosen.D, K_c=chosen.K_c, K_fast=chosen.K_fast, K_slow=chosen.K_slow)
+    if out_dir is not None:
+        write_json(Path(out_dir) / "growth_rate.json", out)
+    return out
+
+
+def progress_case(config="paper-vd-fast", out_dir="runs/progress", *, overrides=(), resume=False, progress=False) -> Path:
+    """The tissue loop for a config; see :func:`vfedema.pipeline.run_progress`."""
+    enable_x64()
+    from .config import Config, load_config
+    from .pipeline import run_progress
+
+    cfg = config if isinstance(config, Config) else load_config(config, overrides)
+    return run_progress(cfg, out_dir, resume=resume, progress=progress)
+
+
+def demo(out_dir: str | Path = "runs/demo", *, progress: bool = True) -> str:
+    """The whole pipeline on the ``demo`` preset: mesh -> growth-rate analysis -> tissue
+    loop with the demo's own K_fast -> figures. Resumes whatever an earlier call left."""
+    enable_x64()
+    import json
+
+    from .config import load_config
+    from .plot import plot_run
+
+    out_dir = Path(out_dir)
+    t0 = time.perf_counter()
+    cfg = load_config("demo")
+    gpath = out_dir / "growth_rate.json"
+    if gpath.exists():
+        g = json.loads(gpath.read_text())
+    else:
+        if progress:
+            print("demo: growth-rate analysis (4 voicing runs, 2 at a time) ...", flush=True)
+        g = growth_rate_case(cfg, out_dir)
+    K = float(g["K_fast"])
+    if not K > 0:
+        raise RuntimeError(f"demo: the growth-rate analysis gave K_fast = {K}; D = {g['D']}")
+    cfg = dataclasses_replace(cfg, "tissue", K=K)
+    if progress:
+        print(f"demo: tissue loop with K_fast = {K:.3g} cm^3/erg to {cfg.tissue.t_final_h} h ...", flush=True)
+    from .pipeline import run_progress
+
+    run_progress(cfg, out_dir / "progress", resume=True, progress=progress)
+    files = plot_run(out_dir / "progress")
+    lines = [
+        f"demo finished in {time.perf_counter() - t0:.0f} s",
+        f"growth rate: D = {g['D']:.4g}, K_c = {g['K_c']:.3g}, K_fast = {g['K_fast']:.3g}, K_slow = {g['K_slow']:.3g} cm^3/erg",
+        f"results: {out_dir / 'progress' / 'progress.h5'} (ParaView: {out_dir / 'progress' / 'progress.xdmf'})",
+        f"figures: {out_dir / 'progress'}/fig*.png ({len(files)} files)",
+    ]
+    return "\n".join(lines)

@@ -85,6 +85,41 @@ def _cmd_voicing(args) -> int:
     return 0
 
 
+def _cmd_growth_rate(args) -> int:
+    from .api import growth_rate_case
+
+    out = growth_rate_case(args.config, args.out, overrides=tuple(args.set or ()), workers=args.workers)
+    for measure, g in out["measures"].items():
+        print(f"{measure}: D = {g['D']:.4g}  K_c = {g['K_c']:.3g}  K_fast = {g['K_fast']:.3g}  K_slow = {g['K_slow']:.3g} cm^3/erg")
+    print(f"wrote {args.out}/growth_rate.json ({out['wall_s']:.0f} s)")
+    return 0
+
+
+def _cmd_progress(args) -> int:
+    from .api import progress_case
+
+    path = progress_case(args.config, args.out, overrides=tuple(args.set or ()), resume=args.resume, progress=not args.no_progress)
+    print(f"wrote {path} and {path.with_suffix('.xdmf')}")
+    return 0
+
+
+def _cmd_plot(args) -> int:
+    from .plot import plot_run
+
+    files = plot_run(args.dir)
+    for f in files:
+        print(f)
+    return 0
+
+
+def _cmd_demo(args) -> int:
+    from .api import demo
+
+    summary = demo(args.out, progress=not args.no_progress)
+    print(summary)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="vfedema", description="Vocal fold edema progression model (CGS units).")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress details")
@@ -119,6 +154,30 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key, e.g. solid.nu=0.45")
     v.add_argument("--no-progress", action="store_true", help="no progress bar")
     v.set_defaults(func=_cmd_voicing)
+
+    g = sub.add_parser("growth-rate", help="growth-rate analysis (eqs. 13-17): K_c, K_fast, K_slow")
+    g.add_argument("config", help="a TOML config or a preset name")
+    g.add_argument("--out", required=True, type=Path)
+    g.add_argument("--set", action="append", metavar="KEY=VALUE")
+    g.add_argument("--workers", type=int, default=None, help="parallel voicing runs (default: cores)")
+    g.set_defaults(func=_cmd_growth_rate)
+
+    r = sub.add_parser("progress", help="the tissue loop: compensated voicing -> damage -> swelling")
+    r.add_argument("config", help="a TOML config or a preset (paper-vd-fast, paper-vd-slow, paper-ser-fast, paper-ser-slow, demo)")
+    r.add_argument("--out", required=True, type=Path)
+    r.add_argument("--resume", action="store_true", help="continue from the last completed tissue step")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE")
+    r.add_argument("--no-progress", action="store_true")
+    r.set_defaults(func=_cmd_progress)
+
+    pl = sub.add_parser("plot", help="PNG figures like the paper's from a progress run directory")
+    pl.add_argument("dir", type=Path)
+    pl.set_defaults(func=_cmd_plot)
+
+    d = sub.add_parser("demo", help="the whole pipeline on a small case: mesh, growth rate, tissue loop, plots")
+    d.add_argument("--out", type=Path, default=Path("runs/demo"))
+    d.add_argument("--no-progress", action="store_true")
+    d.set_defaults(func=_cmd_demo)
     return p
 
 

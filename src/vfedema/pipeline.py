@@ -155,3 +155,113 @@ def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[di
         runs[f"swollen_{measure}"] = sw.summary
     meta = {"wall_s": time.perf_counter() - t0, "runs": runs, "psub_pa": p0, "dpsub_pa": dp}
     return out, meta
+
+
+# ------------------------------------------------------------------------ tissue loop
+class ProgressError(RuntimeError):
+    """A tissue run that cannot start or resume (the message says why)."""
+
+
+def _record(t_h, out: VoicingOutcome, comp_runs, slope, rate, dt_h, mu):
+    from .io import StepRecord
+
+    return StepRecord(
+        t_h=float(t_h),
+        dt_h=float(dt_h),
+        psub_pa=float(out.psub_pa),
+        p_rms_pa=float(out.p_rms_pa),
+        slope=float(slope) if slope is not None else float("nan"),
+        runs=int(comp_runs),
+        mu=np.asarray(mu, dtype=float),
+        rate=np.asarray(rate, dtype=float),
+        dbar_viscous_dissipation=out.viscous_dissipation,
+        dbar_strain_energy_rate=out.strain_energy_rate,
+        u_static=out.u_static,
+        q_mid_latter=out.q_mid_latter,
+        flow_latter=out.flow_latter,
+        summary=out.summary,
+    )
+
+
+def run_progress(
+    cfg: Config,
+    out_dir: str | Path,
+    *,
+    resume: bool = False,
+    evaluator=None,
+    progress: bool = False,
+) -> Path:
+    """The tissue loop (paper Fig. 1): at each tissue step a compensated voicing run
+    gives dbar, then forward Euler updates mu (:mod:`vfedema.tissue`), until
+    ``tissue.t_final_h``. After every step ``out_dir/progress.h5`` and
+    ``out_dir/progress.xdmf`` are rewritten atomically; ``resume=True`` continues from
+    the last completed step and ends with the same results as an uninterrupted run.
+    """
+    from .io import ProgressStore, write_progress_xdmf
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    store = ProgressStore(out_dir / "progress.h5")
+    xdmf = out_dir / "progress.xdmf"
+    tp = cfg.tissue
+    ev = evaluator if evaluator is not None else VoicingEvaluator(cfg)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=tp.t_final_h, desc="tissue time (h)", unit="h", bar_format="{l_bar}{bar}| {n:.4f}/{total:.4f} h [{elapsed}<{remaining}]")
+
+    def step_done(rec):
+        k = store.append(rec, status="complete" if rec.dt_h == 0.0 else "running")
+        write_progress_xdmf(store.path, xdmf)
+        if bar:
+            bar.n = min(rec.t_h, tp.t_final_h)
+            bar.set_postfix(step=k, psub_pa=f"{rec.psub_pa:.1f}", dmu_max=f"{np.max(rec.mu) - 1:.4f}")
+            bar.refresh()
+        log.info("tissue step %d: t = %.5g h, p_sub = %.6g Pa, max dmu = %.4g", k, rec.t_h, rec.psub_pa, rec.mu.max() - 1)
+
+    def finish(rate, dt, t):
+        return dt == 0.0 or t >= tp.t_final_h * (1 - 1e-12)
+
+    if store.exists():
+        if not resume:
+            raise ProgressError(f"{store.path} exists: pass --resume to continue it, or choose another --out")
+        attrs = store.attrs()
+        if attrs.get("measure") != tp.measure:
+            raise ProgressError(f"{store.path} was run with measure {attrs.get('measure')!r}, config has {tp.measure!r}")
+        if store.n_steps() == 0:
+            raise ProgressError(f"{store.path} has no completed step; delete it and start again")
+        last = store.read_step(-1)
+        if last.mu.size != ev.mesh.n_cells:
+            raise ProgressError(f"{store.path} has {last.mu.size} cells, the configured mesh {ev.mesh.n_cells}")
+        target = float(attrs["target_p_rms_pa"])
+        if last.dt_h == 0.0:
+            if bar:
+                bar.close()
+            return store.path
+        t, mu, psub, slope = last.t_h, last.mu, last.psub_pa, last.slope
+        rate, dt = last.rate, last.dt_h
+        slope = None if not np.isfinite(slope) else float(slope)
+    else:
+        # step 0: the unswollen fold at the nominal p_sub sets the SPL target
+        mu0 = ev.unswollen_mu()
+        psub = cfg.voicing.psub_pa
+        out = ev.run(mu0, psub)
+        target = out.p_rms_pa
+        store.create(ev.mesh, ev.volumes, to_toml(cfg), target, tp.measure)
+        rate = swelling_rate(mu0, out.damage(tp.measure), tp.K, tp.H)
+        dt = euler_step_size(rate, tp, 0.0)
+        t, mu, slope = 0.0, mu0, None
+        step_done(_record(0.0, out, 1, slope, rate, dt, mu0))
+    while not finish(rate, dt, t):
+        mu = euler_update(mu, rate, dt)
+        t = t + dt
+        comp = compensate(lambda p: (lambda o: (o.p_rms_pa, o))(ev.run(mu, p)), target, psub, cfg.compensation, slope)
+        out = comp.result
+        psub, slope = comp.psub_pa, comp.slope_pa_per_pa
+        rate = swelling_rate(mu, out.damage(tp.measure), tp.K, tp.H)
+        dt = euler_step_size(rate, tp, t)
+        step_done(_record(t, out, comp.runs, slope, rate, dt, mu))
+    if bar:
+        bar.close()
+    return store.path

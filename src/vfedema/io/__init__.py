@@ -1,6 +1,17 @@
-"""Output files: HDF5 results with provenance, JSON summaries, atomic writes."""
+"""Output files: HDF5 results with provenance, JSON summaries, XDMF, atomic writes."""
 
 from .files import atomic_path, provenance, write_json
+from .progress_h5 import ProgressStore, StepRecord
 from .voicing_h5 import read_voicing_h5, write_voicing_h5
+from .xdmf import write_progress_xdmf
 
-__all__ = ["atomic_path", "provenance", "read_voicing_h5", "write_json", "write_voicing_h5"]
+__all__ = [
+    "ProgressStore",
+    "StepRecord",
+    "atomic_path",
+    "provenance",
+    "read_voicing_h5",
+    "write_json",
+    "write_progress_xdmf",
+    "write_voicing_h5",
+]

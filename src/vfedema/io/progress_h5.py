@@ -1,0 +1,136 @@
+"""``progress.h5``: one group per completed tissue step, written atomically.
+
+Layout:
+  /mesh/{points, tets, cell_region, surface_nodes, plane_z, volumes}
+  /steps/NNNNN/{mu, rate, dbar_viscous_dissipation, dbar_strain_energy_rate, u_static,
+                q_mid_latter, flow_latter}   attrs: t_h, dt_h, psub_pa, p_rms_pa, slope,
+                runs, summary (JSON)
+  attrs: config (TOML), provenance (JSON), target_p_rms_pa, measure, status
+
+Every write copies the file, adds the new step and renames it over the old one, so a
+run killed at any moment leaves the last complete file (resume from its last step).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .files import atomic_path, provenance
+
+STEP_ARRAYS = (
+    "mu",
+    "rate",
+    "dbar_viscous_dissipation",
+    "dbar_strain_energy_rate",
+    "u_static",
+    "q_mid_latter",
+    "flow_latter",
+)
+STEP_SCALARS = ("t_h", "dt_h", "psub_pa", "p_rms_pa", "slope", "runs")
+
+
+@dataclass
+class StepRecord:
+    """One tissue step (CGS; pressures in Pa, times in h)."""
+
+    t_h: float
+    dt_h: float
+    psub_pa: float
+    p_rms_pa: float
+    slope: float
+    runs: int
+    mu: np.ndarray
+    rate: np.ndarray
+    dbar_viscous_dissipation: np.ndarray
+    dbar_strain_energy_rate: np.ndarray
+    u_static: np.ndarray
+    q_mid_latter: np.ndarray
+    flow_latter: np.ndarray
+    summary: dict
+
+
+class ProgressStore:
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+
+    def exists(self) -> bool:
+        return self.path.exists()
+
+    def create(self, mesh, volumes: np.ndarray, config_toml: str, target_p_rms_pa: float, measure: str) -> None:
+        with atomic_path(self.path) as tmp:
+            with h5py.File(tmp, "w") as f:
+                f["mesh/points"] = mesh.points
+                f["mesh/tets"] = mesh.tets
+                f["mesh/cell_region"] = mesh.cell_region
+                f["mesh/surface_nodes"] = mesh.planes.surface_nodes
+                f["mesh/plane_z"] = mesh.planes.z
+                f["mesh/volumes"] = volumes
+                f["mesh/points"].attrs["units"] = "cm"
+                f.attrs["region_names"] = json.dumps(list(mesh.region_names))
+                f.attrs["config"] = config_toml
+                f.attrs["provenance"] = json.dumps(provenance())
+                f.attrs["target_p_rms_pa"] = target_p_rms_pa
+                f.attrs["measure"] = measure
+                f.attrs["status"] = "running"
+                f.create_group("steps")
+
+    def append(self, rec: StepRecord, *, status: str = "running") -> int:
+        """Add one step atomically; returns its index."""
+        with atomic_path(self.path) as tmp:
+            shutil.copyfile(self.path, tmp)
+            with h5py.File(tmp, "a") as f:
+                k = len(f["steps"])
+                g = f.create_group(f"steps/{k:05d}")
+                for name in STEP_ARRAYS:
+                    g.create_dataset(name, data=np.asarray(getattr(rec, name)), compression="gzip")
+                for name in STEP_SCALARS:
+                    g.attrs[name] = getattr(rec, name)
+                g.attrs["summary"] = json.dumps(rec.summary)
+                f.attrs["status"] = status
+        return k
+
+    def set_status(self, status: str) -> None:
+        with atomic_path(self.path) as tmp:
+            shutil.copyfile(self.path, tmp)
+            with h5py.File(tmp, "a") as f:
+                f.attrs["status"] = status
+
+    def attrs(self) -> dict:
+        with h5py.File(self.path, "r") as f:
+            return {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+
+    def n_steps(self) -> int:
+        with h5py.File(self.path, "r") as f:
+            return len(f["steps"])
+
+    def read_step(self, k: int) -> StepRecord:
+        with h5py.File(self.path, "r") as f:
+            name = f"{k:05d}" if k >= 0 else sorted(f["steps"])[k]
+            g = f[f"steps/{name}"]
+            kw = {name: g[name][()] for name in STEP_ARRAYS}
+            kw.update({name: g.attrs[name] for name in STEP_SCALARS})
+            kw["runs"] = int(kw["runs"])
+            kw["summary"] = json.loads(g.attrs["summary"])
+            return StepRecord(**kw)
+
+    def read_all(self) -> dict:
+        """Stacked arrays over steps plus the mesh and attributes (for plots, analysis)."""
+        out: dict = {}
+        with h5py.File(self.path, "r") as f:
+            for name in ("points", "tets", "cell_region", "surface_nodes", "plane_z", "volumes"):
+                out[name] = f[f"mesh/{name}"][()]
+            keys = sorted(f["steps"])
+            for name in STEP_ARRAYS:
+                arrs = [f[f"steps/{k}/{name}"][()] for k in keys]
+                out[name] = np.stack(arrs) if arrs and len({a.shape for a in arrs}) == 1 else arrs
+            for name in STEP_SCALARS:
+                out[name] = np.array([f[f"steps/{k}"].attrs[name] for k in keys])
+            out["summary"] = [json.loads(f[f"steps/{k}"].attrs["summary"]) for k in keys]
+            out.update({k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()})
+        return out

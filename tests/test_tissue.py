@@ -1,0 +1,147 @@
+"""Tissue time scale: the ODE, compensation, resume, growth-rate algebra."""
+
+import math
+
+import numpy as np
+import pytest
+
+from vfedema.compensation import CompensationError, CompensationOptions, compensate
+from vfedema.config import Config, config_from_dict
+from vfedema.growth import apriori_swelling, growth_rate_terms
+from vfedema.io import ProgressStore
+from vfedema.mesh import box_mesh
+from vfedema.pipeline import ProgressError, VoicingOutcome, run_progress
+from vfedema.tissue import TissueParameters, constant_damage_solution, euler_step_size, euler_update, swelling_rate
+
+H = math.log(2) / 5
+
+
+def euler(mu0, dbar, K, H, t_final, dt):
+    mu, t = np.array(mu0, dtype=float), 0.0
+    while t < t_final - 1e-15:
+        h = min(dt, t_final - t)
+        mu = euler_update(mu, swelling_rate(mu, dbar, K, H), h)
+        t += h
+    return mu
+
+
+def test_constant_damage_matches_closed_form():
+    dbar = np.array([0.0, 1e4, 5e4])
+    K = 1.2e-5
+    exact = constant_damage_solution(1.0, dbar, K, H, 2.0)
+    errs = [np.max(np.abs(euler(np.ones(3), dbar, K, H, 2.0, dt) - exact)) for dt in (0.1, 0.05, 0.025)]
+    assert errs[-1] < 2e-3
+    # forward Euler is first order: halving dt halves the error
+    assert errs[0] / errs[1] == pytest.approx(2.0, rel=0.1)
+    assert errs[1] / errs[2] == pytest.approx(2.0, rel=0.1)
+
+
+def test_healing_alone_decays_exponentially():
+    mu0 = np.array([1.2, 1.05])
+    mu = euler(mu0, np.zeros(2), 0.0, H, 5.0, 0.001)
+    np.testing.assert_allclose(mu - 1, (mu0 - 1) * np.exp(-H * 5.0), rtol=1e-3)
+    np.testing.assert_allclose(mu - 1, (mu0 - 1) * 0.5, rtol=1e-3)  # half-life 5 h
+
+
+def test_euler_step_size_limits():
+    tp = TissueParameters(dt_max_h=1.0, dmu_max=0.05, t_final_h=0.3)
+    assert euler_step_size(np.array([0.01]), tp, 0.0) == pytest.approx(0.3)  # capped by t_final
+    assert euler_step_size(np.array([1.0, -2.0]), tp, 0.0) == pytest.approx(0.025)  # 5% / max |rate|
+    assert euler_step_size(np.array([1.0]), tp, 0.3) == 0.0
+
+
+def test_compensation_recovers_known_psub():
+    """Synthetic SPL curve p_rms = a p_sub^1.5: the Newton/secant finds the p_sub that
+    gives the target, starting from 400 Pa with a finite-difference slope."""
+    true_p = 517.3
+    a = 0.024 / 400**1.5
+    calls = []
+
+    def evaluate(p):
+        calls.append(p)
+        return a * p**1.5, {"p": p}
+
+    res = compensate(evaluate, a * true_p**1.5, 400.0, CompensationOptions(tol_pa=1e-7))
+    assert res.psub_pa == pytest.approx(true_p, rel=1e-5)
+    assert res.result["p"] == res.psub_pa
+    # reusing the slope of the solution makes the next solve cheaper
+    res2 = compensate(evaluate, a * 530.0**1.5, res.psub_pa, CompensationOptions(tol_pa=1e-7), slope0=res.slope_pa_per_pa)
+    assert res2.runs < res.runs
+    with pytest.raises(CompensationError, match="did not converge"):
+        compensate(evaluate, a * 900**1.5, 400.0, CompensationOptions(tol_pa=1e-12, max_iter=2))
+
+
+def test_growth_rate_is_linear_in_K():
+    rng = np.random.default_rng(0)
+    n = 50
+    cover = np.arange(n) < 30
+    vol = rng.uniform(1e-5, 5e-5, n)
+    d0 = rng.uniform(1e3, 1e4, n)
+    dmu = apriori_swelling(d0, cover, vol, 0.01)
+    assert np.all(dmu[~cover] == 0)
+    assert np.sum(dmu * vol) == pytest.approx(0.01 * vol[cover].sum())
+    g = growth_rate_terms("viscous_dissipation", H, dmu, d0, d0 * 1.02, d0 + 3e3 * dmu, 0.024, 0.0246, 0.0236, 10.0)
+    Ks = np.array([0.0, 1e-6, 2e-6, 5e-6])
+    lam = np.array([g.growth_rate(K) for K in Ks])
+    np.testing.assert_allclose(np.diff(lam) / np.diff(Ks), g.D, rtol=1e-12)  # slope D
+    assert lam[0] == pytest.approx(-H)  # intercept -H
+    assert g.growth_rate(g.K_c) == pytest.approx(0.0, abs=1e-12)
+    assert g.growth_rate(g.K_fast) == pytest.approx(1.0)
+    assert g.growth_rate(g.K_slow) == pytest.approx(-0.1)
+    # compensation raises p_sub when swelling lowers the SPL
+    assert g.dpsub_dmu > 0
+    assert g.D == pytest.approx(g.d_dbar_dmu + g.d_dbar_dpsub_term)
+
+
+class SyntheticEvaluator:
+    """A cheap stand-in for the voicing model with the same interface: damage grows with
+    p_sub and swelling, the SPL falls with swelling and rises with p_sub."""
+
+    def __init__(self, fail_after=None):
+        self.mesh = box_mesh(1.0, 0.5, 1.0, 2, 2, 2)
+        self.volumes = self.mesh.cell_volumes()
+        self.cover = self.mesh.region_mask("cover")
+        self.runs = 0
+        self.fail_after = fail_after
+        x = self.mesh.points[self.mesh.tets].mean(axis=1)
+        self.shape = 1e4 * (1 + x[:, 1])
+
+    def unswollen_mu(self):
+        return np.ones(self.mesh.n_cells)
+
+    def run(self, mu, psub_pa):
+        self.runs += 1
+        if self.fail_after is not None and self.runs > self.fail_after:
+            raise KeyboardInterrupt("killed")
+        s = float(np.sum((mu - 1) * self.volumes) / self.volumes.sum())
+        dbar = self.shape * (psub_pa / 400.0) ** 2 * (1 + 3 * (mu - 1))
+        prms = 0.024 * (psub_pa / 400.0) ** 1.5 * (1 - 2 * s)
+        n = self.mesh.n_nodes
+        return VoicingOutcome(psub_pa, prms, dbar, 0.5 * dbar, {"p_rms_pa": prms}, np.zeros((n, 3)), np.zeros(4), np.zeros(4))
+
+
+def _cfg(**tissue):
+    return config_from_dict({"tissue": {"K": 2e-5, "t_final_h": 0.2, **tissue}, "compensation": {"tol_pa": 1e-8}}, Config())
+
+
+def test_progress_runs_and_resume_equals_uninterrupted(tmp_path):
+    cfg = _cfg()
+    full = run_progress(cfg, tmp_path / "full", evaluator=SyntheticEvaluator())
+    ref = ProgressStore(full).read_all()
+    assert ref["t_h"][-1] == pytest.approx(0.2)
+    assert ref["status"] == "complete"
+    assert np.all(np.diff(ref["psub_pa"]) > 0)  # compensation raises p_sub as the fold swells
+    # killed during the third tissue step, then resumed
+    with pytest.raises(KeyboardInterrupt):
+        run_progress(cfg, tmp_path / "cut", evaluator=SyntheticEvaluator(fail_after=5))
+    cut = ProgressStore(tmp_path / "cut" / "progress.h5")
+    k = cut.n_steps()
+    assert 1 <= k < len(ref["t_h"])
+    with pytest.raises(ProgressError, match="--resume"):
+        run_progress(cfg, tmp_path / "cut", evaluator=SyntheticEvaluator())
+    run_progress(cfg, tmp_path / "cut", resume=True, evaluator=SyntheticEvaluator())
+    res = cut.read_all()
+    np.testing.assert_array_equal(res["t_h"], ref["t_h"])
+    np.testing.assert_array_equal(res["mu"], ref["mu"])
+    np.testing.assert_array_equal(res["psub_pa"], ref["psub_pa"])
+    assert (tmp_path / "cut" / "progress.xdmf").read_text().count("<Time ") == len(ref["t_h"])
