@@ -145,3 +145,21 @@ def test_progress_runs_and_resume_equals_uninterrupted(tmp_path):
     np.testing.assert_array_equal(res["mu"], ref["mu"])
     np.testing.assert_array_equal(res["psub_pa"], ref["psub_pa"])
     assert (tmp_path / "cut" / "progress.xdmf").read_text().count("<Time ") == len(ref["t_h"])
+
+
+@pytest.mark.slow
+def test_compensation_on_coarse_mesh_returns_to_target():
+    """After a cover swelling of 3% the compensated p_sub restores the unswollen SPL."""
+    from vfedema.compensation import compensate
+    from vfedema.config import load_config
+    from vfedema.pipeline import VoicingEvaluator
+
+    cfg = load_config("coarse", ["time.n_steps=1200", "output.field_every=0"])
+    ev = VoicingEvaluator(cfg)
+    mu0 = ev.unswollen_mu()
+    target = ev.run(mu0, 400.0).p_rms_pa
+    mu = np.where(ev.cover, 1.03, 1.0)
+    res = compensate(lambda p: (lambda o: (o.p_rms_pa, o))(ev.run(mu, p)), target, 400.0, cfg.compensation)
+    assert abs(res.p_rms_pa - target) <= cfg.compensation.tol_pa
+    assert res.psub_pa != pytest.approx(400.0, abs=0.5)  # swelling did change the SPL
+    assert res.runs <= 5

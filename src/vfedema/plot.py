@@ -61,7 +61,9 @@ def fig_swelling_maps(d, path, n_rows=4, n_cols=4):
     vol = d["volumes"]
     dmu = 100 * (d["mu"] - 1)
     vmax = max(float(np.max(dmu)), 1e-6)
-    fig, axes = plt.subplots(len(rows), len(cols), figsize=(2.6 * len(cols), 2.4 * len(rows)), squeeze=False)
+    fig, axes = plt.subplots(
+        len(rows), len(cols), figsize=(2.8 * len(cols) + 1.2, 2.3 * len(rows) + 0.6), squeeze=False, layout="constrained"
+    )
     for i, k in enumerate(rows):
         for j, L in enumerate(cols):
             tris, groups = sections[L]
