@@ -36,4 +36,4 @@ def test_static_on_shared_paper_mesh(paper_mesh_path, capsys):
     assert out["newton_iterations"] <= 12
     assert 0.003 < out["medial_uy_mid_cm"] < 0.006
     assert out["max_uy_cm"] >= out["medial_uy_mid_cm"]
-    assert out["max_abs_u_cm"] >= out["max_uy_cm"]
+    assert out["max_norm_u_cm"] >= out["max_abs_u_cm"] >= out["max_uy_cm"]

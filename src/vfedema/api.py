@@ -94,8 +94,8 @@ def static_swollen(
         "mu_body": mu_body,
         "m": m,
         "nu": nu,
-        "max_abs_u_cm": float(np.max(np.linalg.norm(res.u, axis=1))),  # max nodal |u|
-        "max_abs_u_component_cm": float(np.max(np.abs(res.u))),
+        "max_abs_u_cm": float(np.max(np.abs(res.u))),  # max |u_i| over nodes and components
+        "max_norm_u_cm": float(np.max(np.linalg.norm(res.u, axis=1))),  # max nodal |u|
         "max_uy_cm": float(np.max(res.u[:, 1])),
         "medial_uy_mid_cm": float(res.u[i, 1]),
         "medial_node_xyz_cm": [float(v) for v in mesh.points[i]],

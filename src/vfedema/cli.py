@@ -43,7 +43,8 @@ def _cmd_static(args) -> int:
     else:
         print(f"mesh              {out['mesh']}")
         print(f"swelling mu       cover {out['mu_cover']}, body {out['mu_body']} (m = {out['m']}, nu = {out['nu']})")
-        print(f"max |u|           {out['max_abs_u_cm']:.6e} cm")
+        print(f"max |u_i|         {out['max_abs_u_cm']:.6e} cm")
+        print(f"max nodal |u|     {out['max_norm_u_cm']:.6e} cm")
         print(f"max u_y           {out['max_uy_cm']:.6e} cm")
         print(f"medial u_y (z~0.7){out['medial_uy_mid_cm']:.6e} cm")
         print(f"Newton            {out['newton_iterations']} iterations in {out['load_steps']} load steps")
@@ -69,7 +70,7 @@ def _cmd_voicing(args) -> int:
         ("mean_flow_cm3s", "mean flow", "cm^3/s"),
         ("ac_flow_cm3s", "AC flow", "cm^3/s"),
         ("closed_quotient", "closed quotient", ""),
-        ("max_abs_u_cm", "max |u|", "cm"),
+        ("max_abs_u_cm", "max |u_i|", "cm"),
         ("psub_pa", "p_sub", "Pa"),
         ("steps", "steps", ""),
         ("wall_s", "wall", "s"),

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import matplotlib
@@ -44,6 +45,15 @@ def layer_sections(points, tets, plane_z):
         cell_groups = [np.array(v) for k, v in groups.items() if corners[k].shape[0] == 3]
         out.append((tris, cell_groups))
     return out
+
+
+def _finish(fig, axes, path, xlabel="tissue time (h)"):
+    for ax in np.ravel(axes):
+        ax.set_xlabel(xlabel)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def _pick_steps(t, n=4):
@@ -91,12 +101,8 @@ def fig_swelling_maps(d, path, n_rows=4, n_cols=4):
 def fig_psub(d, path):
     fig, ax = plt.subplots(figsize=(5, 3.5))
     ax.plot(d["t_h"], d["psub_pa"], "o-")
-    ax.set_xlabel("tissue time (h)")
     ax.set_ylabel("compensatory $p_{sub}$ (Pa)")
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _finish(fig, ax, path)
 
 
 def swelling_statistics(d) -> dict:
@@ -104,7 +110,7 @@ def swelling_statistics(d) -> dict:
     fraction above thresholds, per step; plus the two tracked cells."""
     vol = d["volumes"]
     dmu = d["mu"] - 1
-    names = [str(n) for n in __import__("json").loads(d["region_names"])]
+    names = list(json.loads(d["region_names"]))
     cover = d["cell_region"] == names.index("cover")
     body = d["cell_region"] == names.index("body")
     stats = {
@@ -144,12 +150,7 @@ def fig_swelling(d, path):
         axes[2].plot(t, 100 * s[f"above_{th}"], "o-", label=f"$\\Delta\\mu$ > {th}%")
     axes[2].set_ylabel("volume fraction (%)")
     axes[2].legend()
-    for ax in axes:
-        ax.set_xlabel("tissue time (h)")
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _finish(fig, axes, path)
 
 
 def fig_medial_surface(d, path):
@@ -163,15 +164,11 @@ def fig_medial_surface(d, path):
     for k in range(n):
         u = d["u_static"][k][nodes]
         ax.plot(X[:, 0] + u[:, 0], X[:, 1] + u[:, 1], "-", color=cmap(k / max(n - 1, 1)), label=f"{d['t_h'][k]:.3f} h")
-    ax.set_xlabel("x (cm)")
     ax.set_ylabel("y (cm)")
     ax.set_ylim(X[:, 1].max() - 0.15, X[:, 1].max() + 0.04)
     ax.set_title(f"surface at z = {d['plane_z'][mid]:.2f} cm")
     ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _finish(fig, ax, path, xlabel="x (cm)")
 
 
 def fig_flow_cq(d, path):
@@ -187,12 +184,7 @@ def fig_flow_cq(d, path):
     axes[0].legend()
     axes[1].plot(t, cq, "o-")
     axes[1].set_ylabel("closed quotient (mid plane)")
-    for ax in axes:
-        ax.set_xlabel("tissue time (h)")
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _finish(fig, axes, path)
 
 
 def plot_run(run_dir: str | Path) -> list[Path]:

@@ -193,7 +193,8 @@ class VoicingResult:
     p_surface (n_samples, n_planes, n_surf) dyn/cm^2; probe_u (n_samples, n_probes, 3) cm;
     field_t, field_u, field_v decimated nodal fields (cm, cm/s); damage means per cell
     over the latter half (erg cm^-3 s^-1); contact_pressure_mean per pressure node
-    (dyn/cm^2); max_abs_u (n_samples,) max nodal |u| (cm).
+    (dyn/cm^2); max_abs_u (n_samples,) max |u_i| over nodes and components and
+    max_norm_u (n_samples,) max nodal |u| (cm).
     """
 
     t: np.ndarray
@@ -202,6 +203,7 @@ class VoicingResult:
     p_surface: np.ndarray
     probe_u: np.ndarray
     max_abs_u: np.ndarray
+    max_norm_u: np.ndarray
     field_t: np.ndarray
     field_u: np.ndarray
     field_v: np.ndarray
@@ -247,6 +249,7 @@ def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
             closed_quotient=acoustics.closed_quotient(res.q[i0:, mid]),
             end_plane_flow_cm2s=float(res.q[i0:, 0].mean()),
             max_abs_u_cm=float(np.max(res.max_abs_u[i0:])),
+            max_norm_u_cm=float(np.max(res.max_norm_u[i0:])),
             vd_volume_mean=float(np.sum(res.viscous_dissipation * model.disc.vol) / model.disc.vol.sum()),
             vd_max=float(np.max(res.viscous_dissipation)),
             ser_volume_mean=float(np.sum(res.strain_energy_rate * model.disc.vol) / model.disc.vol.sum()),
@@ -297,6 +300,7 @@ def run_voicing(
     p_surf = np.zeros((n_samples, pl.n_planes, pl.n_surface), dtype=np.float32)
     probe_u = np.zeros((n_samples, probes.size, 3))
     max_u = np.zeros(n_samples)
+    max_nu = np.zeros(n_samples)
     field_idx = list(range(0, n_samples, out.field_every)) if out.field_every > 0 else []
     field_u = np.zeros((len(field_idx), model.disc.mesh.n_nodes, 3))
     field_v = np.zeros_like(field_u)
@@ -319,7 +323,8 @@ def run_voicing(
         p_surf[i] = flow.p
         if probes.size:
             probe_u[i] = u[probes]
-        max_u[i] = np.sqrt(np.max(np.sum(u * u, axis=1)))
+        max_u[i] = np.max(np.abs(u))
+        max_nu[i] = np.sqrt(np.max(np.sum(u * u, axis=1)))
         if i in field_pos:
             k = field_pos[i]
             field_u[k] = u
@@ -365,6 +370,7 @@ def run_voicing(
         p_surface=p_surf[:keep],
         probe_u=probe_u[:keep],
         max_abs_u=max_u[:keep],
+        max_norm_u=max_nu[:keep],
         field_t=t[[i for i in field_idx if i < keep]],
         field_u=field_u[: sum(1 for i in field_idx if i < keep)],
         field_v=field_v[: sum(1 for i in field_idx if i < keep)],

@@ -1,7 +1,7 @@
 """``voicing.h5``: histories, fields, phonotrauma, summary, config and provenance.
 
 Layout (CGS units in each dataset's ``units`` attribute):
-  /history/{t, q, flow, p_surface, probe_u, max_abs_u}
+  /history/{t, q, flow, p_surface, probe_u, max_abs_u, max_norm_u}
   /fields/{t, u, v}          decimated nodal fields
   /damage/{viscous_dissipation, strain_energy_rate}   per cell, latter-half means
   /contact/{nodes, pressure_mean}
@@ -27,6 +27,7 @@ UNITS = {
     "history/p_surface": "dyn/cm^2",
     "history/probe_u": "cm",
     "history/max_abs_u": "cm",
+    "history/max_norm_u": "cm",
     "fields/t": "s",
     "fields/u": "cm",
     "fields/v": "cm/s",
@@ -53,6 +54,7 @@ def write_voicing_h5(path: str | Path, res, model, config_toml: str = "") -> Pat
         "history/p_surface": res.p_surface,
         "history/probe_u": res.probe_u,
         "history/max_abs_u": res.max_abs_u,
+        "history/max_norm_u": res.max_norm_u,
         "fields/t": res.field_t,
         "fields/u": res.field_u,
         "fields/v": res.field_v,
