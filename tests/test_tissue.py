@@ -163,3 +163,37 @@ def test_compensation_on_coarse_mesh_returns_to_target():
     assert abs(res.p_rms_pa - target) <= cfg.compensation.tol_pa
     assert res.psub_pa != pytest.approx(400.0, abs=0.5)  # swelling did change the SPL
     assert res.runs <= 5
+
+
+@pytest.mark.slow
+def test_resume_with_the_real_model_is_bitwise_identical(tmp_path):
+    """A real (coarse, short) tissue run killed mid-way and resumed ends exactly where
+    the uninterrupted run ends."""
+    from vfedema.config import load_config
+    from vfedema.pipeline import VoicingEvaluator
+
+    cfg = load_config(
+        "coarse",
+        ["time.n_steps=400", "output.field_every=0", "tissue.K=1e-4", "tissue.dmu_max=0.003", "tissue.t_final_h=0.02", "compensation.tol_pa=1e-3"],
+    )
+
+    class Killed(VoicingEvaluator):
+        def __init__(self, cfg, after):
+            super().__init__(cfg)
+            self.after = after
+
+        def run(self, mu, psub_pa):
+            if self.runs >= self.after:
+                raise KeyboardInterrupt("killed")
+            return super().run(mu, psub_pa)
+
+    full = ProgressStore(run_progress(cfg, tmp_path / "full")).read_all()
+    assert len(full["t_h"]) >= 3
+    with pytest.raises(KeyboardInterrupt):
+        run_progress(cfg, tmp_path / "cut", evaluator=Killed(cfg, 3))
+    run_progress(cfg, tmp_path / "cut", resume=True)
+    res = ProgressStore(tmp_path / "cut" / "progress.h5").read_all()
+    np.testing.assert_array_equal(res["t_h"], full["t_h"])
+    np.testing.assert_array_equal(res["mu"], full["mu"])
+    np.testing.assert_array_equal(res["psub_pa"], full["psub_pa"])
+    np.testing.assert_array_equal(res["dbar_viscous_dissipation"], full["dbar_viscous_dissipation"])
