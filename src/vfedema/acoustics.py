@@ -18,27 +18,47 @@ P_REF = 2e-4  # 20 uPa in dyn/cm^2
 
 @dataclass(frozen=True)
 class AcousticParameters:
-    """rho (g/cm^3), c (cm/s), r (cm), window: "none" or "tukey" (reference code, alpha)."""
+    """rho (g/cm^3), c (cm/s), r (cm) and the record eq. (9) is applied to:
+
+    * ``"periods"`` (default): the last whole number of F0 periods of the latter half,
+      so that the DFT's periodic extension has no jump (a jump in the flow would add a
+      spurious click to dQ/dt and make p_rms depend on where the record ends);
+    * ``"none"``: the latter half as it is;
+    * ``"tukey"``: the latter half with a Tukey window (``tukey_alpha``), as the
+      reference code does.
+    """
 
     rho: float = 1.225e-3
     c: float = 34300.0
     r: float = 100.0
-    window: str = "none"
+    window: str = "periods"
     tukey_alpha: float = 0.15
 
     def __post_init__(self):
-        if self.window not in ("none", "tukey"):
-            raise ValueError(f"acoustics.window = {self.window!r} must be 'none' or 'tukey'")
+        if self.window not in ("periods", "none", "tukey"):
+            raise ValueError(f"acoustics.window = {self.window!r} must be 'periods', 'none' or 'tukey'")
         for name in ("rho", "c", "r"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"acoustics.{name} = {getattr(self, name)} must be > 0")
 
 
+def whole_periods(x: np.ndarray, dt: float, f0: float) -> np.ndarray:
+    """The last samples of ``x`` that span a whole number of periods 1/f0 (or all of it)."""
+    x = np.asarray(x)
+    n_periods = np.floor(x.size * dt * f0)
+    if not np.isfinite(n_periods) or n_periods < 1:
+        return x
+    n = int(round(n_periods / (f0 * dt)))
+    return x[-min(n, x.size):]
+
+
 def radiated_pressure(flow: np.ndarray, dt: float, ap: AcousticParameters) -> np.ndarray:
     """Radiated pressure waveform (dyn/cm^2) of a flow waveform ``flow`` (cm^3/s) sampled
-    every ``dt`` s, by eq. (9) applied to its DFT (the record is taken as one period)."""
+    every ``dt`` s, by eq. (9) applied to its DFT (the record taken as periodic)."""
     q = np.asarray(flow, dtype=float)
-    if ap.window == "tukey":
+    if ap.window == "periods":
+        q = whole_periods(q, dt, fundamental_frequency(q, dt))
+    elif ap.window == "tukey":
         from scipy.signal.windows import tukey
 
         q = q * tukey(q.size, ap.tukey_alpha)

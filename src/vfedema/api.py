@@ -157,7 +157,7 @@ def run_voicing_case(
     from .config import Config, load_config, to_toml, voicing_settings
     from .io import write_json, write_voicing_h5
     from .solid import Discretization, cell_fields
-    from .voicing import OutputOptions, VoicingFailed, VoicingModel, run_voicing
+    from .voicing import VoicingFailed, VoicingModel, run_voicing
 
     t0 = time.perf_counter()
     cfg = config if isinstance(config, Config) else load_config(config, overrides)
@@ -167,10 +167,9 @@ def run_voicing_case(
         cfg = dataclasses_replace(cfg, "voicing", psub_pa=float(psub_pa))
     mesh = mesh_from_config(cfg.mesh)
     settings = voicing_settings(cfg)
-    if not settings.output.probes:
-        out = settings.output
+    if not settings.output.probes:  # default probe: the medial-most node of the mid plane
         mid = medial_node(mesh, 0.5 * (mesh.planes.z[0] + mesh.planes.z[-1]))
-        settings = dataclasses_replace(settings, "output", probes=(mid,)) if isinstance(out, OutputOptions) else settings
+        settings = dataclasses_replace(settings, "output", probes=(mid,))
     disc = Discretization.build(mesh)
     fields = cell_fields(mesh, settings.solid, swelling_from_config(cfg.swelling, mesh))
     model = VoicingModel(disc, fields, settings)
@@ -223,6 +222,7 @@ def growth_rate_case(config="paper", out_dir=None, *, overrides=(), workers=None
 
     cfg = config if isinstance(config, Config) else load_config(config, overrides)
     rates, meta = growth_rate_analysis(cfg, workers=workers)
+    outcomes = meta.pop("outcomes")
     out = {
         "chosen_measure": cfg.tissue.measure,
         "measures": {m: g.as_dict() for m, g in rates.items()},
@@ -233,7 +233,27 @@ def growth_rate_case(config="paper", out_dir=None, *, overrides=(), workers=None
     out.update(D=chosen.D, K_c=chosen.K_c, K_fast=chosen.K_fast, K_slow=chosen.K_slow)
     if out_dir is not None:
         write_json(Path(out_dir) / "growth_rate.json", out)
+        write_growth_h5(Path(out_dir) / "growth_rate.h5", outcomes)
     return out
+
+
+def write_growth_h5(path: Path, outcomes: dict) -> None:
+    """The runs behind a growth-rate analysis: swelling, damage fields and waveforms."""
+    import h5py
+
+    from .io import atomic_path
+
+    with atomic_path(path) as tmp:
+        with h5py.File(tmp, "w") as f:
+            for name, (mu, o) in outcomes.items():
+                g = f.create_group(name)
+                g["mu"] = mu
+                g["viscous_dissipation"] = o.viscous_dissipation
+                g["strain_energy_rate"] = o.strain_energy_rate
+                g["flow_latter"] = o.flow_latter
+                g["q_mid_latter"] = o.q_mid_latter
+                g.attrs["psub_pa"] = o.psub_pa
+                g.attrs["p_rms_pa"] = o.p_rms_pa
 
 
 def progress_case(config="paper-vd-fast", out_dir="runs/progress", *, overrides=(), resume=False, progress=False) -> Path:

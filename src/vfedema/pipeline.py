@@ -19,7 +19,7 @@ import numpy as np
 
 from . import enable_x64
 from .compensation import compensate
-from .config import Config, config_from_dict, load_config, to_toml, voicing_settings
+from .config import Config, config_from_dict, to_toml, voicing_settings
 from .growth import GrowthRate, apriori_swelling, growth_rate_terms
 from .tissue import euler_step_size, euler_update, swelling_rate
 
@@ -47,7 +47,7 @@ class VoicingEvaluator:
     """Voicing runs on one mesh for any swelling field and p_sub; the static swollen
     state is computed once per swelling field."""
 
-    def __init__(self, cfg: Config):
+    def __init__(self, cfg: Config, *, progress: bool = False):
         enable_x64()
         from .api import mesh_from_config
         from .solid import Discretization
@@ -59,6 +59,7 @@ class VoicingEvaluator:
         self._static: dict[bytes, np.ndarray] = {}
         self.runs = 0
         self.voicing_wall_s = 0.0
+        self.progress = progress
 
     @property
     def cover(self) -> np.ndarray:
@@ -83,7 +84,16 @@ class VoicingEvaluator:
         key = mu.tobytes()
         if key not in self._static:
             self._static = {key: model.static_state()}  # keep only the current field
-        res = run_voicing(model, psub=psub_pa * 10.0, u0=self._static[key])
+        bar = None
+        if self.progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=self.settings.n_steps, desc=f"voicing run {self.runs + 1} ({psub_pa:.1f} Pa)", unit="step", leave=False)
+        try:
+            res = run_voicing(model, psub=psub_pa * 10.0, u0=self._static[key], progress=bar.update if bar else None)
+        finally:
+            if bar:
+                bar.close()
         self.runs += 1
         self.voicing_wall_s += time.perf_counter() - t0
         i0 = res.t.size // 2
@@ -132,6 +142,7 @@ def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[di
     base, plus = run_parallel(cfg, [(mu1, p0), (mu1, p0 + dp)], workers)
     out: dict[str, GrowthRate] = {}
     runs = {"base": base.summary, "psub_plus": plus.summary}
+    outcomes = {"base": (mu1, base), "psub_plus": (mu1, plus)}
     swollen_runs = []
     dmus = {}
     for measure in ("viscous_dissipation", "strain_energy_rate"):
@@ -153,7 +164,8 @@ def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[di
             cfg.growth,
         )
         runs[f"swollen_{measure}"] = sw.summary
-    meta = {"wall_s": time.perf_counter() - t0, "runs": runs, "psub_pa": p0, "dpsub_pa": dp}
+        outcomes[f"swollen_{measure}"] = (mu1 + dmus[measure], sw)
+    meta = {"wall_s": time.perf_counter() - t0, "runs": runs, "psub_pa": p0, "dpsub_pa": dp, "outcomes": outcomes}
     return out, meta
 
 
@@ -204,7 +216,7 @@ def run_progress(
     store = ProgressStore(out_dir / "progress.h5")
     xdmf = out_dir / "progress.xdmf"
     tp = cfg.tissue
-    ev = evaluator if evaluator is not None else VoicingEvaluator(cfg)
+    ev = evaluator if evaluator is not None else VoicingEvaluator(cfg, progress=progress)
     bar = None
     if progress:
         from tqdm import tqdm
