@@ -195,6 +195,15 @@ def _record(t_h, out: VoicingOutcome, comp_runs, slope, rate, dt_h, mu):
     )
 
 
+def _extrapolate_psub(history: list[tuple[float, float]], t: float) -> float:
+    """First guess of the compensated p_sub (Pa) at tissue time t: linear extrapolation
+    of the last two steps' (t, p_sub), or the last p_sub."""
+    if len(history) < 2:
+        return history[-1][1]
+    (t0, p0), (t1, p1) = history[-2], history[-1]
+    return p1 + (p1 - p0) * (t - t1) / (t1 - t0) if t1 > t0 else p1
+
+
 def run_progress(
     cfg: Config,
     out_dir: str | Path,
@@ -254,6 +263,9 @@ def run_progress(
         t, mu, psub, slope = last.t_h, last.mu, last.psub_pa, last.slope
         rate, dt = last.rate, last.dt_h
         slope = None if not np.isfinite(slope) else float(slope)
+        prev = store.read_step(-2) if store.n_steps() >= 2 else None
+        history = [(prev.t_h, prev.psub_pa)] if prev is not None else []
+        history.append((t, psub))
     else:
         # step 0: the unswollen fold at the nominal p_sub sets the SPL target
         mu0 = ev.unswollen_mu()
@@ -264,16 +276,20 @@ def run_progress(
         rate = swelling_rate(mu0, out.damage(tp.measure), tp.K, tp.H)
         dt = euler_step_size(rate, tp, 0.0)
         t, mu, slope = 0.0, mu0, None
+        history = [(0.0, psub)]
         step_done(_record(0.0, out, 1, slope, rate, dt, mu0))
     while not finish(rate, dt, t):
         mu = euler_update(mu, rate, dt)
         t = t + dt
-        comp = compensate(lambda p: (lambda o: (o.p_rms_pa, o))(ev.run(mu, p)), target, psub, cfg.compensation, slope)
+        guess = _extrapolate_psub(history, t)
+        comp = compensate(lambda p: (lambda o: (o.p_rms_pa, o))(ev.run(mu, p)), target, guess, cfg.compensation, slope)
         out = comp.result
         psub, slope = comp.psub_pa, comp.slope_pa_per_pa
         rate = swelling_rate(mu, out.damage(tp.measure), tp.K, tp.H)
         dt = euler_step_size(rate, tp, t)
+        out.summary["compensation_history_pa"] = comp.history
         step_done(_record(t, out, comp.runs, slope, rate, dt, mu))
+        history = [history[-1], (t, psub)]
     if bar:
         bar.close()
     return store.path

@@ -314,6 +314,7 @@ def run_voicing(
     state = NewmarkState(0.0, x0, np.zeros_like(x0), np.zeros_like(x0))
     status = "complete"
     done = 0
+    field_pos = {i: k for k, i in enumerate(field_idx)}
 
     def record(i: int, s: NewmarkState, flow) -> None:
         nonlocal n_avg
@@ -336,7 +337,6 @@ def run_voicing(
             cp_sum[:] += contact_pressure(model.contact_y(s.u), model.y_c, st_.contact.k)
             n_avg += 1
 
-    field_pos = {i: k for k, i in enumerate(field_idx)}
     flow = model.flow(state.u, psub)
     record(0, state, flow)
     message = ""
