@@ -8,16 +8,17 @@ swelling field mu and a p_sub) -> outputs/damage -> tissue step -> next mu.
 from __future__ import annotations
 
 import logging
+import multiprocessing as mp
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-import multiprocessing as mp
 
 import numpy as np
 
 from . import enable_x64
+from .build import mesh_from_config, swelling_from_config
 from .compensation import compensate
 from .config import Config, config_from_dict, to_toml, voicing_settings
 from .growth import GrowthRate, apriori_swelling, growth_rate_terms
@@ -49,7 +50,6 @@ class VoicingEvaluator:
 
     def __init__(self, cfg: Config, *, progress: bool = False):
         enable_x64()
-        from .api import mesh_from_config
         from .solid import Discretization
 
         self.cfg = cfg
@@ -70,8 +70,6 @@ class VoicingEvaluator:
         return self.disc.vol
 
     def unswollen_mu(self) -> np.ndarray:
-        from .api import swelling_from_config
-
         return swelling_from_config(self.cfg.swelling, self.mesh)
 
     def run(self, mu: np.ndarray, psub_pa: float) -> VoicingOutcome:

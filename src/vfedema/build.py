@@ -1,0 +1,90 @@
+"""Model inputs from configuration: meshes (generated or read) and swelling fields.
+
+The layer below :mod:`vfedema.api` and :mod:`vfedema.pipeline`; both build their
+inputs here, so data flows one way (config -> mesh -> model).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .mesh import Mesh, read_msh
+
+
+def mesh_cache_dir() -> Path:
+    d = Path(tempfile.gettempdir()) / "vfedema-meshes"
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def generate_mesh(path: str | Path | None = None, **m5_params) -> Path:
+    """Generate an M5 mesh (see :func:`vfedema.mesh.m5.generate_m5`); without ``path``
+    it is cached by its parameters in the temp directory."""
+    import gmsh
+
+    from . import __version__
+    from .mesh.m5 import generate_m5
+
+    if path is None:  # cache key: parameters, generator and gmsh versions
+        ident = repr((sorted(m5_params.items()), __version__, gmsh.__version__))
+        key = hashlib.sha1(ident.encode()).hexdigest()[:12]
+        path = mesh_cache_dir() / f"m5-{key}.msh"
+        if path.exists():
+            return path
+        tmp = path.with_suffix(f".{np.random.randint(1 << 30)}.tmp.msh")
+        generate_m5(tmp, **m5_params)
+        tmp.replace(path)
+        return path
+    return generate_m5(path, **m5_params)
+
+
+def load_mesh(source: str | Path | Mesh = "paper", **m5_params) -> Mesh:
+    """A mesh from a ``.msh`` path, or ``"paper"``/``"m5"`` for a generated M5 mesh
+    (keyword arguments go to the generator), or a :class:`Mesh` as is."""
+    if isinstance(source, Mesh):
+        return source
+    if str(source) in ("paper", "m5"):
+        return read_msh(generate_mesh(None, **m5_params))
+    return read_msh(source)
+
+
+def medial_node(mesh: Mesh, z: float = 0.7) -> int:
+    """The most medial (max y) node of the node plane nearest ``z`` (cm)."""
+    ip = mesh.planes.nearest(z)
+    nodes = np.flatnonzero(mesh.planes.plane_of_node == ip)
+    return int(nodes[np.argmax(mesh.points[nodes, 1])])
+
+
+def mesh_from_config(mc) -> Mesh:
+    """The mesh a :class:`~vfedema.config.MeshConfig` names (generated or read)."""
+    if mc.source in ("m5", "paper"):
+        return load_mesh(
+            "m5", size_factor=mc.size_factor, nz=mc.nz, glottal_angle_deg=mc.glottal_angle_deg, length=mc.length
+        )
+    return read_msh(mc.source)
+
+
+def swelling_from_config(sc, mesh: Mesh) -> np.ndarray:
+    """Per-cell swelling volume ratio (n_cells,) from a :class:`~vfedema.config.SwellingConfig`."""
+    if sc.file:
+        p = Path(sc.file)
+        if not p.exists():
+            raise FileNotFoundError(f"swelling.file {sc.file!r} does not exist")
+        if p.suffix == ".npy":
+            mu = np.load(p)
+        else:
+            import h5py
+
+            with h5py.File(p, "r") as f:
+                if "mu" not in f:
+                    raise ValueError(f"swelling.file {sc.file!r} has no dataset 'mu'")
+                mu = f["mu"][()]
+        mu = np.asarray(mu, dtype=float).ravel()
+        if mu.size != mesh.n_cells:
+            raise ValueError(f"swelling.file {sc.file!r} has {mu.size} values for a mesh of {mesh.n_cells} cells")
+        return mu
+    return np.where(mesh.region_mask("cover"), sc.mu_cover, sc.mu_body)
