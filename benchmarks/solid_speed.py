@@ -16,6 +16,7 @@ import scipy.sparse.linalg as spl
 
 import vfedema
 from vfedema.api import load_mesh
+from vfedema.linsolve import SparseLU, nested_dissection
 from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
 
 
@@ -57,13 +58,17 @@ def main() -> None:
     rows.append(("splu factorization (COLAMD)", best(lambda: spl.splu(Kc), 3), None))
     lu = spl.splu(Kc)
     b = rng.standard_normal(model.n)
-    rows.append(("splu solve", best(lambda: lu.solve(b)), None))
+    rows.append(("splu solve (COLAMD)", best(lambda: lu.solve(b)), None))
+    perm = nested_dissection(K)
+    rows.append(("LU factorization (METIS nested dissection)", best(lambda: SparseLU(K, perm), 3), None))
+    lu_nd = SparseLU(K, perm)
+    rows.append(("LU solve (nested dissection)", best(lambda: lu_nd.solve(b)), None))
     print(f"mesh: {mesh.n_nodes} nodes, {mesh.n_cells} tets, {model.n} free dofs, nnz {disc.pattern.nnz}")
-    print(f"{'operation':36s} {'best ms':>9s} {'median ms':>10s} {'target ms':>10s} {'target/best':>11s}")
+    print(f"{'operation':44s} {'best ms':>9s} {'median ms':>10s} {'target ms':>10s} {'target/best':>11s}")
     for name, (b_, m_), target in rows:
         tgt = f"{target * 1e3:10.1f}" if target else " " * 10
         ratio = f"{target / b_:11.2f}" if target else ""
-        print(f"{name:36s} {b_ * 1e3:9.2f} {m_ * 1e3:10.2f} {tgt} {ratio}")
+        print(f"{name:44s} {b_ * 1e3:9.2f} {m_ * 1e3:10.2f} {tgt} {ratio}")
 
 
 if __name__ == "__main__":

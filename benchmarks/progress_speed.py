@@ -1,0 +1,50 @@
+"""Wall time of a tissue-loop case (run by hand; prints figures and ratios).
+
+    python benchmarks/progress_speed.py [PRESET] [--out DIR] [--set k=v ...]
+
+Runs (or resumes) ``vfedema progress PRESET`` and prints the wall time, tissue steps,
+voicing runs per step and the swelling/compensation results at the end, against the
+issue's target for ``paper-vd-fast`` (to 0.16 h in <= 15 min).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+import vfedema
+from vfedema.api import progress_case
+from vfedema.io import ProgressStore
+from vfedema.plot import swelling_statistics
+
+TARGET_S = {"paper-vd-fast": 15 * 60.0}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("preset", nargs="?", default="paper-vd-fast")
+    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--set", action="append", default=[])
+    args = ap.parse_args()
+    vfedema.enable_x64()
+    out = args.out or Path("runs") / f"bench-{args.preset}"
+    t0 = time.perf_counter()
+    progress_case(args.preset, out, overrides=tuple(args.set), resume=True, progress=True)
+    wall = time.perf_counter() - t0
+    d = ProgressStore(out / "progress.h5").read_all()
+    s = swelling_statistics(d)
+    print(f"case {args.preset}: {len(d['t_h'])} tissue steps to {d['t_h'][-1]:.4f} h, "
+          f"{int(np.sum(d['runs']))} voicing runs ({np.mean(d['runs'][1:]) if len(d['runs']) > 1 else 0:.1f}/step)")
+    print(f"wall (this call; resumed work is not counted) {wall:.0f} s")
+    if args.preset in TARGET_S:
+        print(f"target {TARGET_S[args.preset]:.0f} s: ratio {TARGET_S[args.preset] / max(wall, 1e-9):.2f}")
+    print(f"p_sub {d['psub_pa'][0]:.1f} -> {d['psub_pa'][-1]:.1f} Pa ({100 * (d['psub_pa'][-1] / d['psub_pa'][0] - 1):+.1f}%)")
+    print(f"peak local dmu {100 * (d['mu'][-1].max() - 1):.1f}%, mean dmu cover {100 * s['cover'][-1]:.2f}%, "
+          f"body {100 * s['body'][-1]:.2f}%, volume fraction > 5%: {100 * s['above_5'][-1]:.1f}%")
+
+
+if __name__ == "__main__":
+    main()
