@@ -197,3 +197,13 @@ def test_resume_with_the_real_model_is_bitwise_identical(tmp_path):
     np.testing.assert_array_equal(res["mu"], full["mu"])
     np.testing.assert_array_equal(res["psub_pa"], full["psub_pa"])
     np.testing.assert_array_equal(res["dbar_viscous_dissipation"], full["dbar_viscous_dissipation"])
+
+
+def test_compensation_without_usable_slope_measures_one():
+    """A NaN or non-positive slope from an earlier step (e.g. a solve that converged at
+    its first run) is replaced by a finite-difference slope, not an error."""
+    a = 0.024 / 400**1.5
+    f = lambda p: (a * p**1.5, None)  # noqa: E731
+    for bad in (float("nan"), -1.0, 0.0):
+        res = compensate(f, a * 450**1.5, 400.0, CompensationOptions(tol_pa=1e-7), slope0=bad)
+        assert res.psub_pa == pytest.approx(450.0, rel=1e-5)

@@ -11,6 +11,7 @@ tissue steps need one or two voicing runs.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -72,7 +73,9 @@ def compensate(
 
     p = float(psub0_pa)
     g = ev(p) - target_pa
-    slope = slope0
+    # a missing or unusable slope (none yet, or the last solve converged at once) is
+    # re-measured by a finite difference
+    slope = slope0 if slope0 is not None and math.isfinite(slope0) and slope0 > 0 else None
     runs = 1
     while abs(g) > opts.tol_pa:
         if runs >= opts.max_iter:
@@ -102,4 +105,4 @@ def compensate(
         runs += 1
         slope = (g_new - g) / (p_new - p) if p_new != p else slope
         p, g = p_new, g_new
-    return CompensationResult(p, results[p], g + target_pa, slope if slope is not None else float("nan"), runs, hist)
+    return CompensationResult(p, results[p], g + target_pa, slope if slope is not None else math.nan, runs, hist)
