@@ -71,21 +71,24 @@ class SolverOptions:
     """Newton options per time step.
 
     Converged when ||R|| <= max(abs_tol, rel_tol ||R(predictor)||) (dyn). The defaults
-    (1e-5 dyn, 1e-6) are looser than the reference code's (1e-8, 1e-10): on the paper
-    mesh they change the total flow by < 1e-7 relative and the damage fields by < 1e-5
-    relative over 1,500 steps, for 40% fewer iterations (measured, see the issue notes).
+    (1e-4 dyn, 1e-5) are looser than the reference code's (1e-8, 1e-10): on the paper
+    mesh over 1,500 steps they change the total flow by 4e-5 cm^3/s (1.5e-7 relative),
+    the per-cell viscous dissipation by 5e-5 of its maximum and u by 4e-9 cm, for half
+    the Newton iterations (2.4 instead of 5.0 per step; measured, see the issue notes).
     ``reuse``: keep the factorized Jacobian across iterations and steps; refactor when
     the residual falls by less than ``slow_ratio`` per iteration, or after
-    ``max_reuse_iters`` iterations of one step. ``contact_update``: keep contact out
+    ``max_reuse_iters`` iterations of one step. (With contact added exactly by the
+    low-rank update, slow iterations come from contact switching, which refactoring
+    does not cure: 0.9 instead of 0.5 cut a paper run's factorizations from 153 to 37.) ``contact_update``: keep contact out
     of the factorization and add it exactly by a low-rank update (see
     :mod:`vfedema.linsolve`), so contact switching needs no refactorization.
     """
 
-    abs_tol: float = 1e-5
-    rel_tol: float = 1e-6
+    abs_tol: float = 1e-4
+    rel_tol: float = 1e-5
     max_iter: int = 30
     reuse: bool = True
-    slow_ratio: float = 0.5
+    slow_ratio: float = 0.9
     max_reuse_iters: int = 10
     contact_update: bool = True
 
