@@ -78,6 +78,28 @@ def test_fast_tangent_equals_energy_hessian(block):
     assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
 
 
+def test_stress_and_force_are_energy_derivatives(block):
+    """S of eq. 4 is dpsi/dE, and the element force is the gradient of the element energy."""
+    import jax
+
+    from vfedema.solid.materials import lame, swelling_svk_energy, swelling_svk_stress
+
+    rng = np.random.default_rng(4)
+    lam, g = lame(2.5e4, 0.4)
+    for mu, m in ((1.0, -0.8), (1.3, -0.8), (0.9, 0.0)):
+        E = rng.standard_normal((3, 3)) * 0.05
+        E = 0.5 * (E + E.T)
+        S_ad = jax.grad(swelling_svk_energy)(E, lam, g, mu, m)
+        np.testing.assert_allclose(swelling_svk_stress(E, lam, g, mu, m), S_ad, rtol=1e-12, atol=1e-9)
+    params = SolidParameters()
+    disc = Discretization.build(block)
+    model = SolidModel(disc, cell_fields(block, params, rng.uniform(0.9, 1.3, block.n_cells)), params)
+    u = rng.standard_normal((block.n_nodes, 3)) * 3e-2
+    a = np.asarray(forms.elastic_residual_elements(u, model._tets, *model._kargs))
+    b = np.asarray(forms.elastic_energy_gradient_elements(u, model._tets, *model._kargs))
+    assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+
+
 def test_viscous_and_mass_forms_are_derivatives(block):
     """The Kelvin-Voigt matrix C gives int eta eps(v):eps(v) = v.Cv; mass gives rho mu vol."""
     rng = np.random.default_rng(2)
