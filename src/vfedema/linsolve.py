@@ -41,16 +41,20 @@ def nested_dissection(J: sp.spmatrix) -> np.ndarray | None:
 
 class SparseLU:
     """LU of a sparse matrix in a given symmetric ordering (diagonal pivots, SuperLU),
-    or SuperLU's own COLAMD ordering with partial pivoting if ``perm`` is None."""
+    or SuperLU's own COLAMD ordering with partial pivoting if ``perm`` is None or the
+    diagonal-pivot factorization meets a zero pivot."""
 
     def __init__(self, J: sp.spmatrix, perm: np.ndarray | None):
         self.perm = perm
         self.shape = J.shape
-        if perm is None:
-            self.lu = spl.splu(J.tocsc(), permc_spec="COLAMD")
-        else:
+        if perm is not None:
             Jp = J.tocsr()[perm][:, perm].tocsc()
-            self.lu = spl.splu(Jp, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+            try:
+                self.lu = spl.splu(Jp, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+                return
+            except RuntimeError:  # exactly singular pivot: fall back to partial pivoting
+                self.perm = None
+        self.lu = spl.splu(J.tocsc(), permc_spec="COLAMD")
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         if self.perm is None:
