@@ -144,7 +144,16 @@ def test_progress_runs_and_resume_equals_uninterrupted(tmp_path):
     np.testing.assert_array_equal(res["t_h"], ref["t_h"])
     np.testing.assert_array_equal(res["mu"], ref["mu"])
     np.testing.assert_array_equal(res["psub_pa"], ref["psub_pa"])
-    assert (tmp_path / "cut" / "progress.xdmf").read_text().count("<Time ") == len(ref["t_h"])
+    # the XDMF time series reads back (as ParaView would) with mu per cell at every step
+    import meshio
+
+    with meshio.xdmf.TimeSeriesReader(str(tmp_path / "cut" / "progress.xdmf")) as r:
+        points, cells = r.read_points_cells()
+        assert r.num_steps == len(ref["t_h"])
+        t_last, point_data, cell_data = r.read_data(r.num_steps - 1)
+    assert t_last == pytest.approx(ref["t_h"][-1])
+    np.testing.assert_allclose(cell_data["mu"][0], ref["mu"][-1])
+    assert point_data["u_static"].shape == points.shape
 
 
 @pytest.mark.slow
