@@ -121,10 +121,9 @@ class VoicingModel:
         return r
 
     def contact_tangent_diag(self, x: np.ndarray) -> np.ndarray:
+        """Contact stiffness as a diagonal over all free dofs (dyn/cm)."""
         d = np.zeros(self.n)
-        d[self.contact_dofs] = contact_stiffness_y(
-            self.contact_y(x), self.y_c, self.settings.contact.k, self.contact_area
-        )
+        d[self.contact_dofs] = self.contact_stiffness(x)
         return d
 
     # --- step system -------------------------------------------------------------------

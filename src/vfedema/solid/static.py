@@ -70,7 +70,6 @@ def solve_static(
     *,
     load_steps: int = 2,
     opts: NewtonOptions = NewtonOptions(),
-    x0: np.ndarray | None = None,
     max_cuts: int = 4,
 ) -> StaticResult:
     """Equilibrium u of the swollen fold under zero pressure.
@@ -80,15 +79,13 @@ def solve_static(
     :class:`NewtonError` naming the swelling level that could not be reached.
     """
     t0 = time.perf_counter()
-    x = np.zeros(disc.dofmap.n_free) if x0 is None else np.asarray(x0, dtype=float).copy()
+    x = np.zeros(disc.dofmap.n_free)
     target = fields.mu
-    start = np.ones_like(target) if x0 is None else target
+    start = np.ones_like(target)
     total_iters, steps_done = 0, 0
     frac, dfrac, cuts = 0.0, 1.0 / load_steps, 0
     rn = 0.0
-    if x0 is not None:
-        frac, dfrac = 1.0 - 1e-12, 1.0
-    while frac < 1.0 - 1e-12 or steps_done == 0:
+    while frac < 1.0 - 1e-12:
         f_new = min(1.0, frac + dfrac)
         model = SolidModel(disc, fields.with_mu(start + (target - start) * f_new), params)
         try:
