@@ -21,32 +21,56 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 
 
-def nested_dissection(J: sp.spmatrix) -> np.ndarray | None:
+def nested_dissection(J: sp.spmatrix, groups: np.ndarray | None = None) -> np.ndarray | None:
     """METIS nested-dissection ordering of the symmetric sparsity graph of ``J``
     (pymetis); None if pymetis is unavailable. On the paper mesh it halves the LU fill
     of SuperLU's COLAMD and makes factorization ~10x and each solve ~4x faster
-    (benchmarks/solid_speed.py)."""
+    (benchmarks/solid_speed.py).
+
+    ``groups`` (n,) gives each unknown a group (its mesh node): the graph of groups is
+    ordered and each group's unknowns stay together, which keeps the 3x3 nodal blocks
+    dense for the supernodal LU (2% less fill and ~20% faster solves on the paper mesh).
+    """
     try:
         import pymetis
     except ImportError:  # pragma: no cover - pymetis is a dependency
         return None
+    n = J.shape[0]
     A = sp.csr_matrix((np.ones(J.nnz), J.indices, J.indptr), shape=J.shape)
+    if groups is not None:
+        groups = np.asarray(groups, dtype=np.int64)
+        _, g = np.unique(groups, return_inverse=True)
+        P = sp.csr_matrix((np.ones(n), (np.arange(n), g)), shape=(n, int(g.max()) + 1))
+        A = P.T @ A @ P
     A = (A + A.T).tocsr()
     A.setdiag(0)
     A.eliminate_zeros()
     adj = np.split(A.indices, A.indptr[1:-1])
     perm, _ = pymetis.nested_dissection(adjacency=[a.tolist() for a in adj])
-    return np.asarray(perm, dtype=np.int64)
+    perm = np.asarray(perm, dtype=np.int64)
+    if groups is None:
+        return perm
+    rank = np.empty(perm.size, dtype=np.int64)
+    rank[perm] = np.arange(perm.size)
+    return np.lexsort((np.arange(n), rank[g]))
 
 
 class SparseLU:
     """LU of a sparse matrix in a given symmetric ordering (diagonal pivots, SuperLU),
     or SuperLU's own COLAMD ordering with partial pivoting if ``perm`` is None or the
-    diagonal-pivot factorization meets a zero pivot."""
+    diagonal-pivot factorization meets a zero pivot.
 
-    def __init__(self, J: sp.spmatrix, perm: np.ndarray | None):
+    ``dtype=np.float32`` factors in single precision: for a Newton iteration that only
+    needs an approximate inverse of a Jacobian that is already stale, the rounding
+    (~1e-7 relative) is far below the staleness, and the factors take half the memory
+    traffic per solve. Solutions are returned in float64.
+    """
+
+    def __init__(self, J: sp.spmatrix, perm: np.ndarray | None, dtype=np.float64):
         self.perm = perm
         self.shape = J.shape
+        self.dtype = np.dtype(dtype)
+        J = J.astype(self.dtype)
         if perm is not None:
             Jp = J.tocsr()[perm][:, perm].tocsc()
             try:
@@ -57,10 +81,11 @@ class SparseLU:
         self.lu = spl.splu(J.tocsc(), permc_spec="COLAMD")
 
     def solve(self, b: np.ndarray) -> np.ndarray:
+        b = np.asarray(b, dtype=self.dtype)
         if self.perm is None:
-            return self.lu.solve(b)
+            return self.lu.solve(b).astype(float)
         y = self.lu.solve(b[self.perm])
-        x = np.empty_like(y)
+        x = np.empty(y.shape, dtype=float)
         x[self.perm] = y
         return x
 
@@ -68,37 +93,43 @@ class SparseLU:
 class _Ordering:
     """A fill-reducing ordering computed once, on the first matrix seen."""
 
-    def __init__(self, enabled: bool = True):
+    def __init__(self, enabled: bool = True, groups: np.ndarray | None = None):
         self.enabled = enabled
+        self.groups = groups
         self.perm = None
         self.done = False
 
     def __call__(self, J: sp.spmatrix):
         if not self.done:
-            self.perm = nested_dissection(J) if self.enabled else None
+            self.perm = nested_dissection(J, self.groups) if self.enabled else None
             self.done = True
         return self.perm
-
-
-def _splu(J: sp.spmatrix, ordering: "_Ordering") -> SparseLU:
-    return SparseLU(J, ordering(J))
 
 
 class ReusedLU:
     """Sparse LU of ``jacobian(x)``, kept until :meth:`factor` is called again."""
 
-    def __init__(self, jacobian: Callable[[np.ndarray], sp.spmatrix], *, nested_dissection: bool = True):
+    def __init__(
+        self,
+        jacobian: Callable[[np.ndarray], sp.spmatrix],
+        *,
+        nested_dissection: bool = True,
+        groups: np.ndarray | None = None,
+        dtype=np.float64,
+    ):
         self.jacobian = jacobian
         self.lu = None
         self.factorizations = 0
-        self._ordering = _Ordering(nested_dissection)
+        self.dtype = dtype
+        self._ordering = _Ordering(nested_dissection, groups)
 
     @property
     def ready(self) -> bool:
         return self.lu is not None
 
     def factor(self, x: np.ndarray) -> None:
-        self.lu = _splu(self.jacobian(x), self._ordering)
+        J = self.jacobian(x)
+        self.lu = SparseLU(J, self._ordering(J), self.dtype)
         self.factorizations += 1
 
     def solve(self, b: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -120,8 +151,11 @@ class ContactUpdatedLU:
         stiffness: Callable[[np.ndarray], np.ndarray],
         *,
         nested_dissection: bool = True,
+        groups: np.ndarray | None = None,
+        dtype=np.float64,
     ):
-        self._ordering = _Ordering(nested_dissection)
+        self._ordering = _Ordering(nested_dissection, groups)
+        self.dtype = dtype
         self.jacobian0 = jacobian0
         self.dofs = np.asarray(dofs)
         self.stiffness = stiffness
@@ -133,7 +167,8 @@ class ContactUpdatedLU:
         return self.lu is not None
 
     def factor(self, x: np.ndarray) -> None:
-        self.lu = _splu(self.jacobian0(x), self._ordering)
+        J = self.jacobian0(x)
+        self.lu = SparseLU(J, self._ordering(J), self.dtype)
         n, m = self.lu.shape[0], self.dofs.size
         self.Z = np.zeros((n, m))  # columns J0^-1 e_dof, filled on demand
         self.have = np.zeros(m, dtype=bool)

@@ -61,6 +61,15 @@ class NewmarkParameters:
         v = s.v + dt * ((1.0 - g) * s.a + g * a)
         return v, a
 
+    def affine(self, s: NewmarkState) -> tuple[np.ndarray, np.ndarray]:
+        """(a0, v0) with a_{n+1} = c_a u_{n+1} + a0 and v_{n+1} = c_v u_{n+1} + v0: the
+        kinematics are affine in the unknown, so the linear terms of the step residual
+        are (c_a M + c_v C + K) u + M a0 + C v0."""
+        dt, b, g = self.dt, self.beta, self.gamma
+        a0 = -(s.u + dt * s.v) / (b * dt * dt) - (0.5 / b - 1.0) * s.a
+        v0 = s.v + dt * ((1.0 - g) * s.a + g * a0)
+        return a0, v0
+
     def predictor(self, s: NewmarkState) -> np.ndarray:
         """Constant-acceleration predictor u_n + dt v_n + dt^2/2 a_n."""
         return s.u + self.dt * s.v + 0.5 * self.dt**2 * s.a
@@ -82,6 +91,9 @@ class SolverOptions:
     does not cure: 0.9 instead of 0.5 cut a paper run's factorizations from 153 to 37.) ``contact_update``: keep contact out
     of the factorization and add it exactly by a low-rank update (see
     :mod:`vfedema.linsolve`), so contact switching needs no refactorization.
+    ``lu_precision``: "single" factors the reused Jacobian in float32 (it is only an
+    approximate inverse for the Newton iteration, whose residual stays float64; each
+    solve is ~1.5x faster), "double" in float64.
     """
 
     abs_tol: float = 1e-4
@@ -91,6 +103,15 @@ class SolverOptions:
     slow_ratio: float = 0.9
     max_reuse_iters: int = 10
     contact_update: bool = True
+    lu_precision: str = "single"
+
+    def __post_init__(self):
+        if self.lu_precision not in ("single", "double"):
+            raise ValueError(f"solver.lu_precision = {self.lu_precision!r} must be 'single' or 'double'")
+
+    @property
+    def lu_dtype(self):
+        return np.float32 if self.lu_precision == "single" else np.float64
 
 
 @dataclass

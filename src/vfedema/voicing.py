@@ -29,7 +29,7 @@ from .newmark import (
     SolverStats,
     newmark_newton_step,
 )
-from .solid import Discretization, SolidModel, SolidParameters
+from .solid import Discretization, SolidModel, SolidParameters, kernels
 from .solid.materials import lame
 from .solid.properties import CellFields
 from .solid.static import NewtonOptions, solve_static
@@ -93,6 +93,11 @@ class VoicingModel:
         self.surf_y0 = mesh.points[self.surf_nodes, 1]
         lam, g = lame(fields.e, fields.nu)
         self._dargs = tuple(jnp.asarray(a) for a in (mesh.tets, disc.dN, lam, g, fields.mu, fields.m, fields.eta))
+        self.eta = np.ascontiguousarray(np.broadcast_to(fields.eta, (mesh.n_cells,)), dtype=float)
+        nm = settings.newmark
+        s = self.solid
+        # linear part of the step residual, (c_a M + c_v C + K_epi) u_{n+1}: one matvec
+        self.K_lin = disc.pattern.csr(nm.c_a * s.M_data + nm.c_v * s.C_data + s.Kepi_data)
 
     @property
     def n(self) -> int:
@@ -138,6 +143,25 @@ class VoicingModel:
             + self.contact_residual(x)
         )
 
+    def step_offset(self, s: NewmarkState) -> np.ndarray:
+        """Constant part M a0 + C v0 of the step residual from state ``s`` (dyn), see
+        :meth:`NewmarkParameters.affine`."""
+        a0, v0 = self.settings.newmark.affine(s)
+        return self.solid.M @ a0 + self.solid.C @ v0
+
+    def step_residual(self, x: np.ndarray, offset: np.ndarray, p_nodal: np.ndarray) -> np.ndarray:
+        """The step residual R(u_{n+1}) = :meth:`residual` at the Newmark v, a of ``x``,
+        written as K_lin x + offset + f_el(x) + f_p(x) + f_contact(x) (dyn)."""
+        s = self.solid
+        r = self.K_lin @ x
+        r += offset
+        s.elastic_residual(x, out=r)
+        s.pressure_residual(x, p_nodal, out=r)
+        r[self.contact_dofs] += contact_force_y(
+            self.contact_y(x), self.y_c, self.settings.contact.k, self.contact_area
+        )
+        return r
+
     def jacobian(self, x, p_nodal, nm: NewmarkParameters, *, with_contact: bool = True):
         """Step Jacobian c_a M + c_v C + K_el(x) + K_epi + K_p(x) (+ K_contact(x))."""
         s = self.solid
@@ -159,13 +183,32 @@ class VoicingModel:
 
     def linear_solver(self, nm: NewmarkParameters, pressure: Callable[[], np.ndarray]):
         """The step's linear solver; ``pressure()`` gives the current nodal pressure."""
-        if self.settings.solver.contact_update and self.contact_dofs.size:
+        opts = self.settings.solver
+        kw = dict(groups=self.disc.dofmap.free_dofs // 3, dtype=opts.lu_dtype)  # order by mesh node
+        if opts.contact_update and self.contact_dofs.size:
             return ContactUpdatedLU(
-                lambda x: self.jacobian(x, pressure(), nm, with_contact=False), self.contact_dofs, self.contact_stiffness
+                lambda x: self.jacobian(x, pressure(), nm, with_contact=False),
+                self.contact_dofs,
+                self.contact_stiffness,
+                **kw,
             )
-        return ReusedLU(lambda x: self.jacobian(x, pressure(), nm))
+        return ReusedLU(lambda x: self.jacobian(x, pressure(), nm), **kw)
 
-    def damage_rates(self, x, v) -> tuple[np.ndarray, np.ndarray]:
+    def damage_rates(self, x, v, vd=None, ser=None) -> tuple[np.ndarray, np.ndarray]:
+        """Viscous dissipation and positive strain energy rate per cell (eqs. 7-8,
+        erg cm^-3 s^-1) at free displacement ``x`` and velocity ``v``; added to ``vd``,
+        ``ser`` if given (compiled loop, equal to :func:`vfedema.damage.damage_rates`)."""
+        n = self.disc.mesh.n_cells
+        vd = np.zeros(n) if vd is None else vd
+        ser = np.zeros(n) if ser is None else ser
+        s = self.solid
+        kernels.damage_rates(
+            np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(v, dtype=float),
+            s.edof, self.disc.dN, s.lam, s.g, *s.swell, self.eta, vd, ser,
+        )
+        return vd, ser
+
+    def damage_rates_jax(self, x, v) -> tuple[np.ndarray, np.ndarray]:
         u = self.disc.dofmap.expand(x)
         vn = self.disc.dofmap.expand(v)
         vd, ser = damage.damage_rates(u, vn, *self._dargs)
@@ -173,9 +216,7 @@ class VoicingModel:
 
     def min_volume_ratio(self, x) -> float:
         """Smallest det F over cells (an inverted element has det F <= 0)."""
-        u = self.disc.dofmap.expand(x)
-        F = np.eye(3) + np.einsum("eai,eaj->eij", u[self.disc.mesh.tets], self.disc.dN)
-        return float(np.min(np.linalg.det(F)))
+        return float(kernels.min_det_f(np.ascontiguousarray(x, dtype=float), self.solid.edof, self.disc.dN))
 
     def static_state(self, opts: NewtonOptions = NewtonOptions()) -> np.ndarray:
         """Swollen equilibrium at zero pressure (load-stepped in mu)."""
@@ -330,9 +371,7 @@ def run_voicing(
             field_u[k] = u
             field_v[k] = model.disc.dofmap.expand(s.v)
         if i >= i_half:
-            vd, ser = model.damage_rates(s.u, s.v)
-            vd_sum[:] += vd
-            ser_sum[:] += ser
+            model.damage_rates(s.u, s.v, vd_sum, ser_sum)
             cp_sum[:] += contact_pressure(model.contact_y(s.u), model.y_c, st_.contact.k)
             n_avg += 1
 
@@ -343,8 +382,9 @@ def run_voicing(
         for i in range(1, n_samples):
             p_nodal = model.nodal_pressure(flow)
             p_now["p"] = p_nodal
+            offset = model.step_offset(state)
             state = newmark_newton_step(
-                state, nm, opts, lambda x, v, a: model.residual(x, v, a, p_nodal), lin, stats
+                state, nm, opts, lambda x, v, a: model.step_residual(x, offset, p_nodal), lin, stats
             )
             if not np.all(np.isfinite(state.u)):
                 raise DivergenceError(f"non-finite displacement at t = {state.t:.6g} s")

@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..mesh import Mesh
-from . import forms
+from . import forms, kernels
 from .assembly import DofMap, SparsePattern
 from .kinematics import lumped_node_areas, tet_shape_gradients, tri_geometry
 from .materials import lame
@@ -84,6 +84,13 @@ class SolidModel:
         self._x = jnp.asarray(mesh.points)
         self._ptris = jnp.asarray(disc.p_tris)
         self._kargs = tuple(jnp.asarray(a) for a in (disc.dN, disc.vol, lam, g, fields.mu, fields.m))
+        # the same per-cell data as contiguous float64 arrays for the compiled loops
+        cells = mesh.n_cells
+        self.edof = disc.dofmap.element_dofs(mesh.tets)
+        self.tri_edof = disc.dofmap.element_dofs(np.asarray(disc.p_tris))
+        self.lam = np.ascontiguousarray(np.broadcast_to(lam, (cells,)), dtype=float)
+        self.g = np.ascontiguousarray(np.broadcast_to(g, (cells,)), dtype=float)
+        self.swell = kernels.swelling_constants(fields.mu, fields.m)
         pat = disc.pattern
         rho_eff = fields.rho * fields.mu if params.density_swelling else fields.rho
         self.M_data = pat.matrix_data("tet", forms.mass_matrix_elements(jnp.asarray(disc.vol), jnp.asarray(rho_eff)))
@@ -112,8 +119,17 @@ class SolidModel:
         return self.disc.dofmap.expand(x)
 
     # --- swelling hyperelastic solid, eq. (4) ----------------------------------------
-    def elastic_residual(self, x: np.ndarray) -> np.ndarray:
-        """Internal force int S : dE (dyn), (n_free,)."""
+    def elastic_residual(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Internal force int S : dE (dyn), (n_free,); added to ``out`` if given.
+        Compiled loop (:mod:`~vfedema.solid.kernels`), equal to
+        :meth:`elastic_residual_jax` to round-off."""
+        out = np.zeros(self.n) if out is None else out
+        d = self.disc
+        kernels.elastic_force(np.ascontiguousarray(x, dtype=float), self.edof, d.dN, d.vol, self.lam, self.g, *self.swell, out)
+        return out
+
+    def elastic_residual_jax(self, x: np.ndarray) -> np.ndarray:
+        """:meth:`elastic_residual` from the JAX element forms (the reference)."""
         fe = forms.elastic_residual_elements(self.nodal(x), self._tets, *self._kargs)
         return self.disc.pattern.vector("tet", fe)
 
@@ -131,8 +147,21 @@ class SolidModel:
         return self.Kepi @ x
 
     # --- follower pressure ------------------------------------------------------------
-    def pressure_residual(self, x: np.ndarray, p_nodal: np.ndarray) -> np.ndarray:
-        """int p J F^-T N . du dA (dyn) for a nodal pressure field (n_nodes,) in dyn/cm^2."""
+    def pressure_residual(self, x: np.ndarray, p_nodal: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """int p J F^-T N . du dA (dyn) for a nodal pressure field (n_nodes,) in dyn/cm^2;
+        added to ``out`` if given (compiled loop, equal to :meth:`pressure_residual_jax`)."""
+        out = np.zeros(self.n) if out is None else out
+        kernels.pressure_force(
+            np.ascontiguousarray(x, dtype=float),
+            self.tri_edof,
+            self.disc.p_tris,
+            self.disc.mesh.points,
+            np.ascontiguousarray(p_nodal, dtype=float),
+            out,
+        )
+        return out
+
+    def pressure_residual_jax(self, x: np.ndarray, p_nodal: np.ndarray) -> np.ndarray:
         fe = forms.pressure_force_elements(self.nodal(x), self._x, self._ptris, jnp.asarray(p_nodal))
         return self.disc.pattern.vector("pressure", fe)
 

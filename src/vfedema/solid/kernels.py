@@ -1,0 +1,164 @@
+"""Compiled element loops for the time-stepping hot path (numba).
+
+The voicing run evaluates the residual of eq. (3) three to four times per time step,
+8,191 steps per run. These loops compute the same element quantities as the JAX forms
+in :mod:`vfedema.solid.forms` (which stay the reference, and give the tangents), but
+gather straight from the free-dof vector and scatter straight into the result, in one
+pass over the elements with no temporaries. Equality with the JAX forms is tested.
+
+Conventions: ``edof`` (n_el, 3k) free-dof index of each element dof, -1 where fixed;
+per-cell swelling constants ``sa = mu^(-2/3)``, ``sb = (1 - mu^(2/3))/2`` and
+``sc = mu^(m+1/3)`` (see :func:`swelling_constants`). CGS units as in ``forms``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+def swelling_constants(mu: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(mu^(-2/3), (1 - mu^(2/3))/2, mu^(m+1/3)) per cell: eq. (4) is
+    S = sc (lam tr(Eb) I + 2 G Eb) with Eb = sa (E + sb I)."""
+    mu = np.asarray(mu, dtype=float)
+    m = np.broadcast_to(np.asarray(m, dtype=float), mu.shape)
+    return mu ** (-2.0 / 3.0), 0.5 * (1.0 - mu ** (2.0 / 3.0)), mu ** (m + 1.0 / 3.0)
+
+
+@njit(cache=True, inline="always")
+def _gather(x, edof, e, k, out):
+    """out (k, 3) <- element dofs of x (zero where fixed)."""
+    for a in range(k):
+        for i in range(3):
+            d = edof[e, 3 * a + i]
+            out[a, i] = x[d] if d >= 0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def _grad(ue, dN, e, H):
+    """H_ij = sum_a u_ai dN_aj for tet e."""
+    for i in range(3):
+        for j in range(3):
+            H[i, j] = ue[0, i] * dN[e, 0, j] + ue[1, i] * dN[e, 1, j] + ue[2, i] * dN[e, 2, j] + ue[3, i] * dN[e, 3, j]
+
+
+@njit(cache=True, inline="always")
+def _deformation(x, edof, dN, e, ue, F):
+    _gather(x, edof, e, 4, ue)
+    _grad(ue, dN, e, F)
+    for i in range(3):
+        F[i, i] += 1.0
+
+
+@njit(cache=True, inline="always")
+def _stress(F, lam, g, sa, sb, sc, S):
+    """S <- second Piola-Kirchhoff stress of eq. (4) for deformation gradient F."""
+    for i in range(3):
+        for j in range(3):
+            c = F[0, i] * F[0, j] + F[1, i] * F[1, j] + F[2, i] * F[2, j]
+            if i == j:
+                S[i, j] = sa * (0.5 * (c - 1.0) + sb)
+            else:
+                S[i, j] = sa * 0.5 * c  # Eb for now
+    tr = S[0, 0] + S[1, 1] + S[2, 2]
+    for i in range(3):
+        for j in range(3):
+            S[i, j] = sc * (2.0 * g * S[i, j] + (lam * tr if i == j else 0.0))
+
+
+@njit(cache=True)
+def elastic_force(x, edof, dN, vol, lam, g, sa, sb, sc, out):
+    """Add the internal force int S : dE (dyn) of every tet to ``out`` (n_free,):
+    r_a = vol (F S) grad N_a, as :func:`vfedema.solid.forms.elastic_force`."""
+    ue = np.empty((4, 3))
+    F = np.empty((3, 3))
+    S = np.empty((3, 3))
+    P = np.empty((3, 3))
+    for e in range(edof.shape[0]):
+        _deformation(x, edof, dN, e, ue, F)
+        _stress(F, lam[e], g[e], sa[e], sb[e], sc[e], S)
+        for i in range(3):
+            for j in range(3):
+                P[i, j] = vol[e] * (F[i, 0] * S[0, j] + F[i, 1] * S[1, j] + F[i, 2] * S[2, j])
+        for a in range(4):
+            for i in range(3):
+                d = edof[e, 3 * a + i]
+                if d >= 0:
+                    out[d] += P[i, 0] * dN[e, a, 0] + P[i, 1] * dN[e, a, 1] + P[i, 2] * dN[e, a, 2]
+
+
+@njit(cache=True)
+def pressure_force(x, edof, tris, X, p, out):
+    """Add the follower-pressure forces (dyn) of every surface triangle to ``out``:
+    f_a = n_area sum_b p_b (1 + delta_ab)/12, as :func:`vfedema.solid.forms.pressure_force`.
+    ``tris`` (n_tri, 3) node indices, ``X`` (n_nodes, 3) reference coordinates (cm),
+    ``p`` (n_nodes,) nodal pressure (dyn/cm^2)."""
+    ue = np.empty((3, 3))
+    y = np.empty((3, 3))
+    n = np.empty(3)
+    for t in range(tris.shape[0]):
+        _gather(x, edof, t, 3, ue)
+        for a in range(3):
+            for i in range(3):
+                y[a, i] = X[tris[t, a], i] + ue[a, i]
+        e10, e11, e12 = y[1, 0] - y[0, 0], y[1, 1] - y[0, 1], y[1, 2] - y[0, 2]
+        e20, e21, e22 = y[2, 0] - y[0, 0], y[2, 1] - y[0, 1], y[2, 2] - y[0, 2]
+        n[0] = 0.5 * (e11 * e22 - e12 * e21)
+        n[1] = 0.5 * (e12 * e20 - e10 * e22)
+        n[2] = 0.5 * (e10 * e21 - e11 * e20)
+        s = p[tris[t, 0]] + p[tris[t, 1]] + p[tris[t, 2]]
+        for a in range(3):
+            w = (s + p[tris[t, a]]) / 12.0
+            for i in range(3):
+                d = edof[t, 3 * a + i]
+                if d >= 0:
+                    out[d] += w * n[i]
+
+
+@njit(cache=True)
+def damage_rates(x, v, edof, dN, lam, g, sa, sb, sc, eta, vd, ser):
+    """Add each tet's viscous dissipation eta eps(v):eps(v) (eq. 7) to ``vd`` and its
+    positive strain energy rate [S : E_dot]_+ (eq. 8) to ``ser`` (erg cm^-3 s^-1),
+    as :func:`vfedema.damage.damage_rates`."""
+    ue = np.empty((4, 3))
+    ve = np.empty((4, 3))
+    F = np.empty((3, 3))
+    Gv = np.empty((3, 3))
+    S = np.empty((3, 3))
+    for e in range(edof.shape[0]):
+        _deformation(x, edof, dN, e, ue, F)
+        _gather(v, edof, e, 4, ve)
+        _grad(ve, dN, e, Gv)
+        _stress(F, lam[e], g[e], sa[e], sb[e], sc[e], S)
+        d = 0.0
+        w = 0.0
+        for i in range(3):
+            for j in range(3):
+                eps = 0.5 * (Gv[i, j] + Gv[j, i])
+                d += eps * eps
+                # E_dot_ij = sym(F^T Gv)_ij
+                ed = 0.5 * (
+                    F[0, i] * Gv[0, j] + F[1, i] * Gv[1, j] + F[2, i] * Gv[2, j]
+                    + Gv[0, i] * F[0, j] + Gv[1, i] * F[1, j] + Gv[2, i] * F[2, j]
+                )
+                w += S[i, j] * ed
+        vd[e] += eta[e] * d
+        if w > 0.0:
+            ser[e] += w
+
+
+@njit(cache=True)
+def min_det_f(x, edof, dN):
+    """Smallest det F over the tets (an inverted element has det F <= 0)."""
+    ue = np.empty((4, 3))
+    F = np.empty((3, 3))
+    best = np.inf
+    for e in range(edof.shape[0]):
+        _deformation(x, edof, dN, e, ue, F)
+        det = (
+            F[0, 0] * (F[1, 1] * F[2, 2] - F[1, 2] * F[2, 1])
+            - F[0, 1] * (F[1, 0] * F[2, 2] - F[1, 2] * F[2, 0])
+            + F[0, 2] * (F[1, 0] * F[2, 1] - F[1, 1] * F[2, 0])
+        )
+        best = min(best, det)
+    return best
