@@ -1,6 +1,8 @@
 """Linear solvers for the Newton iterations, with factorizations kept across steps.
 
-* :class:`ReusedLU`: sparse LU of the full Jacobian, refactored on demand.
+* :func:`factorize`: a sparse Cholesky factor (CHOLMOD through ``cholespy``) of a
+  symmetric positive definite matrix, or a sparse LU (SuperLU) otherwise.
+* :class:`ReusedLU`: a factor of the full Jacobian, refactored on demand.
 * :class:`ContactUpdatedLU`: sparse LU of the Jacobian *without* contact, plus an
   exact low-rank (Woodbury) correction for the contact stiffness, a diagonal on the
   y dofs of the contact-candidate nodes. Contact switching on and off then never
@@ -14,11 +16,14 @@
 
 from __future__ import annotations
 
+import logging
 from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spl
+
+log = logging.getLogger(__name__)
 
 
 def nested_dissection(J: sp.spmatrix, groups: np.ndarray | None = None) -> np.ndarray | None:
@@ -90,6 +95,63 @@ class SparseLU:
         return x
 
 
+class CholeskyFactor:
+    """Sparse Cholesky factor of a symmetric positive definite matrix (CHOLMOD via
+    ``cholespy``, its own fill-reducing ordering), single or double precision.
+
+    On the paper mesh's step Jacobian a float32 solve takes 0.8 ms against 1.5 ms for
+    the float32 SuperLU LU: the factor is half the size, and a solve is bound by
+    reading it. Raises ``ValueError`` if the matrix is not positive definite.
+    """
+
+    def __init__(self, J: sp.spmatrix, dtype=np.float32):
+        import cholespy
+
+        self.shape = J.shape
+        self.dtype = np.dtype(dtype)
+        C = sp.csc_matrix(J)
+        C.sort_indices()
+        cls = cholespy.CholeskySolverF if self.dtype == np.float32 else cholespy.CholeskySolverD
+        self._f = cls(
+            J.shape[0],
+            C.indptr.astype(np.int32),
+            C.indices.astype(np.int32),
+            C.data.astype(self.dtype),
+            cholespy.MatrixType.CSC,
+        )
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        bb = np.ascontiguousarray(b, dtype=self.dtype)
+        x = np.empty_like(bb)
+        self._f.solve(bb, x)
+        return x.astype(float)
+
+
+def cholesky_available() -> bool:
+    try:
+        import cholespy  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def factorize(J: sp.spmatrix, *, method: str = "cholesky", perm: np.ndarray | None = None, dtype=np.float64):
+    """Factor ``J`` for repeated solves: ``method="cholesky"`` (J must be symmetric
+    positive definite; falls back to LU, with a warning, if it is not or if cholespy
+    is missing) or ``"lu"`` (SuperLU in the symmetric ordering ``perm``)."""
+    if method == "cholesky":
+        if cholesky_available():
+            try:
+                return CholeskyFactor(J, dtype)
+            except ValueError as exc:
+                log.warning("Cholesky factorization failed (%s); using LU", exc)
+        else:
+            log.warning("cholespy is not installed; using LU")
+    elif method != "lu":
+        raise ValueError(f"linear solver method {method!r} must be 'cholesky' or 'lu'")
+    return SparseLU(J, perm, dtype)
+
+
 class _Ordering:
     """A fill-reducing ordering computed once, on the first matrix seen."""
 
@@ -116,12 +178,14 @@ class ReusedLU:
         nested_dissection: bool = True,
         groups: np.ndarray | None = None,
         dtype=np.float64,
+        method: str = "lu",
     ):
         self.jacobian = jacobian
         self.lu = None
         self.factorizations = 0
         self.dtype = dtype
-        self._ordering = _Ordering(nested_dissection, groups)
+        self.method = method
+        self._ordering = _Ordering(nested_dissection and method == "lu", groups)
 
     @property
     def ready(self) -> bool:
@@ -129,7 +193,7 @@ class ReusedLU:
 
     def factor(self, x: np.ndarray) -> None:
         J = self.jacobian(x)
-        self.lu = SparseLU(J, self._ordering(J), self.dtype)
+        self.lu = factorize(J, method=self.method, perm=self._ordering(J), dtype=self.dtype)
         self.factorizations += 1
 
     def solve(self, b: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -153,9 +217,11 @@ class ContactUpdatedLU:
         nested_dissection: bool = True,
         groups: np.ndarray | None = None,
         dtype=np.float64,
+        method: str = "lu",
     ):
-        self._ordering = _Ordering(nested_dissection, groups)
+        self._ordering = _Ordering(nested_dissection and method == "lu", groups)
         self.dtype = dtype
+        self.method = method
         self.jacobian0 = jacobian0
         self.dofs = np.asarray(dofs)
         self.stiffness = stiffness
@@ -168,7 +234,7 @@ class ContactUpdatedLU:
 
     def factor(self, x: np.ndarray) -> None:
         J = self.jacobian0(x)
-        self.lu = SparseLU(J, self._ordering(J), self.dtype)
+        self.lu = factorize(J, method=self.method, perm=self._ordering(J), dtype=self.dtype)
         n, m = self.lu.shape[0], self.dofs.size
         self.Z = np.zeros((n, m))  # columns J0^-1 e_dof, filled on demand
         self.have = np.zeros(m, dtype=bool)

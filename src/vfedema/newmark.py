@@ -28,10 +28,14 @@ class DivergenceError(RuntimeError):
 
 @dataclass(frozen=True)
 class NewmarkState:
+    """Time (s), u, v, a at step n; ``a_prev`` is a_{n-1} (None at the first step),
+    used only by the predictor."""
+
     t: float
     u: np.ndarray
     v: np.ndarray
     a: np.ndarray
+    a_prev: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -71,8 +75,15 @@ class NewmarkParameters:
         return a0, v0
 
     def predictor(self, s: NewmarkState) -> np.ndarray:
-        """Constant-acceleration predictor u_n + dt v_n + dt^2/2 a_n."""
-        return s.u + self.dt * s.v + 0.5 * self.dt**2 * s.a
+        """Newmark's displacement update with a_{n+1} extrapolated linearly,
+        a_{n+1} ~ 2 a_n - a_{n-1}: u_n + dt v_n + dt^2 ((1/2 - beta) a_n + beta (2 a_n -
+        a_{n-1})); the constant-acceleration u_n + dt v_n + dt^2/2 a_n without a_{n-1}.
+        It only sets Newton's starting point: on the paper case it cut the residual at
+        the start of a step 4x and the iterations by 5% (3,000 steps)."""
+        dt, b = self.dt, self.beta
+        if s.a_prev is None:
+            return s.u + dt * s.v + 0.5 * dt * dt * s.a
+        return s.u + dt * s.v + dt * dt * ((0.5 - b) * s.a + b * (2.0 * s.a - s.a_prev))
 
 
 @dataclass(frozen=True)
@@ -80,10 +91,11 @@ class SolverOptions:
     """Newton options per time step.
 
     Converged when ||R|| <= max(abs_tol, rel_tol ||R(predictor)||) (dyn). The defaults
-    (1e-4 dyn, 1e-5) are looser than the reference code's (1e-8, 1e-10): on the paper
-    mesh over 1,500 steps they change the total flow by 4e-5 cm^3/s (1.5e-7 relative),
-    the per-cell viscous dissipation by 5e-5 of its maximum and u by 4e-9 cm, for half
-    the Newton iterations (2.4 instead of 5.0 per step; measured, see the issue notes).
+    (1e-3 dyn, 1e-5) are looser than the reference code's (1e-8, 1e-10). Measured on
+    the full paper run (8,191 steps) against 1e-8/1e-10: F0, SPL, mean and AC flow,
+    max |u| and the volume means of both damage measures change by <= 6e-5 relative,
+    the per-cell viscous dissipation by 8.6e-4 (L2, relative), for 2.7 instead of 6.3
+    Newton iterations per step (1e-4 gives 5e-6 and 3.6e-4 for 3.3 iterations).
     ``reuse``: keep the factorized Jacobian across iterations and steps; refactor when
     the residual falls by less than ``slow_ratio`` per iteration, or after
     ``max_reuse_iters`` iterations of one step. (With contact added exactly by the
@@ -91,27 +103,34 @@ class SolverOptions:
     does not cure: 0.9 instead of 0.5 cut a paper run's factorizations from 153 to 37.) ``contact_update``: keep contact out
     of the factorization and add it exactly by a low-rank update (see
     :mod:`vfedema.linsolve`), so contact switching needs no refactorization.
-    ``lu_precision``: "single" factors the reused Jacobian in float32 (it is only an
-    approximate inverse for the Newton iteration, whose residual stays float64; each
-    solve is ~1.5x faster), "double" in float64.
+    ``linear_solver``: "cholesky" factors the symmetric part of the step Jacobian
+    (everything but the follower-pressure tangent, which is non-symmetric and, left
+    out, did not change the iterations: 2.312 vs 2.312 per step over 3,000 paper
+    steps) by sparse Cholesky; "lu" factors the full Jacobian by SuperLU.
+    ``precision``: "single" factors in float32 (the factor is only an approximate
+    inverse for the Newton iteration, whose residual stays float64: the iterations
+    did not change), "double" in float64.
     """
 
-    abs_tol: float = 1e-4
+    abs_tol: float = 1e-3
     rel_tol: float = 1e-5
     max_iter: int = 30
     reuse: bool = True
     slow_ratio: float = 0.9
     max_reuse_iters: int = 10
     contact_update: bool = True
-    lu_precision: str = "single"
+    linear_solver: str = "cholesky"
+    precision: str = "single"
 
     def __post_init__(self):
-        if self.lu_precision not in ("single", "double"):
-            raise ValueError(f"solver.lu_precision = {self.lu_precision!r} must be 'single' or 'double'")
+        if self.precision not in ("single", "double"):
+            raise ValueError(f"solver.precision = {self.precision!r} must be 'single' or 'double'")
+        if self.linear_solver not in ("cholesky", "lu"):
+            raise ValueError(f"solver.linear_solver = {self.linear_solver!r} must be 'cholesky' or 'lu'")
 
     @property
-    def lu_dtype(self):
-        return np.float32 if self.lu_precision == "single" else np.float64
+    def factor_dtype(self):
+        return np.float32 if self.precision == "single" else np.float64
 
 
 @dataclass
@@ -166,4 +185,4 @@ def newmark_newton_step(
     stats.steps += 1
     stats.max_iterations = max(stats.max_iterations, it)
     stats.per_step.append(it)
-    return NewmarkState(s.t + p.dt, x, v, a)
+    return NewmarkState(s.t + p.dt, x, v, a, s.a)

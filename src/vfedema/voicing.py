@@ -162,17 +162,14 @@ class VoicingModel:
         )
         return r
 
-    def jacobian(self, x, p_nodal, nm: NewmarkParameters, *, with_contact: bool = True):
-        """Step Jacobian c_a M + c_v C + K_el(x) + K_epi + K_p(x) (+ K_contact(x))."""
+    def jacobian(self, x, p_nodal, nm: NewmarkParameters, *, with_contact: bool = True, with_pressure: bool = True):
+        """Step Jacobian c_a M + c_v C + K_el(x) + K_epi + K_p(x) (+ K_contact(x));
+        without the (non-symmetric) follower-pressure tangent K_p if not ``with_pressure``."""
         s = self.solid
         pat = self.disc.pattern
-        data = (
-            nm.c_a * s.M_data
-            + nm.c_v * s.C_data
-            + s.elastic_tangent_data(x)
-            + s.Kepi_data
-            + s.pressure_tangent_data(x, p_nodal)
-        )
+        data = nm.c_a * s.M_data + nm.c_v * s.C_data + s.elastic_tangent_data(x) + s.Kepi_data
+        if with_pressure:
+            data = data + s.pressure_tangent_data(x, p_nodal)
         if with_contact:
             data = data + pat.diagonal_data(self.contact_tangent_diag(x))
         return pat.csr(data)
@@ -184,15 +181,16 @@ class VoicingModel:
     def linear_solver(self, nm: NewmarkParameters, pressure: Callable[[], np.ndarray]):
         """The step's linear solver; ``pressure()`` gives the current nodal pressure."""
         opts = self.settings.solver
-        kw = dict(groups=self.disc.dofmap.free_dofs // 3, dtype=opts.lu_dtype)  # order by mesh node
+        chol = opts.linear_solver == "cholesky"  # factor the symmetric part only
+        kw = dict(groups=self.disc.dofmap.free_dofs // 3, dtype=opts.factor_dtype, method=opts.linear_solver)
         if opts.contact_update and self.contact_dofs.size:
             return ContactUpdatedLU(
-                lambda x: self.jacobian(x, pressure(), nm, with_contact=False),
+                lambda x: self.jacobian(x, pressure(), nm, with_contact=False, with_pressure=not chol),
                 self.contact_dofs,
                 self.contact_stiffness,
                 **kw,
             )
-        return ReusedLU(lambda x: self.jacobian(x, pressure(), nm), **kw)
+        return ReusedLU(lambda x: self.jacobian(x, pressure(), nm, with_pressure=not chol), **kw)
 
     def damage_rates(self, x, v, vd=None, ser=None) -> tuple[np.ndarray, np.ndarray]:
         """Viscous dissipation and positive strain energy rate per cell (eqs. 7-8,
