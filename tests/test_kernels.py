@@ -28,6 +28,15 @@ def test_elastic_and_pressure_forces_match_jax(swollen_block):
     p = rng.uniform(0, 4000.0, mesh.n_nodes)
     ref = model.pressure_residual_jax(x, p)
     assert np.max(np.abs(model.pressure_residual(x, p) - ref)) <= 1e-12 * np.max(np.abs(ref))
+    # the threaded loop (own buffer per block of tets) gives the same sum
+    from vfedema.solid import kernels
+
+    d = disc
+    args = (x, model.edof, d.dN, d.vol, model.lam, model.g, *model.swell)
+    serial, threaded = np.zeros(model.n), np.zeros(model.n)
+    kernels.elastic_force(*args, serial)
+    kernels.elastic_force_threads(*args, threaded, 3)
+    assert np.allclose(threaded, serial, rtol=0, atol=1e-13 * np.abs(serial).max())
     # results are added to ``out``
     out = np.ones(model.n)
     model.elastic_residual(x, out=out)
@@ -46,7 +55,7 @@ def test_damage_and_det_match_reference(swollen_block):
     eta = np.broadcast_to(f.eta, (mesh.n_cells,)).astype(float).copy()
     vd = np.zeros(mesh.n_cells)
     ser = np.zeros(mesh.n_cells)
-    kernels.damage_rates(x, v, model.edof, disc.dN, model.lam, model.g, *model.swell, eta, vd, ser)
+    kernels.damage_rates(x, v, model.edof, disc.dN, model.lam, model.g, *model.swell, eta, vd, ser, 2)
     lam, g = lame(f.e, f.nu)
     rvd, rser = damage.damage_rates(
         disc.dofmap.expand(x), disc.dofmap.expand(v), mesh.tets, disc.dN, lam, g, f.mu, f.m, f.eta

@@ -109,9 +109,12 @@ class VoicingEvaluator:
 
 
 # ---------------------------------------------------------------- growth-rate analysis
-def _worker_run(cfg_toml: str, mu: np.ndarray, psub_pa: float) -> VoicingOutcome:
+def _worker_run(cfg_toml: str, mu: np.ndarray, psub_pa: float, threads: int = 1) -> VoicingOutcome:
     import tomllib
 
+    import numba
+
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))  # share the cores
     enable_x64()
     cfg = config_from_dict(tomllib.loads(cfg_toml))
     return VoicingEvaluator(cfg).run(mu, psub_pa)
@@ -124,8 +127,9 @@ def run_parallel(cfg: Config, jobs: list[tuple[np.ndarray, float]], workers: int
         ev = VoicingEvaluator(cfg)
         return [ev.run(mu, p) for mu, p in jobs]
     text = to_toml(cfg)
+    threads = max(1, (os.cpu_count() or 1) // workers)
     with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-        futs = [pool.submit(_worker_run, text, mu, p) for mu, p in jobs]
+        futs = [pool.submit(_worker_run, text, mu, p, threads) for mu, p in jobs]
         return [f.result() for f in futs]
 
 

@@ -202,7 +202,7 @@ class VoicingModel:
         s = self.solid
         kernels.damage_rates(
             np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(v, dtype=float),
-            s.edof, self.disc.dN, s.lam, s.g, *s.swell, self.eta, vd, ser,
+            s.edof, self.disc.dN, s.lam, s.g, *s.swell, self.eta, vd, ser, kernels.threads(),
         )
         return vd, ser
 

@@ -14,7 +14,15 @@ per-cell swelling constants ``sa = mu^(-2/3)``, ``sb = (1 - mu^(2/3))/2`` and
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
+
+
+def threads() -> int:
+    """Threads the element loops use: numba's setting (``NUMBA_NUM_THREADS``, or
+    :func:`numba.set_num_threads`; parallel voicing runs set 1 per process)."""
+    import numba
+
+    return int(numba.get_num_threads())
 
 
 def swelling_constants(mu: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -66,15 +74,13 @@ def _stress(F, lam, g, sa, sb, sc, S):
             S[i, j] = sc * (2.0 * g * S[i, j] + (lam * tr if i == j else 0.0))
 
 
-@njit(cache=True)
-def elastic_force(x, edof, dN, vol, lam, g, sa, sb, sc, out):
-    """Add the internal force int S : dE (dyn) of every tet to ``out`` (n_free,):
-    r_a = vol (F S) grad N_a, as :func:`vfedema.solid.forms.elastic_force`."""
+@njit(cache=True, inline="always")
+def _elastic_range(x, edof, dN, vol, lam, g, sa, sb, sc, lo, hi, out):
     ue = np.empty((4, 3))
     F = np.empty((3, 3))
     S = np.empty((3, 3))
     P = np.empty((3, 3))
-    for e in range(edof.shape[0]):
+    for e in range(lo, hi):
         _deformation(x, edof, dN, e, ue, F)
         _stress(F, lam[e], g[e], sa[e], sb[e], sc[e], S)
         for i in range(3):
@@ -85,6 +91,25 @@ def elastic_force(x, edof, dN, vol, lam, g, sa, sb, sc, out):
                 d = edof[e, 3 * a + i]
                 if d >= 0:
                     out[d] += P[i, 0] * dN[e, a, 0] + P[i, 1] * dN[e, a, 1] + P[i, 2] * dN[e, a, 2]
+
+
+@njit(cache=True)
+def elastic_force(x, edof, dN, vol, lam, g, sa, sb, sc, out):
+    """Add the internal force int S : dE (dyn) of every tet to ``out`` (n_free,):
+    r_a = vol (F S) grad N_a, as :func:`vfedema.solid.forms.elastic_force`."""
+    _elastic_range(x, edof, dN, vol, lam, g, sa, sb, sc, 0, edof.shape[0], out)
+
+
+@njit(cache=True, parallel=True)
+def elastic_force_threads(x, edof, dN, vol, lam, g, sa, sb, sc, out, n_chunks):
+    """:func:`elastic_force` on ``n_chunks`` threads, each over its own block of tets
+    into its own buffer (no write races); the buffers are summed at the end."""
+    n_el = edof.shape[0]
+    buf = np.zeros((n_chunks, out.size))
+    for c in prange(n_chunks):
+        _elastic_range(x, edof, dN, vol, lam, g, sa, sb, sc, c * n_el // n_chunks, (c + 1) * n_el // n_chunks, buf[c])
+    for c in range(n_chunks):
+        out += buf[c]
 
 
 @njit(cache=True)
@@ -115,17 +140,14 @@ def pressure_force(x, edof, tris, X, p, out):
                     out[d] += w * n[i]
 
 
-@njit(cache=True)
-def damage_rates(x, v, edof, dN, lam, g, sa, sb, sc, eta, vd, ser):
-    """Add each tet's viscous dissipation eta eps(v):eps(v) (eq. 7) to ``vd`` and its
-    positive strain energy rate [S : E_dot]_+ (eq. 8) to ``ser`` (erg cm^-3 s^-1),
-    as :func:`vfedema.damage.damage_rates`."""
+@njit(cache=True, inline="always")
+def _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, eta, lo, hi, vd, ser):
     ue = np.empty((4, 3))
     ve = np.empty((4, 3))
     F = np.empty((3, 3))
     Gv = np.empty((3, 3))
     S = np.empty((3, 3))
-    for e in range(edof.shape[0]):
+    for e in range(lo, hi):
         _deformation(x, edof, dN, e, ue, F)
         _gather(v, edof, e, 4, ve)
         _grad(ve, dN, e, Gv)
@@ -145,6 +167,16 @@ def damage_rates(x, v, edof, dN, lam, g, sa, sb, sc, eta, vd, ser):
         vd[e] += eta[e] * d
         if w > 0.0:
             ser[e] += w
+
+
+@njit(cache=True, parallel=True)
+def damage_rates(x, v, edof, dN, lam, g, sa, sb, sc, eta, vd, ser, n_chunks=1):
+    """Add each tet's viscous dissipation eta eps(v):eps(v) (eq. 7) to ``vd`` and its
+    positive strain energy rate [S : E_dot]_+ (eq. 8) to ``ser`` (erg cm^-3 s^-1),
+    as :func:`vfedema.damage.damage_rates`; on ``n_chunks`` threads (disjoint cells)."""
+    n_el = edof.shape[0]
+    for c in prange(n_chunks):
+        _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, eta, c * n_el // n_chunks, (c + 1) * n_el // n_chunks, vd, ser)
 
 
 @njit(cache=True)

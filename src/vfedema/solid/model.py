@@ -125,7 +125,12 @@ class SolidModel:
         :meth:`elastic_residual_jax` to round-off."""
         out = np.zeros(self.n) if out is None else out
         d = self.disc
-        kernels.elastic_force(np.ascontiguousarray(x, dtype=float), self.edof, d.dN, d.vol, self.lam, self.g, *self.swell, out)
+        args = (np.ascontiguousarray(x, dtype=float), self.edof, d.dN, d.vol, self.lam, self.g, *self.swell, out)
+        nt = kernels.threads()
+        if nt > 1:
+            kernels.elastic_force_threads(*args, nt)
+        else:
+            kernels.elastic_force(*args)
         return out
 
     def elastic_residual_jax(self, x: np.ndarray) -> np.ndarray:
