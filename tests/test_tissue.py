@@ -183,7 +183,8 @@ def test_resume_with_the_real_model_is_bitwise_identical(tmp_path):
 
     cfg = load_config(
         "coarse",
-        ["time.n_steps=400", "output.field_every=0", "tissue.K=1e-4", "tissue.dmu_max=0.003", "tissue.t_final_h=0.02", "compensation.tol_pa=1e-3"],
+        ["time.n_steps=400", "output.field_every=0", "tissue.K=1e-4", "tissue.dmu_max=0.003", "tissue.t_final_h=0.02", "compensation.tol_pa=1e-3",
+         "compensation.workers=1"],
     )
 
     class Killed(VoicingEvaluator):
@@ -206,6 +207,52 @@ def test_resume_with_the_real_model_is_bitwise_identical(tmp_path):
     np.testing.assert_array_equal(res["mu"], full["mu"])
     np.testing.assert_array_equal(res["psub_pa"], full["psub_pa"])
     np.testing.assert_array_equal(res["dbar_viscous_dissipation"], full["dbar_viscous_dissipation"])
+
+
+def test_parallel_compensation_recovers_known_psub():
+    """Two runs per round on the synthetic curve: the guess and the guess + spread, then
+    hedged secant roots; every accepted p_rms was evaluated at the returned p_sub."""
+    from vfedema.compensation import compensate_parallel
+
+    a = 0.024 / 400**1.5
+    rounds = []
+
+    def many(ps):
+        rounds.append(list(ps))
+        return [(a * p**1.5, {"p": p}) for p in ps]
+
+    opts = CompensationOptions(tol_pa=1e-7)
+    res = compensate_parallel(many, a * 517.3**1.5, 400.0, opts)
+    assert res.psub_pa == pytest.approx(517.3, rel=1e-5)
+    assert res.result["p"] == res.psub_pa and res.p_rms_pa == pytest.approx(a * res.psub_pa**1.5, rel=1e-15)
+    assert all(len(r) == 2 for r in rounds)
+    # with the last step's slope and correction as the spread: fewer rounds
+    n1 = len(rounds)
+    rounds.clear()
+    res2 = compensate_parallel(many, a * 521.0**1.5, res.psub_pa, opts, slope0=res.slope_pa_per_pa, spread_pa=3.0)
+    assert res2.psub_pa == pytest.approx(521.0, rel=1e-5)
+    assert len(rounds) < n1
+    assert res2.slope_pa_per_pa == pytest.approx(1.5 * a * 521.0**0.5, rel=1e-3)
+    with pytest.raises(CompensationError, match="did not converge"):
+        compensate_parallel(many, a * 900**1.5, 400.0, CompensationOptions(tol_pa=1e-12, max_iter=3))
+
+
+@pytest.mark.slow
+def test_parallel_tissue_steps_on_coarse_mesh(tmp_path):
+    """The tissue loop with two voicing workers per round returns every step to the
+    target SPL within tolerance."""
+    from vfedema.config import load_config
+
+    cfg = load_config(
+        "coarse",
+        ["time.n_steps=400", "output.field_every=0", "tissue.K=1e-4", "tissue.dmu_max=0.003",
+         "tissue.t_final_h=0.01", "compensation.tol_pa=1e-3", "compensation.workers=2"],
+    )
+    store = ProgressStore(run_progress(cfg, tmp_path / "par"))
+    res = store.read_all()
+    target = store.attrs()["target_p_rms_pa"]
+    assert len(res["t_h"]) >= 2
+    assert np.all(np.abs(np.asarray(res["p_rms_pa"]) - target) <= 1e-3)
 
 
 def test_compensation_without_usable_slope_measures_one():

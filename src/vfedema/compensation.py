@@ -32,12 +32,15 @@ class CompensationOptions:
     max_iter: int = 10
     psub_min_pa: float = 50.0
     psub_max_pa: float = 3000.0
+    workers: int = 0  # voicing runs per round in the tissue loop: 0 = one per core, 1 = serial
 
     def __post_init__(self):
         if not (self.dp_fd_pa > 0 and self.tol_pa > 0 and self.max_iter >= 1):
             raise ValueError("compensation.dp_fd_pa, tol_pa must be > 0 and max_iter >= 1")
         if not 0 < self.psub_min_pa < self.psub_max_pa:
             raise ValueError("compensation: need 0 < psub_min_pa < psub_max_pa")
+        if self.workers < 0:
+            raise ValueError(f"compensation.workers = {self.workers} must be >= 0 (0 = one per core)")
 
 
 @dataclass
@@ -106,3 +109,80 @@ def compensate(
         slope = (g_new - g) / (p_new - p) if p_new != p else slope
         p, g = p_new, g_new
     return CompensationResult(p, results[p], g + target_pa, slope if slope is not None else math.nan, runs, hist)
+
+
+def compensate_parallel(
+    evaluate_many: Callable[[list[float]], list[tuple[float, Any]]],
+    target_pa: float,
+    psub0_pa: float,
+    opts: CompensationOptions = CompensationOptions(),
+    slope0: float | None = None,
+    spread_pa: float | None = None,
+    width: int = 2,
+) -> CompensationResult:
+    """:func:`compensate` with ``width`` voicing runs per round, run side by side.
+
+    Round 1 evaluates the guess and the guess + ``spread_pa`` (the expected error of
+    the guess, e.g. the correction the last tissue step needed; the finite-difference
+    step ``dp_fd`` if unknown). Each later round evaluates the secant root of the two
+    points nearest the target, plus points hedging it by fractions of the last
+    correction. Every p_rms comes from a voicing run at that p_sub, and the result is
+    the run within ``tol_pa``. ``evaluate_many(ps) -> [(p_rms_pa, result), ...]``.
+    """
+    hist: list[tuple[float, float]] = []
+    results: dict[float, Any] = {}
+    lo, hi = opts.psub_min_pa, opts.psub_max_pa
+
+    def clamp(p):
+        return min(max(float(p), lo), hi)
+
+    def ev(ps):
+        ps = [p for p in dict.fromkeys(clamp(p) for p in ps) if p not in results]
+        for p, (prms, res) in zip(ps, evaluate_many(ps)):
+            hist.append((p, prms))
+            results[p] = res
+            log.info("compensation: p_sub %.6g Pa -> p_rms %.6g Pa (target %.6g)", p, prms, target_pa)
+
+    def best():
+        return min(hist, key=lambda h: abs(h[1] - target_pa))
+
+    spread = spread_pa if spread_pa is not None and math.isfinite(spread_pa) and abs(spread_pa) > 0 else opts.dp_fd_pa
+    if abs(spread) < 1e-3 * opts.dp_fd_pa:
+        spread = math.copysign(1e-3 * opts.dp_fd_pa, spread)
+    p0 = clamp(psub0_pa)
+    first = [p0 + spread * k / max(width - 1, 1) for k in range(width)] if width > 1 else [p0]
+    ev(first)
+    slope = slope0 if slope0 is not None and math.isfinite(slope0) and slope0 > 0 else None
+    while abs(best()[1] - target_pa) > opts.tol_pa:
+        if len(hist) >= opts.max_iter:
+            p, prms = best()
+            raise CompensationError(
+                f"compensation did not converge in {len(hist)} voicing runs: best p_sub = {p:.6g} Pa gives "
+                f"p_rms {prms:.6g} Pa vs target {target_pa:.6g} Pa (|error| {abs(prms - target_pa):.3g} > "
+                f"{opts.tol_pa} Pa); history {hist}"
+            )
+        near = sorted(hist, key=lambda h: abs(h[1] - target_pa))[:2]
+        if len(near) == 2 and near[0][0] != near[1][0]:
+            (pa, ga), (pb, gb) = near
+            s_ = (gb - ga) / (pb - pa)
+            if s_ > 0:
+                slope = s_
+        if slope is None or not slope > 0:
+            raise CompensationError(
+                f"compensation: SPL does not increase with p_sub near {best()[0]:.6g} Pa (slope {slope}); history {hist}"
+            )
+        p, prms = best()
+        step = -(prms - target_pa) / slope
+        p_new = clamp(p + step)
+        if p_new == p:
+            raise CompensationError(f"compensation: p_sub stuck at the bound {p:.6g} Pa; history {hist}")
+        # the secant root, hedged by +-10% of the step (curvature) on the other runs
+        hedges = [p_new + 0.1 * step * (1 if k % 2 else -1) * ((k + 1) // 2) for k in range(1, width)]
+        ev([p_new, *hedges])
+    p, prms = best()
+    # slope at the solution from the two runs nearest to it
+    near = sorted(hist, key=lambda h: abs(h[0] - p))[:2]
+    if len(near) == 2 and near[1][0] != near[0][0]:
+        s_ = (near[1][1] - near[0][1]) / (near[1][0] - near[0][0])
+        slope = s_ if s_ > 0 else slope
+    return CompensationResult(p, results[p], prms, slope if slope is not None else math.nan, len(hist), hist)

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import enable_x64
 from .build import mesh_from_config, swelling_from_config
-from .compensation import compensate
+from .compensation import compensate, compensate_parallel
 from .config import Config, config_from_dict, to_toml, voicing_settings
 from .growth import GrowthRate, apriori_swelling, growth_rate_terms
 from .tissue import euler_step_size, euler_update, swelling_rate
@@ -118,6 +118,58 @@ def _worker_run(cfg_toml: str, mu: np.ndarray, psub_pa: float, threads: int = 1)
     enable_x64()
     cfg = config_from_dict(tomllib.loads(cfg_toml))
     return VoicingEvaluator(cfg).run(mu, psub_pa)
+
+
+_POOL_EVALUATOR: "VoicingEvaluator | None" = None
+
+
+def _pool_init(cfg_toml: str, threads: int) -> None:
+    """Worker initializer of :class:`VoicingPool`: one evaluator (mesh, discretization,
+    static-state cache) per worker process, kept for all its runs."""
+    import tomllib
+
+    import numba
+
+    global _POOL_EVALUATOR
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    enable_x64()
+    _POOL_EVALUATOR = VoicingEvaluator(config_from_dict(tomllib.loads(cfg_toml)))
+
+
+def _pool_run(mu: np.ndarray, psub_pa: float) -> VoicingOutcome:
+    return _POOL_EVALUATOR.run(mu, psub_pa)
+
+
+class VoicingPool:
+    """Worker processes that each hold a :class:`VoicingEvaluator` for ``cfg`` and run
+    voicing jobs side by side (the cores are shared out among the workers' threads).
+    Use as a context manager."""
+
+    def __init__(self, cfg: Config, workers: int):
+        self.workers = int(workers)
+        threads = max(1, (os.cpu_count() or 1) // self.workers)
+        self._pool = ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=mp.get_context("spawn"),
+            initializer=_pool_init,
+            initargs=(to_toml(cfg), threads),
+        )
+        self.runs = 0
+
+    def run_many(self, jobs: list[tuple[np.ndarray, float]]) -> list[VoicingOutcome]:
+        futs = [self._pool.submit(_pool_run, np.asarray(mu, dtype=float), float(p)) for mu, p in jobs]
+        out = [f.result() for f in futs]
+        self.runs += len(out)
+        return out
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
 
 def run_parallel(cfg: Config, jobs: list[tuple[np.ndarray, float]], workers: int | None = None) -> list[VoicingOutcome]:
@@ -268,6 +320,8 @@ def run_progress(
         prev = store.read_step(-2) if store.n_steps() >= 2 else None
         history = [(prev.t_h, prev.psub_pa)] if prev is not None else []
         history.append((t, psub))
+        guess_last = last.summary.get("compensation_guess_pa") if isinstance(last.summary, dict) else None
+        corrections = [psub - guess_last] if guess_last is not None else []
     else:
         # step 0: the unswollen fold at the nominal p_sub sets the SPL target
         mu0 = ev.unswollen_mu()
@@ -279,19 +333,37 @@ def run_progress(
         dt = euler_step_size(rate, tp, 0.0)
         t, mu, slope = 0.0, mu0, None
         history = [(0.0, psub)]
+        corrections: list[float] = []
         step_done(_record(0.0, out, 1, slope, rate, dt, mu0))
-    while not finish(rate, dt, t):
-        mu = euler_update(mu, rate, dt)
-        t = t + dt
-        guess = _extrapolate_psub(history, t)
-        comp = compensate(lambda p: (lambda o: (o.p_rms_pa, o))(ev.run(mu, p)), target, guess, cfg.compensation, slope)
-        out = comp.result
-        psub, slope = comp.psub_pa, comp.slope_pa_per_pa
-        rate = swelling_rate(mu, out.damage(tp.measure), tp.K, tp.H)
-        dt = euler_step_size(rate, tp, t)
-        out.summary["compensation_history_pa"] = comp.history
-        step_done(_record(t, out, comp.runs, slope, rate, dt, mu))
-        history = [history[-1], (t, psub)]
+    workers = cfg.compensation.workers or (os.cpu_count() or 1)
+    pool = VoicingPool(cfg, workers) if workers > 1 and evaluator is None and not finish(rate, dt, t) else None
+    try:
+        while not finish(rate, dt, t):
+            mu = euler_update(mu, rate, dt)
+            t = t + dt
+            guess = _extrapolate_psub(history, t)
+            if pool is not None:
+                # side-by-side runs: the guess and the guess moved by the last step's
+                # correction (its likely error), then secant roots with hedges
+                spread = corrections[-1] if corrections else None
+                comp = compensate_parallel(
+                    lambda ps: [(o.p_rms_pa, o) for o in pool.run_many([(mu, p) for p in ps])],
+                    target, guess, cfg.compensation, slope, spread, width=pool.workers,
+                )
+            else:
+                comp = compensate(lambda p: (lambda o: (o.p_rms_pa, o))(ev.run(mu, p)), target, guess, cfg.compensation, slope)
+            corrections.append(comp.psub_pa - guess)
+            out = comp.result
+            psub, slope = comp.psub_pa, comp.slope_pa_per_pa
+            rate = swelling_rate(mu, out.damage(tp.measure), tp.K, tp.H)
+            dt = euler_step_size(rate, tp, t)
+            out.summary["compensation_history_pa"] = comp.history
+            out.summary["compensation_guess_pa"] = guess
+            step_done(_record(t, out, comp.runs, slope, rate, dt, mu))
+            history = [history[-1], (t, psub)]
+    finally:
+        if pool is not None:
+            pool.close()
     if bar:
         bar.close()
     return store.path
