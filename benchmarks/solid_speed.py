@@ -16,7 +16,7 @@ import scipy.sparse.linalg as spl
 
 import vfedema
 from vfedema.api import load_mesh
-from vfedema.linsolve import SparseLU, nested_dissection
+from vfedema.linsolve import CholeskyFactor, SparseLU, nested_dissection
 from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
 
 
@@ -63,6 +63,14 @@ def main() -> None:
     rows.append(("LU factorization (METIS nested dissection)", best(lambda: SparseLU(K, perm), 3), None))
     lu_nd = SparseLU(K, perm)
     rows.append(("LU solve (nested dissection)", best(lambda: lu_nd.solve(b)), None))
+    groups = disc.dofmap.free_dofs // 3
+    perm_n = nested_dissection(K, groups)
+    lu32 = SparseLU(K, perm_n, np.float32)
+    rows.append(("LU solve (node-grouped ND, float32)", best(lambda: lu32.solve(b)), None))
+    Ks = model.disc.pattern.csr(model.elastic_tangent_data(x) + model.Kepi_data) + model.M * (4 / 5e-5**2) + model.C * (2 / 5e-5)
+    rows.append(("Cholesky factorization (CHOLMOD, float32)", best(lambda: CholeskyFactor(Ks, np.float32), 3), None))
+    ch = CholeskyFactor(Ks, np.float32)
+    rows.append(("Cholesky solve (float32)", best(lambda: ch.solve(b)), None))
     print(f"mesh: {mesh.n_nodes} nodes, {mesh.n_cells} tets, {model.n} free dofs, nnz {disc.pattern.nnz}")
     print(f"{'operation':44s} {'best ms':>9s} {'median ms':>10s} {'target ms':>10s} {'target/best':>11s}")
     for name, (b_, m_), target in rows:
