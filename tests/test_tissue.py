@@ -237,6 +237,21 @@ def test_parallel_compensation_recovers_known_psub():
         compensate_parallel(many, a * 900**1.5, 400.0, CompensationOptions(tol_pa=1e-12, max_iter=3))
 
 
+def test_parallel_compensation_after_an_overshoot():
+    """The case met on the paper run: two first runs 7.6 Pa apart on a locally flat
+    stretch give a small slope, the Newton step overshoots far past the root; the
+    bracket's regula-falsi root then converges (it used to repeat the same step)."""
+    from vfedema.compensation import compensate_parallel
+
+    def prms(p):  # flat (1.6e-5 Pa/Pa) on [500, 508], 5e-5 Pa/Pa beyond
+        return 0.026077 + 1.6e-5 * (min(p, 508.0) - 500.0) + 5e-5 * max(p - 508.0, 0.0) - 5e-5 * max(500.0 - p, 0.0)
+
+    target = 0.027005
+    res = compensate_parallel(lambda ps: [(prms(p), p) for p in ps], target, 500.157, CompensationOptions(), 4.9e-5, 7.618)
+    assert abs(res.p_rms_pa - target) <= 1e-4
+    assert res.runs <= 8
+
+
 @pytest.mark.slow
 def test_parallel_tissue_steps_on_coarse_mesh(tmp_path):
     """The tissue loop with two voicing workers per round returns every step to the

@@ -124,10 +124,11 @@ def compensate_parallel(
 
     Round 1 evaluates the guess and the guess + ``spread_pa`` (the expected error of
     the guess, e.g. the correction the last tissue step needed; the finite-difference
-    step ``dp_fd`` if unknown). Each later round evaluates the secant root of the two
-    points nearest the target, plus points hedging it by fractions of the last
-    correction. Every p_rms comes from a voicing run at that p_sub, and the result is
-    the run within ``tol_pa``. ``evaluate_many(ps) -> [(p_rms_pa, result), ...]``.
+    step ``dp_fd`` if unknown). Once runs lie on both sides of the target, each round
+    evaluates the regula-falsi root of the tightest bracket plus points between it and
+    the wider end of the bracket; before that, the Newton step from the best run (slope
+    from its nearest run) plus points beyond it. Every p_rms comes from a voicing run at
+    that p_sub, and the result is the run within ``tol_pa``. ``evaluate_many(ps) -> [(p_rms_pa, result), ...]``.
     """
     hist: list[tuple[float, float]] = []
     results: dict[float, Any] = {}
@@ -161,24 +162,37 @@ def compensate_parallel(
                 f"p_rms {prms:.6g} Pa vs target {target_pa:.6g} Pa (|error| {abs(prms - target_pa):.3g} > "
                 f"{opts.tol_pa} Pa); history {hist}"
             )
-        near = sorted(hist, key=lambda h: abs(h[1] - target_pa))[:2]
-        if len(near) == 2 and near[0][0] != near[1][0]:
-            (pa, ga), (pb, gb) = near
-            s_ = (gb - ga) / (pb - pa)
-            if s_ > 0:
-                slope = s_
-        if slope is None or not slope > 0:
-            raise CompensationError(
-                f"compensation: SPL does not increase with p_sub near {best()[0]:.6g} Pa (slope {slope}); history {hist}"
-            )
-        p, prms = best()
-        step = -(prms - target_pa) / slope
-        p_new = clamp(p + step)
-        if p_new == p:
-            raise CompensationError(f"compensation: p_sub stuck at the bound {p:.6g} Pa; history {hist}")
-        # the secant root, hedged by +-10% of the step (curvature) on the other runs
-        hedges = [p_new + 0.1 * step * (1 if k % 2 else -1) * ((k + 1) // 2) for k in range(1, width)]
-        ev([p_new, *hedges])
+        below = [h for h in hist if h[1] < target_pa]
+        above = [h for h in hist if h[1] > target_pa]
+        if below and above:
+            # a bracket: its regula-falsi root, hedged toward the wider side of the bracket
+            (pa, ga), (pb, gb) = max(below), min(above)
+            if not pa < pb:
+                raise CompensationError(
+                    f"compensation: p_rms is not increasing in p_sub between {pb:.6g} and {pa:.6g} Pa; history {hist}"
+                )
+            root = pa + (target_pa - ga) * (pb - pa) / (gb - ga)
+            wide = pb if pb - root > root - pa else pa
+            cands = [root] + [root + (wide - root) * k / (2 * width) for k in range(1, width)]
+        else:
+            # no bracket yet: Newton from the best run, slope from its nearest neighbour in p_sub
+            p, prms = best()
+            others = [h for h in hist if h[0] != p]
+            if others:
+                q, gq = min(others, key=lambda h: abs(h[0] - p))
+                s_ = (prms - gq) / (p - q)
+                slope = s_ if s_ > 0 else slope
+            if slope is None or not slope > 0:
+                raise CompensationError(
+                    f"compensation: SPL does not increase with p_sub near {p:.6g} Pa (slope {slope}); history {hist}"
+                )
+            step = -(prms - target_pa) / slope
+            root = p + step
+            cands = [root] + [root + 0.1 * step * k for k in range(1, width)]
+        n_before = len(hist)
+        ev(cands)
+        if len(hist) == n_before:
+            raise CompensationError(f"compensation: no new p_sub to try (stuck at the bounds?); history {hist}")
     p, prms = best()
     # slope at the solution from the two runs nearest to it
     near = sorted(hist, key=lambda h: abs(h[0] - p))[:2]
