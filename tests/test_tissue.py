@@ -252,6 +252,22 @@ def test_parallel_compensation_after_an_overshoot():
     assert res.runs <= 8
 
 
+def test_parallel_compensation_reports_an_unreachable_target():
+    """Seen on the paper run with Table II's K at 0.086 h: p_rms peaks below the target
+    (the closed quotient falls as p_sub rises), so no p_sub restores the SPL."""
+    from vfedema.compensation import compensate_parallel
+
+    def prms(p):  # peak 0.0262 Pa at 510 Pa
+        return 0.0262 - 4e-7 * (p - 510.0) ** 2
+
+    with pytest.raises(CompensationError, match="not reachable.*local maximum"):
+        compensate_parallel(lambda ps: [(prms(p), p) for p in ps], 0.027005, 500.157, CompensationOptions(), 4.9e-5, 7.618)
+    # a peak just above the target is found (parabola vertex) and the root below it taken
+    high = lambda p: 0.02710 - 4e-7 * (p - 510.0) ** 2  # noqa: E731
+    res = compensate_parallel(lambda ps: [(high(p), p) for p in ps], 0.027005, 500.157, CompensationOptions(), 4.9e-5, 7.618)
+    assert abs(res.p_rms_pa - 0.027005) <= 1e-4
+
+
 @pytest.mark.slow
 def test_parallel_tissue_steps_on_coarse_mesh(tmp_path):
     """The tissue loop with two voicing workers per round returns every step to the

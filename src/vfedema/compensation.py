@@ -177,6 +177,31 @@ def compensate_parallel(
         else:
             # no bracket yet: Newton from the best run, slope from its nearest neighbour in p_sub
             p, prms = best()
+            lower = [h for h in hist if h[0] < p]
+            higher = [h for h in hist if h[0] > p]
+            side = (lambda g: g < prms) if prms < target_pa else (lambda g: g > prms)
+            if lower and higher and side(max(lower)[1]) and side(min(higher)[1]):
+                # p_rms turns around between the neighbours: the parabola through the three
+                # runs estimates the extremum; try it unless it too misses the target
+                (x0, y0), (x2, y2) = max(lower), min(higher)
+                den = (x0 - p) * (x0 - x2) * (p - x2)
+                A = (x2 * (prms - y0) + p * (y0 - y2) + x0 * (y2 - prms)) / den
+                B = (x2 * x2 * (y0 - prms) + p * p * (y2 - y0) + x0 * x0 * (prms - y2)) / den
+                xv = -B / (2 * A) if A != 0 else p
+                yv = prms + A * (xv * xv - p * p) + B * (xv - p)
+                reach = yv >= target_pa - opts.tol_pa if prms < target_pa else yv <= target_pa + opts.tol_pa
+                if not reach or not x0 < xv < x2 or clamp(xv) in results:
+                    kind = "maximum" if prms < target_pa else "minimum"
+                    raise CompensationError(
+                        f"compensation: the target p_rms {target_pa:.6g} Pa is not reachable by p_sub: p_rms has a "
+                        f"local {kind} of about {yv:.6g} Pa near p_sub = {xv:.6g} Pa (runs at {x0:.6g}, {p:.6g}, "
+                        f"{x2:.6g} Pa); history {hist}"
+                    )
+                n_before = len(hist)
+                ev([xv] + [xv + (x2 - xv) * k / (2 * width) for k in range(1, width)])
+                if len(hist) == n_before:
+                    raise CompensationError(f"compensation: no new p_sub to try; history {hist}")
+                continue
             others = [h for h in hist if h[0] != p]
             if others:
                 q, gq = min(others, key=lambda h: abs(h[0] - p))

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import enable_x64
 from .build import mesh_from_config, swelling_from_config
-from .compensation import compensate, compensate_parallel
+from .compensation import CompensationError, compensate, compensate_parallel
 from .config import Config, config_from_dict, to_toml, voicing_settings
 from .growth import GrowthRate, apriori_swelling, growth_rate_terms
 from .tissue import euler_step_size, euler_update, swelling_rate
@@ -361,6 +361,10 @@ def run_progress(
             out.summary["compensation_guess_pa"] = guess
             step_done(_record(t, out, comp.runs, slope, rate, dt, mu))
             history = [history[-1], (t, psub)]
+    except CompensationError as exc:
+        # the steps so far stay in the store; the reason is recorded with them
+        store.set_status(f"stopped at t = {t:.6g} h: {exc}")
+        raise
     finally:
         if pool is not None:
             pool.close()
