@@ -123,7 +123,20 @@ def _worker_run(cfg_toml: str, mu: np.ndarray, psub_pa: float, threads: int = 1)
 _POOL_EVALUATOR: "VoicingEvaluator | None" = None
 
 
-def _pool_init(cfg_toml: str, threads: int) -> None:
+def _exit_with_parent(ppid: int) -> None:
+    """End this worker if its parent (the tissue loop) is gone, e.g. killed: a pool
+    worker would otherwise wait on its queue for ever."""
+    import threading
+
+    def watch():
+        while os.getppid() == ppid:
+            time.sleep(2.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def _pool_init(cfg_toml: str, threads: int, ppid: int | None = None) -> None:
     """Worker initializer of :class:`VoicingPool`: one evaluator (mesh, discretization,
     static-state cache) per worker process, kept for all its runs."""
     import tomllib
@@ -131,6 +144,8 @@ def _pool_init(cfg_toml: str, threads: int) -> None:
     import numba
 
     global _POOL_EVALUATOR
+    if ppid is not None:
+        _exit_with_parent(ppid)
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     enable_x64()
     _POOL_EVALUATOR = VoicingEvaluator(config_from_dict(tomllib.loads(cfg_toml)))
@@ -152,7 +167,7 @@ class VoicingPool:
             max_workers=self.workers,
             mp_context=mp.get_context("spawn"),
             initializer=_pool_init,
-            initargs=(to_toml(cfg), threads),
+            initargs=(to_toml(cfg), threads, os.getpid()),
         )
         self.runs = 0
 
@@ -344,7 +359,7 @@ def run_progress(
             guess = _extrapolate_psub(history, t)
             if pool is not None:
                 # side-by-side runs: the guess and the guess moved by the last step's
-                # correction (its likely error), then secant roots with hedges
+                # correction (its likely error), then bracket roots with hedges
                 spread = corrections[-1] if corrections else None
                 comp = compensate_parallel(
                     lambda ps: [(o.p_rms_pa, o) for o in pool.run_many([(mu, p) for p in ps])],
