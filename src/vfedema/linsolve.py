@@ -3,7 +3,7 @@
 * :func:`factorize`: a sparse Cholesky factor (CHOLMOD through ``cholespy``) of a
   symmetric positive definite matrix, or a sparse LU (SuperLU) otherwise.
 * :class:`ReusedLU`: a factor of the full Jacobian, refactored on demand.
-* :class:`ContactUpdatedLU`: sparse LU of the Jacobian *without* contact, plus an
+* :class:`ContactUpdatedLU`: a factor of the Jacobian *without* contact, plus an
   exact low-rank (Woodbury) correction for the contact stiffness, a diagonal on the
   y dofs of the contact-candidate nodes. Contact switching on and off then never
   forces a refactorization: for the active set A with stiffnesses D_A,
@@ -169,7 +169,8 @@ class _Ordering:
 
 
 class ReusedLU:
-    """Sparse LU of ``jacobian(x)``, kept until :meth:`factor` is called again."""
+    """A factor of ``jacobian(x)`` (:func:`factorize`: Cholesky or LU), kept until
+    :meth:`factor` is called again."""
 
     def __init__(
         self,
@@ -201,7 +202,8 @@ class ReusedLU:
 
 
 class ContactUpdatedLU:
-    """LU of the contact-free Jacobian with an exact Woodbury update for contact.
+    """A factor (:func:`factorize`: Cholesky or LU) of the contact-free Jacobian with an
+    exact Woodbury update for contact.
 
     ``jacobian0(x)``: Jacobian without the contact term; ``dofs``: the free dofs that
     may carry contact stiffness; ``stiffness(x)``: their current contact stiffness
