@@ -331,6 +331,9 @@ def run_progress(
             return store.path
         t, mu, psub, slope = last.t_h, last.mu, last.psub_pa, last.slope
         rate, dt = last.rate, last.dt_h
+        if bar:
+            bar.n = min(t, tp.t_final_h)  # resume the bar where the run stopped
+            bar.refresh()
         slope = None if not np.isfinite(slope) else float(slope)
         prev = store.read_step(-2) if store.n_steps() >= 2 else None
         history = [(prev.t_h, prev.psub_pa)] if prev is not None else []
