@@ -201,7 +201,7 @@ class ReusedLU:
         return self.lu.solve(b)
 
 
-class ContactUpdatedLU:
+class ContactUpdatedLU(ReusedLU):
     """A factor (:func:`factorize`: Cholesky or LU) of the contact-free Jacobian with an
     exact Woodbury update for contact.
 
@@ -215,32 +215,17 @@ class ContactUpdatedLU:
         jacobian0: Callable[[np.ndarray], sp.spmatrix],
         dofs: np.ndarray,
         stiffness: Callable[[np.ndarray], np.ndarray],
-        *,
-        nested_dissection: bool = True,
-        groups: np.ndarray | None = None,
-        dtype=np.float64,
-        method: str = "lu",
+        **factor_options,
     ):
-        self._ordering = _Ordering(nested_dissection and method == "lu", groups)
-        self.dtype = dtype
-        self.method = method
-        self.jacobian0 = jacobian0
+        super().__init__(jacobian0, **factor_options)
         self.dofs = np.asarray(dofs)
         self.stiffness = stiffness
-        self.lu = None
-        self.factorizations = 0
-
-    @property
-    def ready(self) -> bool:
-        return self.lu is not None
 
     def factor(self, x: np.ndarray) -> None:
-        J = self.jacobian0(x)
-        self.lu = factorize(J, method=self.method, perm=self._ordering(J), dtype=self.dtype)
+        super().factor(x)
         n, m = self.lu.shape[0], self.dofs.size
         self.Z = np.zeros((n, m))  # columns J0^-1 e_dof, filled on demand
         self.have = np.zeros(m, dtype=bool)
-        self.factorizations += 1
 
     def _columns(self, act: np.ndarray) -> None:
         new = act[~self.have[act]]
