@@ -108,18 +108,7 @@ class VoicingEvaluator:
         )
 
 
-# ---------------------------------------------------------------- growth-rate analysis
-def _worker_run(cfg_toml: str, mu: np.ndarray, psub_pa: float, threads: int = 1) -> VoicingOutcome:
-    import tomllib
-
-    import numba
-
-    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))  # share the cores
-    enable_x64()
-    cfg = config_from_dict(tomllib.loads(cfg_toml))
-    return VoicingEvaluator(cfg).run(mu, psub_pa)
-
-
+# ------------------------------------------------------------- parallel voicing runs
 _POOL_EVALUATOR: "VoicingEvaluator | None" = None
 
 
@@ -188,18 +177,17 @@ class VoicingPool:
 
 
 def run_parallel(cfg: Config, jobs: list[tuple[np.ndarray, float]], workers: int | None = None) -> list[VoicingOutcome]:
-    """Independent voicing runs on the machine's cores (spawned processes)."""
+    """Independent voicing runs on the machine's cores (a :class:`VoicingPool` for
+    this batch; in this process if one worker suffices)."""
     workers = workers or min(len(jobs), os.cpu_count() or 1)
     if workers <= 1 or len(jobs) == 1:
         ev = VoicingEvaluator(cfg)
         return [ev.run(mu, p) for mu, p in jobs]
-    text = to_toml(cfg)
-    threads = max(1, (os.cpu_count() or 1) // workers)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-        futs = [pool.submit(_worker_run, text, mu, p, threads) for mu, p in jobs]
-        return [f.result() for f in futs]
+    with VoicingPool(cfg, workers) as pool:
+        return pool.run_many(jobs)
 
 
+# ---------------------------------------------------------------- growth-rate analysis
 def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[dict[str, GrowthRate], dict]:
     """Eqs. (13)-(17) for both damage measures from three voicing runs; the base run and
     the p_sub + dp run go in parallel, then the run with the a-priori swelling."""
