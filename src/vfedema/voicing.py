@@ -13,10 +13,9 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
-import jax.numpy as jnp
 import numpy as np
 
-from . import acoustics, damage
+from . import acoustics
 from .acoustics import AcousticParameters
 from .contact import ContactParameters, contact_force_y, contact_pressure, contact_stiffness_y
 from .fluid import FluidParameters, bernoulli, channel_area, total_flow
@@ -30,7 +29,6 @@ from .newmark import (
     newmark_newton_step,
 )
 from .solid import Discretization, SolidModel, SolidParameters, kernels
-from .solid.materials import lame
 from .solid.properties import CellFields
 from .solid.static import NewtonOptions, solve_static
 
@@ -91,8 +89,6 @@ class VoicingModel:
         self.contact_area = disc.node_area[self.contact_nodes]
         self.surf_nodes = self.planes.surface_nodes
         self.surf_y0 = mesh.points[self.surf_nodes, 1]
-        lam, g = lame(fields.e, fields.nu)
-        self._dargs = tuple(jnp.asarray(a) for a in (mesh.tets, disc.dN, lam, g, fields.mu, fields.m, fields.eta))
         self.eta = np.ascontiguousarray(np.broadcast_to(fields.eta, (mesh.n_cells,)), dtype=float)
         nm = settings.newmark
         s = self.solid
@@ -205,12 +201,6 @@ class VoicingModel:
             s.edof, self.disc.dN, s.lam, s.g, *s.swell, self.eta, vd, ser, kernels.threads(),
         )
         return vd, ser
-
-    def damage_rates_jax(self, x, v) -> tuple[np.ndarray, np.ndarray]:
-        u = self.disc.dofmap.expand(x)
-        vn = self.disc.dofmap.expand(v)
-        vd, ser = damage.damage_rates(u, vn, *self._dargs)
-        return np.asarray(vd), np.asarray(ser)
 
     def min_volume_ratio(self, x) -> float:
         """Smallest det F over cells (an inverted element has det F <= 0)."""
