@@ -175,7 +175,8 @@ def compensate_parallel(
             wide = pb if pb - root > root - pa else pa
             cands = [root] + [root + (wide - root) * k / (2 * width) for k in range(1, width)]
         else:
-            # no bracket yet: Newton from the best run, slope from its nearest neighbour in p_sub
+            # no bracket yet: the turning point of p_rms if the best run sits at one, else
+            # Newton from the best run with the slope to its nearest neighbour in p_sub
             p, prms = best()
             lower = [h for h in hist if h[0] < p]
             higher = [h for h in hist if h[0] > p]
@@ -197,23 +198,20 @@ def compensate_parallel(
                         f"local {kind} of about {yv:.6g} Pa near p_sub = {xv:.6g} Pa (runs at {x0:.6g}, {p:.6g}, "
                         f"{x2:.6g} Pa); history {hist}"
                     )
-                n_before = len(hist)
-                ev([xv] + [xv + (x2 - xv) * k / (2 * width) for k in range(1, width)])
-                if len(hist) == n_before:
-                    raise CompensationError(f"compensation: no new p_sub to try; history {hist}")
-                continue
-            others = [h for h in hist if h[0] != p]
-            if others:
-                q, gq = min(others, key=lambda h: abs(h[0] - p))
-                s_ = (prms - gq) / (p - q)
-                slope = s_ if s_ > 0 else slope
-            if slope is None or not slope > 0:
-                raise CompensationError(
-                    f"compensation: SPL does not increase with p_sub near {p:.6g} Pa (slope {slope}); history {hist}"
-                )
-            step = -(prms - target_pa) / slope
-            root = p + step
-            cands = [root] + [root + 0.1 * step * k for k in range(1, width)]
+                cands = [xv] + [xv + (x2 - xv) * k / (2 * width) for k in range(1, width)]
+            else:
+                others = [h for h in hist if h[0] != p]
+                if others:
+                    q, gq = min(others, key=lambda h: abs(h[0] - p))
+                    s_ = (prms - gq) / (p - q)
+                    slope = s_ if s_ > 0 else slope
+                if slope is None or not slope > 0:
+                    raise CompensationError(
+                        f"compensation: SPL does not increase with p_sub near {p:.6g} Pa (slope {slope}); history {hist}"
+                    )
+                step = -(prms - target_pa) / slope
+                root = p + step
+                cands = [root] + [root + 0.1 * step * k for k in range(1, width)]
         n_before = len(hist)
         ev(cands)
         if len(hist) == n_before:

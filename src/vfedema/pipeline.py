@@ -327,7 +327,7 @@ def run_progress(
         history = [(prev.t_h, prev.psub_pa)] if prev is not None else []
         history.append((t, psub))
         guess_last = last.summary.get("compensation_guess_pa") if isinstance(last.summary, dict) else None
-        corrections = [psub - guess_last] if guess_last is not None else []
+        correction = psub - guess_last if guess_last is not None else None
     else:
         # step 0: the unswollen fold at the nominal p_sub sets the SPL target
         mu0 = ev.unswollen_mu()
@@ -339,7 +339,7 @@ def run_progress(
         dt = euler_step_size(rate, tp, 0.0)
         t, mu, slope = 0.0, mu0, None
         history = [(0.0, psub)]
-        corrections: list[float] = []
+        correction = None  # the last step's p_sub minus its first guess (Pa)
         step_done(_record(0.0, out, 1, slope, rate, dt, mu0))
     workers = cfg.compensation.workers or (os.cpu_count() or 1)
     pool = VoicingPool(cfg, workers) if workers > 1 and evaluator is None and not finish(rate, dt, t) else None
@@ -351,14 +351,13 @@ def run_progress(
             if pool is not None:
                 # side-by-side runs: the guess and the guess moved by the last step's
                 # correction (its likely error), then bracket roots with hedges
-                spread = corrections[-1] if corrections else None
                 comp = compensate_parallel(
                     lambda ps: [(o.p_rms_pa, o) for o in pool.run_many([(mu, p) for p in ps])],
-                    target, guess, cfg.compensation, slope, spread, width=pool.workers,
+                    target, guess, cfg.compensation, slope, correction, width=pool.workers,
                 )
             else:
                 comp = compensate(lambda p: (lambda o: (o.p_rms_pa, o))(ev.run(mu, p)), target, guess, cfg.compensation, slope)
-            corrections.append(comp.psub_pa - guess)
+            correction = comp.psub_pa - guess
             out = comp.result
             psub, slope = comp.psub_pa, comp.slope_pa_per_pa
             rate = swelling_rate(mu, out.damage(tp.measure), tp.K, tp.H)
