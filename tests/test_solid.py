@@ -67,12 +67,16 @@ def test_tangents_match_finite_differences(block):
     _fd_check(lambda y: model.static_residual(y, p), lambda y: model.static_tangent(y, p), x, rng)
 
 
-def test_fast_tangent_equals_energy_hessian(block):
-    rng = np.random.default_rng(1)
+def _swollen_model_and_u(block, rng):
+    """A model with random swelling mu in [0.9, 1.3] per cell and a random nodal u (cm)."""
     params = SolidParameters()
     disc = Discretization.build(block)
     model = SolidModel(disc, cell_fields(block, params, rng.uniform(0.9, 1.3, block.n_cells)), params)
-    u = rng.standard_normal((block.n_nodes, 3)) * 3e-2
+    return model, rng.standard_normal((block.n_nodes, 3)) * 3e-2
+
+
+def test_fast_tangent_equals_energy_hessian(block):
+    model, u = _swollen_model_and_u(block, np.random.default_rng(1))
     a = np.asarray(forms.elastic_tangent_elements(u, model._tets, *model._kargs))
     b = np.asarray(forms.elastic_hessian_elements(u, model._tets, *model._kargs))
     assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
@@ -91,10 +95,7 @@ def test_stress_and_force_are_energy_derivatives(block):
         E = 0.5 * (E + E.T)
         S_ad = jax.grad(swelling_svk_energy)(E, lam, g, mu, m)
         np.testing.assert_allclose(swelling_svk_stress(E, lam, g, mu, m), S_ad, rtol=1e-12, atol=1e-9)
-    params = SolidParameters()
-    disc = Discretization.build(block)
-    model = SolidModel(disc, cell_fields(block, params, rng.uniform(0.9, 1.3, block.n_cells)), params)
-    u = rng.standard_normal((block.n_nodes, 3)) * 3e-2
+    model, u = _swollen_model_and_u(block, rng)
     a = np.asarray(forms.elastic_residual_elements(u, model._tets, *model._kargs))
     b = np.asarray(forms.elastic_energy_gradient_elements(u, model._tets, *model._kargs))
     assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
