@@ -52,10 +52,9 @@ def test_damage_and_det_match_reference(swollen_block):
     x = 0.02 * rng.standard_normal(model.n)
     v = 5.0 * rng.standard_normal(model.n)
     f = model.fields
-    eta = np.broadcast_to(f.eta, (mesh.n_cells,)).astype(float).copy()
     vd = np.zeros(mesh.n_cells)
     ser = np.zeros(mesh.n_cells)
-    kernels.damage_rates(x, v, model.edof, disc.dN, model.lam, model.g, *model.swell, eta, vd, ser, 2)
+    kernels.damage_rates(x, v, model.edof, disc.dN, model.lam, model.g, *model.swell, model.eta, vd, ser, 2)
     lam, g = lame(f.e, f.nu)
     rvd, rser = damage.damage_rates(
         disc.dofmap.expand(x), disc.dofmap.expand(v), mesh.tets, disc.dN, lam, g, f.mu, f.m, f.eta

@@ -100,9 +100,10 @@ class SolverOptions:
     the residual falls by less than ``slow_ratio`` per iteration, or after
     ``max_reuse_iters`` iterations of one step. (With contact added exactly by the
     low-rank update, slow iterations come from contact switching, which refactoring
-    does not cure: 0.9 instead of 0.5 cut a paper run's factorizations from 153 to 37.) ``contact_update``: keep contact out
-    of the factorization and add it exactly by a low-rank update (see
-    :mod:`vfedema.linsolve`), so contact switching needs no refactorization.
+    does not cure: 0.9 instead of 0.5 cut a paper run's factorizations from 153 to 37.)
+    ``contact_update``: keep contact out of the factorization and add it exactly by a
+    low-rank update (see :mod:`vfedema.linsolve`), so contact switching needs no
+    refactorization.
     ``linear_solver``: "cholesky" factors the symmetric part of the step Jacobian
     (everything but the follower-pressure tangent, which is non-symmetric and, left
     out, did not change the iterations: 2.312 vs 2.312 per step over 3,000 paper

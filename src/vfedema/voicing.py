@@ -89,7 +89,6 @@ class VoicingModel:
         self.contact_area = disc.node_area[self.contact_nodes]
         self.surf_nodes = self.planes.surface_nodes
         self.surf_y0 = mesh.points[self.surf_nodes, 1]
-        self.eta = np.ascontiguousarray(np.broadcast_to(fields.eta, (mesh.n_cells,)), dtype=float)
         nm = settings.newmark
         s = self.solid
         # linear part of the step residual, (c_a M + c_v C + K_epi) u_{n+1}: one matvec
@@ -198,7 +197,7 @@ class VoicingModel:
         s = self.solid
         kernels.damage_rates(
             np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(v, dtype=float),
-            s.edof, self.disc.dN, s.lam, s.g, *s.swell, self.eta, vd, ser, kernels.threads(),
+            s.edof, self.disc.dN, s.lam, s.g, *s.swell, s.eta, vd, ser, kernels.threads(),
         )
         return vd, ser
 

@@ -90,6 +90,7 @@ class SolidModel:
         self.tri_edof = disc.dofmap.element_dofs(np.asarray(disc.p_tris))
         self.lam = np.ascontiguousarray(np.broadcast_to(lam, (cells,)), dtype=float)
         self.g = np.ascontiguousarray(np.broadcast_to(g, (cells,)), dtype=float)
+        self.eta = np.ascontiguousarray(np.broadcast_to(fields.eta, (cells,)), dtype=float)
         self.swell = kernels.swelling_constants(fields.mu, fields.m)
         pat = disc.pattern
         rho_eff = fields.rho * fields.mu if params.density_swelling else fields.rho
