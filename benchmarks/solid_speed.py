@@ -17,6 +17,7 @@ import scipy.sparse.linalg as spl
 import vfedema
 from vfedema.api import load_mesh
 from vfedema.linsolve import CholeskyFactor, SparseLU, nested_dissection
+from vfedema.supernodal import SupernodalLDL
 from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
 
 
@@ -24,6 +25,22 @@ def best(fn, n=20):
     fn()
     ts = []
     for _ in range(n):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return min(ts), float(np.median(ts))
+
+
+_JUNK = np.ones(8_000_000)  # 64 MB, twice the L3 cache
+
+
+def cold(fn, n=20):
+    """Like :func:`best`, but with the caches flushed before each call (the time loop
+    runs the residual between solves, which evicts the factor)."""
+    fn()
+    ts = []
+    for _ in range(n):
+        _JUNK[::8] += 1.0
         t = time.perf_counter()
         fn()
         ts.append(time.perf_counter() - t)
@@ -68,9 +85,16 @@ def main() -> None:
     lu32 = SparseLU(K, perm_n, np.float32)
     rows.append(("LU solve (node-grouped ND, float32)", best(lambda: lu32.solve(b)), None))
     Ks = model.disc.pattern.csr(model.elastic_tangent_data(x) + model.Kepi_data) + model.M * (4 / 5e-5**2) + model.C * (2 / 5e-5)
-    rows.append(("Cholesky factorization (CHOLMOD, float32)", best(lambda: CholeskyFactor(Ks, np.float32), 3), None))
+    rows.append(("Cholesky factorization (CHOLMOD)", best(lambda: CholeskyFactor(Ks, np.float32), 3), None))
     ch = CholeskyFactor(Ks, np.float32)
-    rows.append(("Cholesky solve (float32)", best(lambda: ch.solve(b)), None))
+    rows.append(("Cholesky solve (float64 factor)", best(lambda: ch.solve(b)), None))
+    rows.append(("  same, caches flushed first", cold(lambda: ch.solve(b)), None))
+    perm_s = nested_dissection(Ks, groups)
+    rows.append(("LDL^T factorization (supernodal, float32)", best(lambda: SupernodalLDL(Ks, perm_s, np.float32), 3), None))
+    ldl = SupernodalLDL(Ks, perm_s, np.float32)
+    rows.append(("LDL^T solve (float32 blocks)", best(lambda: ldl.solve(b)), None))
+    rows.append(("  same, caches flushed first", cold(lambda: ldl.solve(b)), None))
+    print(f"LDL^T factor: {ldl.starts.size - 1} supernodes, {ldl.nbytes / 1e6:.1f} MB")
     print(f"mesh: {mesh.n_nodes} nodes, {mesh.n_cells} tets, {model.n} free dofs, nnz {disc.pattern.nnz}")
     print(f"{'operation':44s} {'best ms':>9s} {'median ms':>10s} {'target ms':>10s} {'target/best':>11s}")
     for name, (b_, m_), target in rows:

@@ -106,3 +106,51 @@ def test_grouped_ordering_and_single_precision_lu(swollen_block):
     assert x32.dtype == np.float64
     assert np.linalg.norm(J @ x64 - b) <= 1e-10 * np.linalg.norm(b)
     assert np.linalg.norm(x32 - x64) <= 1e-4 * np.linalg.norm(x64)
+
+
+def test_supernodal_ldl_solves_step_matrix(swollen_block):
+    """The packed LDL^T factor solves the (symmetric) step matrix: to rounding in
+    float64, to float32 accuracy in float32; several right-hand sides at once; every
+    column lands in exactly one supernode and each node's 3 dofs share one."""
+    from vfedema.supernodal import SupernodalLDL
+
+    mesh, disc, model, rng = swollen_block
+    J = disc.pattern.csr(model.M_data * 1e8 + model.elastic_tangent_data(0.01 * rng.standard_normal(model.n)))
+    J = (0.5 * (J + J.T)).tocsr()
+    perm = nested_dissection(J, disc.dofmap.free_dofs // 3)
+    b = rng.standard_normal(model.n)
+    f64 = SupernodalLDL(J, perm, np.float64)
+    x64 = f64.solve(b)
+    assert np.linalg.norm(J @ x64 - b) <= 1e-11 * np.linalg.norm(b)
+    x32 = SupernodalLDL(J, perm, np.float32).solve(b)
+    assert np.linalg.norm(x32 - x64) <= 1e-5 * np.linalg.norm(x64)
+    B = rng.standard_normal((model.n, 3))
+    X = f64.solve(B)
+    assert X.shape == B.shape and np.allclose(X[:, 1], f64.solve(B[:, 1]), rtol=0, atol=1e-14 * np.abs(X).max())
+    st = f64.starts
+    assert st[0] == 0 and st[-1] == model.n and np.all(np.diff(st) >= 1)
+    widths = np.diff(st)
+    assert widths.sum() == model.n and widths.max() >= 3
+
+
+def test_supernodal_ldl_indefinite_and_breakdown():
+    """LDL^T needs no definiteness (a symmetric indefinite matrix solves exactly), but a
+    zero pivot is an error, which :func:`factorize` turns into an LU fallback."""
+    import scipy.sparse as sp
+
+    from vfedema.linsolve import factorize
+    from vfedema.supernodal import SupernodalLDL
+
+    rng = np.random.default_rng(0)
+    n = 60
+    A = sp.random(n, n, density=0.08, random_state=1)
+    A = (A + A.T + sp.diags(rng.choice([-4.0, 4.0], n))).tocsr()
+    perm = np.arange(n)
+    b = rng.standard_normal(n)
+    x = SupernodalLDL(A, perm, np.float64).solve(b)
+    assert np.linalg.norm(A @ x - b) <= 1e-10 * np.linalg.norm(b)
+    Z = sp.csr_matrix(np.array([[0.0, 1.0], [1.0, 0.0]]))  # needs off-diagonal pivots
+    with pytest.raises(ValueError, match="LDL"):
+        SupernodalLDL(Z, np.arange(2), np.float64)
+    f = factorize(Z, method="ldl", perm=np.arange(2))
+    assert np.allclose(Z @ f.solve(np.array([1.0, 2.0])), [1.0, 2.0])

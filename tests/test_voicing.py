@@ -99,10 +99,10 @@ def test_bad_config_values_are_named():
 
 
 def test_linear_solver_choices_agree():
-    """Cholesky/float32 (default) and LU/float64 factors are only Newton's approximate
-    inverse: both converge to the same steps within the tolerance."""
+    """LDL^T/float32 (default), Cholesky and LU/float64 factors are only Newton's approximate
+    inverse: all converge to the same steps within the tolerance."""
     runs = {}
-    for solver, prec in (("cholesky", "single"), ("lu", "double")):
+    for solver, prec in (("ldl", "single"), ("cholesky", "single"), ("lu", "double")):
         res = run_voicing_case(
             "coarse",
             None,
@@ -110,6 +110,7 @@ def test_linear_solver_choices_agree():
             overrides=(f"solver.linear_solver={solver}", f"solver.precision={prec}", "output.field_every=0"),
         )
         runs[solver] = res
-    a, b = runs["cholesky"], runs["lu"]
-    assert np.max(np.abs(a.flow - b.flow)) <= 1e-6 * np.max(np.abs(b.flow))
-    assert np.max(np.abs(a.final_state.u - b.final_state.u)) <= 1e-8
+    b = runs["lu"]
+    for a in (runs["ldl"], runs["cholesky"]):
+        assert np.max(np.abs(a.flow - b.flow)) <= 1e-6 * np.max(np.abs(b.flow))
+        assert np.max(np.abs(a.final_state.u - b.final_state.u)) <= 1e-8

@@ -1,7 +1,8 @@
 """Linear solvers for the Newton iterations, with factorizations kept across steps.
 
-* :func:`factorize`: a sparse Cholesky factor (CHOLMOD through ``cholespy``) of a
-  symmetric positive definite matrix, or a sparse LU (SuperLU) otherwise.
+* :func:`factorize`: a supernodal LDL^T factor of a symmetric matrix
+  (:mod:`vfedema.supernodal`, the default), a sparse Cholesky factor (CHOLMOD through
+  ``cholespy``) of a symmetric positive definite one, or a sparse LU (SuperLU).
 * :class:`ReusedLU`: a factor of the full Jacobian, refactored on demand.
 * :class:`ContactUpdatedLU`: a factor of the Jacobian *without* contact, plus an
   exact low-rank (Woodbury) correction for the contact stiffness, a diagonal on the
@@ -136,10 +137,26 @@ def cholesky_available() -> bool:
 
 
 def factorize(J: sp.spmatrix, *, method: str = "cholesky", perm: np.ndarray | None = None, dtype=np.float64):
-    """Factor ``J`` for repeated solves: ``method="cholesky"`` (J must be symmetric
-    positive definite; falls back to LU, with a warning, if it is not or if cholespy
-    is missing) or ``"lu"`` (SuperLU in the symmetric ordering ``perm``)."""
-    if method == "cholesky":
+    """Factor ``J`` for repeated solves.
+
+    * ``"ldl"``: supernodal LDL^T (J symmetric) in the ordering ``perm``
+      (:class:`vfedema.supernodal.SupernodalLDL`);
+    * ``"cholesky"``: CHOLMOD (J symmetric positive definite), its own ordering;
+    * ``"lu"``: SuperLU in the symmetric ordering ``perm``.
+
+    If an LDL^T or Cholesky factorization breaks down, or cholespy is missing, it falls
+    back to LU with a warning."""
+    if method == "ldl":
+        from .supernodal import SupernodalLDL
+
+        if perm is not None:
+            try:
+                return SupernodalLDL(J, perm, dtype)
+            except ValueError as exc:
+                log.warning("%s; using LU", exc)
+        else:
+            log.warning("no fill-reducing ordering (pymetis missing) for LDL^T; using LU")
+    elif method == "cholesky":
         if cholesky_available():
             try:
                 return CholeskyFactor(J, dtype)
@@ -148,7 +165,7 @@ def factorize(J: sp.spmatrix, *, method: str = "cholesky", perm: np.ndarray | No
         else:
             log.warning("cholespy is not installed; using LU")
     elif method != "lu":
-        raise ValueError(f"linear solver method {method!r} must be 'cholesky' or 'lu'")
+        raise ValueError(f"linear solver method {method!r} must be 'ldl', 'cholesky' or 'lu'")
     return SparseLU(J, perm, dtype)
 
 
@@ -186,7 +203,7 @@ class ReusedLU:
         self.factorizations = 0
         self.dtype = dtype
         self.method = method
-        self._ordering = _Ordering(nested_dissection and method == "lu", groups)
+        self._ordering = _Ordering(nested_dissection and method in ("lu", "ldl"), groups)
 
     @property
     def ready(self) -> bool:

@@ -176,7 +176,7 @@ class VoicingModel:
     def linear_solver(self, nm: NewmarkParameters, pressure: Callable[[], np.ndarray]):
         """The step's linear solver; ``pressure()`` gives the current nodal pressure."""
         opts = self.settings.solver
-        chol = opts.linear_solver == "cholesky"  # factor the symmetric part only
+        chol = opts.linear_solver in ("ldl", "cholesky")  # factor the symmetric part only
         kw = dict(groups=self.disc.dofmap.free_dofs // 3, dtype=opts.factor_dtype, method=opts.linear_solver)
         if opts.contact_update and self.contact_dofs.size:
             return ContactUpdatedLU(
