@@ -84,3 +84,56 @@ def test_contact_force_and_tangent():
     h = 1e-9
     fd = (contact_force_y(y + h, yc, k, area) - contact_force_y(y - h, yc, k, area)) / (2 * h)
     np.testing.assert_allclose(contact_stiffness_y(y, yc, k, area), fd, rtol=1e-5, atol=1e-3)
+
+
+def test_consistent_surface_mass():
+    """The P1 surface mass integrates constants and linear fields exactly: its row sums
+    are the lumped node areas, and 1^T B y = integral y dA."""
+    from vfedema.contact import surface_mass
+    from vfedema.solid.kinematics import lumped_node_areas
+
+    pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 0.2]], float)
+    tris = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
+    nodes = np.arange(5)
+    B = surface_mass(pts, tris, nodes)
+    np.testing.assert_allclose(B.toarray(), B.toarray().T)
+    np.testing.assert_allclose(np.asarray(B.sum(axis=1)).ravel(), lumped_node_areas(pts, tris, 5))
+    x = pts[:, 0]
+    p = pts[tris]
+    area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    np.testing.assert_allclose(np.ones(5) @ (B @ x), np.sum(area * x[tris].mean(axis=1)))
+    sub = surface_mass(pts, tris, np.array([4, 0]))  # restriction keeps the given order
+    np.testing.assert_allclose(sub.toarray(), B.toarray()[np.ix_([4, 0], [4, 0])])
+
+
+@pytest.mark.parametrize("coupled", [False, True])
+def test_contact_woodbury_update_is_exact(coupled):
+    """ContactUpdatedLU solves J0 + P B diag(s) P^T exactly, for a diagonal (B = I) and
+    a coupled (surface-mass-like) B, while the active set changes between solves."""
+    import scipy.sparse as sp
+
+    from vfedema.linsolve import ContactUpdatedLU
+
+    rng = np.random.default_rng(4)
+    n, m = 80, 12
+    A = sp.random(n, n, density=0.05, random_state=2)
+    J0 = (A @ A.T + sp.identity(n) * 2.0).tocsr()
+    dofs = rng.choice(n, m, replace=False)
+    B = None
+    if coupled:
+        T = sp.random(m, m, density=0.2, random_state=3)
+        B = (T + T.T + sp.identity(m) * 3.0).tocsr()
+        B.data = np.abs(B.data)
+    s_now = {"s": None}
+    lin = ContactUpdatedLU(lambda x: J0, dofs, lambda x: s_now["s"], coupling=B, method="lu", groups=None)
+    lin.factor(np.zeros(n))
+    P = sp.csr_matrix((np.ones(m), (dofs, np.arange(m))), shape=(n, m))
+    Bm = sp.identity(m) if B is None else B
+    for active in ([], [0, 3], [0, 3, 5, 11], [2]):
+        s = np.zeros(m)
+        s[active] = rng.uniform(1.0, 50.0, len(active))
+        s_now["s"] = s
+        b = rng.standard_normal(n)
+        J = (J0 + P @ Bm @ sp.diags(s) @ P.T).tocsc()
+        x = lin.solve(b, np.zeros(n))
+        np.testing.assert_allclose(x, sp.linalg.spsolve(J, b), rtol=1e-9, atol=1e-12)

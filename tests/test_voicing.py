@@ -7,6 +7,7 @@ import pytest
 
 from vfedema.api import run_voicing_case
 from vfedema.io import read_voicing_h5
+from vfedema.newmark import NewmarkState
 from vfedema.voicing import VoicingFailed
 
 
@@ -114,3 +115,47 @@ def test_linear_solver_choices_agree():
     for a in (runs["ldl"], runs["cholesky"]):
         assert np.max(np.abs(a.flow - b.flow)) <= 1e-6 * np.max(np.abs(b.flow))
         assert np.max(np.abs(a.final_state.u - b.final_state.u)) <= 1e-8
+
+
+@pytest.mark.parametrize("distribution", ["lumped", "consistent"])
+def test_contact_in_step_jacobian_and_solver(distribution):
+    """With nodes pushed past the contact plane: both force distributions give the same
+    total force, k g^3 times the contact area, for a uniform gap on nodes away from the
+    clamped edges (there, consistent forces on fixed nodes go to the support); the step
+    Jacobian's contact part is the derivative of the step residual; the
+    contact-updated solver solves the full (contact-free-factor + update) system."""
+    import scipy.sparse.linalg as spl
+
+    from vfedema.api import mesh_from_config
+    from vfedema.config import load_config, voicing_settings
+    from vfedema.solid import Discretization, cell_fields
+    from vfedema.voicing import VoicingModel
+
+    cfg = load_config("coarse", (f"contact.distribution={distribution}", "solver.linear_solver=lu", "solver.precision=double"))
+    mesh = mesh_from_config(cfg.mesh)
+    st = voicing_settings(cfg)
+    disc = Discretization.build(mesh)
+    model = VoicingModel(disc, cell_fields(mesh, st.solid, np.ones(mesh.n_cells)), st)
+    gap = 2e-4
+    x = np.zeros(model.n)
+    B = model.contact_B if model.contact_B is not None else np.diag(model.contact_area)
+    inner = np.isclose(np.asarray(B.sum(axis=0)).ravel(), model.contact_area, rtol=1e-12)  # no fixed neighbour
+    assert inner.sum() > 0.5 * inner.size
+    x[model.contact_dofs[inner]] = (model.y_c + gap - model.contact_y0)[inner]  # 2 um past y_c
+    f = model.contact_forces(x)
+    np.testing.assert_allclose(f.sum(), st.contact.k * gap**3 * model.contact_area[inner].sum(), rtol=1e-12)
+    x[model.contact_dofs] = np.where(np.arange(model.contact_dofs.size) % 3 == 0, x[model.contact_dofs], 0.0)
+    p0 = np.zeros(mesh.n_nodes)
+    s0 = NewmarkState(0.0, np.zeros(model.n), np.zeros(model.n), np.zeros(model.n))
+    offset = model.step_offset(s0)
+    J = model.jacobian(x, p0, st.newmark, with_pressure=False)
+    rng = np.random.default_rng(0)
+    dx = np.zeros(model.n)
+    dx[model.contact_dofs] = rng.standard_normal(model.contact_dofs.size) * 1e-6
+    h = 1e-3
+    fd = (model.step_residual(x + h * dx, offset, p0) - model.step_residual(x - h * dx, offset, p0)) / (2 * h)
+    np.testing.assert_allclose(J @ dx, fd, rtol=1e-6, atol=1e-8 * np.abs(fd).max())
+    lin = model.linear_solver(st.newmark, lambda: p0)
+    lin.factor(x)
+    b = rng.standard_normal(model.n)
+    np.testing.assert_allclose(lin.solve(b, x), spl.spsolve(J.tocsc(), b), rtol=1e-8, atol=1e-14)

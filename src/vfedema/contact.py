@@ -2,7 +2,19 @@
 
 Nodal cubic penalty on the ``pressure`` nodes: gap g = y - y_c with y the deformed y
 coordinate (cm) and y_c = y_mid - offset; contact pressure t = k max(g, 0)^3
-(dyn/cm^2, k in dyn/cm^5), acting in -y on the node's lumped reference area (cm^2).
+(dyn/cm^2, k in dyn/cm^5), acting in -y. The nodal forces are B t with B (cm^2) either
+
+* ``"lumped"``: the diagonal of each node's reference area (a third of each adjacent
+  pressure triangle), so a node's force depends on its own gap only; or
+* ``"consistent"``: the P1 surface mass matrix of the pressure triangles, i.e. the
+  nodal forces of the traction field interpolated linearly between the nodes,
+  -integral t_h N_i dA; a node in contact then also pulls on its neighbours.
+
+"consistent" is the default: it is what the reference code does. On the shared paper
+mesh (reference switches, 4,096 steps) it reproduces the reference code's per-cell
+viscous dissipation to 1.7e-4 (relative L2; maximum 91,098 vs 91,072 erg/cm^3/s),
+where "lumped" differs by 16% (maximum 153,120): lumped forces concentrate the
+collision on single nodes and raise the damage of the medial-surface cells by ~50%.
 """
 
 from __future__ import annotations
@@ -10,16 +22,21 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 
 @dataclass(frozen=True)
 class ContactParameters:
-    """k (dyn/cm^5) and the offset (cm) of the contact plane below y_mid."""
+    """k (dyn/cm^5), the offset (cm) of the contact plane below y_mid, and how the
+    nodal contact pressure becomes nodal forces (``distribution``, see the module)."""
 
     k: float = 1e15
     offset: float = 0.003
+    distribution: str = "consistent"
 
     def __post_init__(self):
+        if self.distribution not in ("lumped", "consistent"):
+            raise ValueError(f"contact.distribution = {self.distribution!r} must be 'lumped' or 'consistent'")
         if not self.k >= 0:
             raise ValueError(f"contact.k = {self.k} must be >= 0 (dyn/cm^5)")
         if not self.offset >= 0:
@@ -42,3 +59,18 @@ def contact_stiffness_y(y: np.ndarray, y_c: float, k: float, area: np.ndarray) -
     """d(force_y)/dy = 3 k max(g, 0)^2 area (dyn/cm)."""
     g = np.maximum(y - y_c, 0.0)
     return 3.0 * k * area * g**2
+
+
+def surface_mass(points: np.ndarray, tris: np.ndarray, nodes: np.ndarray) -> sp.csr_matrix:
+    """P1 mass matrix (cm^2) of the triangles ``tris`` on the reference surface,
+    restricted to rows and columns ``nodes`` (in that order): integral N_i N_j dA,
+    area/12 (1 + delta_ij) per triangle. Its row sums are the lumped node areas."""
+    p = points[tris]
+    area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    local = (np.ones((3, 3)) + np.eye(3)) / 12.0
+    rows = np.repeat(tris, 3, axis=1).ravel()
+    cols = np.tile(tris, (1, 3)).ravel()
+    vals = (area[:, None, None] * local[None]).ravel()
+    n = points.shape[0]
+    M = sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+    return M[nodes][:, nodes].tocsr()

@@ -219,12 +219,19 @@ class ReusedLU:
 
 
 class ContactUpdatedLU(ReusedLU):
-    """A factor (:func:`factorize`: Cholesky or LU) of the contact-free Jacobian with an
-    exact Woodbury update for contact.
+    """A factor (:func:`factorize`) of the contact-free Jacobian with an exact
+    Woodbury update for contact.
 
-    ``jacobian0(x)``: Jacobian without the contact term; ``dofs``: the free dofs that
-    may carry contact stiffness; ``stiffness(x)``: their current contact stiffness
-    (>= 0, zero where not in contact).
+    ``jacobian0(x)``: Jacobian without the contact term; ``dofs``: the m free dofs that
+    may carry contact stiffness; ``stiffness(x)``: their current stiffness s (>= 0,
+    zero where not in contact); ``coupling``: an m x m sparse B with the contact
+    Jacobian P B diag(s) P^T (P the columns ``dofs`` of the identity), or None for
+    B = I (a diagonal contact stiffness).
+
+    For the active set A: with the update columns U = J0^-1 P B[:, A] (one solve per
+    candidate when it first comes into contact, kept until the next factorization),
+
+        (J0 + P B_A S_A P_A^T)^-1 b = y - U (S_A^-1 + P_A^T U)^-1 P_A^T y,  y = J0^-1 b.
     """
 
     def __init__(
@@ -232,34 +239,47 @@ class ContactUpdatedLU(ReusedLU):
         jacobian0: Callable[[np.ndarray], sp.spmatrix],
         dofs: np.ndarray,
         stiffness: Callable[[np.ndarray], np.ndarray],
+        coupling: sp.spmatrix | None = None,
         **factor_options,
     ):
         super().__init__(jacobian0, **factor_options)
         self.dofs = np.asarray(dofs)
         self.stiffness = stiffness
+        self.B = None if coupling is None else sp.csc_matrix(coupling)
 
     def factor(self, x: np.ndarray) -> None:
         super().factor(x)
         n, m = self.lu.shape[0], self.dofs.size
-        self.Z = np.zeros((n, m))  # columns J0^-1 e_dof, filled on demand
+        self.Ut = np.zeros((m, n))  # row k: J0^-1 P B e_k, filled on demand
         self.have = np.zeros(m, dtype=bool)
 
-    def _columns(self, act: np.ndarray) -> None:
+    def contact_changed(self, x: np.ndarray) -> bool:
+        """Whether the contact set at ``x`` differs from that of the last solve (a slow
+        Newton iteration is then contact switching, which refactoring does not cure)."""
+        last = getattr(self, "_last_act", None)
+        return last is not None and not np.array_equal(np.flatnonzero(self.stiffness(x) > 0), last)
+
+    def _rows(self, act: np.ndarray) -> None:
         new = act[~self.have[act]]
         if new.size:
-            E = np.zeros((self.Z.shape[0], new.size))
-            E[self.dofs[new], np.arange(new.size)] = 1.0
-            self.Z[:, new] = self.lu.solve(E)
+            E = np.zeros((self.Ut.shape[1], new.size))
+            if self.B is None:
+                E[self.dofs[new], np.arange(new.size)] = 1.0
+            else:
+                Bn = self.B[:, new]
+                E[self.dofs[Bn.indices], np.repeat(np.arange(new.size), np.diff(Bn.indptr))] = Bn.data
+            self.Ut[new] = self.lu.solve(E).T
             self.have[new] = True
 
     def solve(self, b: np.ndarray, x: np.ndarray) -> np.ndarray:
         y = self.lu.solve(b)
         d = self.stiffness(x)
         act = np.flatnonzero(d > 0)
+        self._last_act = act
         if act.size == 0:
             return y
-        self._columns(act)
-        Za = self.Z[:, act]
-        cap = Za[self.dofs[act], :] + np.diag(1.0 / d[act])
+        self._rows(act)
+        Ut = self.Ut[act]  # (|A|, n)
+        cap = Ut[:, self.dofs[act]].T + np.diag(1.0 / d[act])
         w = np.linalg.solve(cap, y[self.dofs[act]])
-        return y - Za @ w
+        return y - Ut.T @ w

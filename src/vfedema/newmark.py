@@ -97,8 +97,9 @@ class SolverOptions:
     the per-cell viscous dissipation by 8.6e-4 (L2, relative), for 2.7 instead of 6.3
     Newton iterations per step (1e-4 gives 5e-6 and 3.6e-4 for 3.3 iterations).
     ``reuse``: keep the factorized Jacobian across iterations and steps; refactor when
-    the residual falls by less than ``slow_ratio`` per iteration, or after
-    ``max_reuse_iters`` iterations of one step. (With contact added exactly by the
+    the residual falls by less than ``slow_ratio`` per iteration (unless the contact
+    set changed in that iteration: a linear solver with ``contact_changed(x)`` says
+    so), or after ``max_reuse_iters`` iterations of one step. (With contact added exactly by the
     low-rank update, slow iterations come from contact switching, which refactoring
     does not cure: 0.9 instead of 0.5 cut a paper run's factorizations from 153 to 37.)
     ``contact_update``: keep contact out of the factorization and add it exactly by a
@@ -153,12 +154,18 @@ def newmark_newton_step(
     residual: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
     lin,
     stats: SolverStats,
+    *,
+    kinematics: bool = True,
 ) -> NewmarkState:
     """One Newmark step. ``residual(u, v, a)`` is M a + C v + f(u); ``lin`` a linear
     solver of the step Jacobian (:mod:`vfedema.linsolve`) with ``ready``,
-    ``factor(x)`` and ``solve(b, x)``. Raises :class:`DivergenceError` if Newton fails."""
+    ``factor(x)`` and ``solve(b, x)``. With ``kinematics=False`` the residual gets
+    v = a = None (it has the Newmark kinematics built in, see
+    :meth:`NewmarkParameters.affine`) and v, a are computed once, at convergence.
+    Raises :class:`DivergenceError` if Newton fails."""
+    kin = p.kinematics if kinematics else (lambda x, s: (None, None))
     x = p.predictor(s)
-    v, a = p.kinematics(x, s)
+    v, a = kin(x, s)
     r = residual(x, v, a)
     rn = float(np.linalg.norm(r))
     tol = max(opts.abs_tol, opts.rel_tol * rn)
@@ -175,18 +182,21 @@ def newmark_newton_step(
             )
         dx = lin.solve(-r, x)
         x = x + dx
-        v, a = p.kinematics(x, s)
+        v, a = kin(x, s)
         r = residual(x, v, a)
         new = float(np.linalg.norm(r))
         it += 1
         ratio = new / rn if rn > 0 else 0.0
         hist.append(new)
         rn = new
-        if rn > tol and (not opts.reuse or ratio > opts.slow_ratio or it % opts.max_reuse_iters == 0):
+        slow = ratio > opts.slow_ratio and not (hasattr(lin, "contact_changed") and lin.contact_changed(x))
+        if rn > tol and (not opts.reuse or slow or it % opts.max_reuse_iters == 0):
             lin.factor(x)  # at the current iterate: never twice at one point
             stats.factorizations += 1
     stats.iterations += it
     stats.steps += 1
     stats.max_iterations = max(stats.max_iterations, it)
     stats.per_step.append(it)
+    if not kinematics:
+        v, a = p.kinematics(x, s)
     return NewmarkState(s.t + p.dt, x, v, a, s.a)

@@ -14,10 +14,11 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+import scipy.sparse as sp
 
 from . import acoustics
 from .acoustics import AcousticParameters
-from .contact import ContactParameters, contact_force_y, contact_pressure, contact_stiffness_y
+from .contact import ContactParameters, contact_force_y, contact_pressure, contact_stiffness_y, surface_mass
 from .fluid import FluidParameters, bernoulli, channel_area, total_flow
 from .linsolve import ContactUpdatedLU, ReusedLU
 from .newmark import (
@@ -87,6 +88,12 @@ class VoicingModel:
         self.contact_dofs = ydof[keep]
         self.contact_y0 = mesh.points[self.contact_nodes, 1]
         self.contact_area = disc.node_area[self.contact_nodes]
+        # consistent distribution: nodal forces B t with B the surface mass (cm^2)
+        self.contact_B = (
+            surface_mass(mesh.points, np.asarray(disc.p_tris), self.contact_nodes)
+            if settings.contact.distribution == "consistent"
+            else None
+        )
         self.surf_nodes = self.planes.surface_nodes
         self.surf_y0 = mesh.points[self.surf_nodes, 1]
         nm = settings.newmark
@@ -115,16 +122,26 @@ class VoicingModel:
     def contact_y(self, x: np.ndarray) -> np.ndarray:
         return self.contact_y0 + x[self.contact_dofs]
 
+    def contact_forces(self, x: np.ndarray) -> np.ndarray:
+        """Contact forces (dyn, +y: the reaction) on the ``contact_dofs``: area * t
+        (lumped) or B t (consistent)."""
+        k = self.settings.contact.k
+        if self.contact_B is None:
+            return contact_force_y(self.contact_y(x), self.y_c, k, self.contact_area)
+        return self.contact_B @ contact_pressure(self.contact_y(x), self.y_c, k)
+
     def contact_residual(self, x: np.ndarray) -> np.ndarray:
         r = np.zeros(self.n)
-        r[self.contact_dofs] = contact_force_y(self.contact_y(x), self.y_c, self.settings.contact.k, self.contact_area)
+        r[self.contact_dofs] = self.contact_forces(x)
         return r
 
-    def contact_tangent_diag(self, x: np.ndarray) -> np.ndarray:
-        """Contact stiffness as a diagonal over all free dofs (dyn/cm)."""
-        d = np.zeros(self.n)
-        d[self.contact_dofs] = self.contact_stiffness(x)
-        return d
+    def contact_tangent(self, x: np.ndarray) -> sp.csr_matrix:
+        """Contact stiffness over all free dofs (dyn/cm): diagonal if lumped, B diag(t')
+        on the contact dofs if consistent."""
+        c = self.contact_dofs
+        P = sp.csr_matrix((np.ones(c.size), (c, np.arange(c.size))), shape=(self.n, c.size))
+        B = sp.identity(c.size, format="csr") if self.contact_B is None else self.contact_B
+        return (P @ (B @ sp.diags(self.contact_stiffness(x))) @ P.T).tocsr()
 
     # --- step system -------------------------------------------------------------------
     def residual(self, x, v, a, p_nodal) -> np.ndarray:
@@ -152,9 +169,7 @@ class VoicingModel:
         r += offset
         s.elastic_residual(x, out=r)
         s.pressure_residual(x, p_nodal, out=r)
-        r[self.contact_dofs] += contact_force_y(
-            self.contact_y(x), self.y_c, self.settings.contact.k, self.contact_area
-        )
+        r[self.contact_dofs] += self.contact_forces(x)
         return r
 
     def jacobian(self, x, p_nodal, nm: NewmarkParameters, *, with_contact: bool = True, with_pressure: bool = True):
@@ -165,13 +180,17 @@ class VoicingModel:
         data = nm.c_a * s.M_data + nm.c_v * s.C_data + s.elastic_tangent_data(x) + s.Kepi_data
         if with_pressure:
             data = data + s.pressure_tangent_data(x, p_nodal)
-        if with_contact:
-            data = data + pat.diagonal_data(self.contact_tangent_diag(x))
-        return pat.csr(data)
+        J = pat.csr(data)
+        return J + self.contact_tangent(x) if with_contact else J
 
     def contact_stiffness(self, x) -> np.ndarray:
-        """Contact stiffness (dyn/cm) of each candidate dof (``contact_dofs``)."""
-        return contact_stiffness_y(self.contact_y(x), self.y_c, self.settings.contact.k, self.contact_area)
+        """Per candidate dof (``contact_dofs``): the contact stiffness 3 k g^2 area
+        (dyn/cm) if lumped; dt/dy = 3 k g^2 (dyn/cm^3), to be multiplied by B, if
+        consistent."""
+        k = self.settings.contact.k
+        if self.contact_B is None:
+            return contact_stiffness_y(self.contact_y(x), self.y_c, k, self.contact_area)
+        return contact_stiffness_y(self.contact_y(x), self.y_c, k, 1.0)
 
     def linear_solver(self, nm: NewmarkParameters, pressure: Callable[[], np.ndarray]):
         """The step's linear solver; ``pressure()`` gives the current nodal pressure."""
@@ -183,6 +202,7 @@ class VoicingModel:
                 lambda x: self.jacobian(x, pressure(), nm, with_contact=False, with_pressure=not chol),
                 self.contact_dofs,
                 self.contact_stiffness,
+                coupling=self.contact_B,
                 **kw,
             )
         return ReusedLU(lambda x: self.jacobian(x, pressure(), nm, with_pressure=not chol), **kw)
@@ -371,7 +391,8 @@ def run_voicing(
             p_now["p"] = p_nodal
             offset = model.step_offset(state)
             state = newmark_newton_step(
-                state, nm, opts, lambda x, v, a: model.step_residual(x, offset, p_nodal), lin, stats
+                state, nm, opts, lambda x, v, a: model.step_residual(x, offset, p_nodal), lin, stats,
+                kinematics=False,
             )
             if not np.all(np.isfinite(state.u)):
                 raise DivergenceError(f"non-finite displacement at t = {state.t:.6g} s")
