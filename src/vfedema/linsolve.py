@@ -5,14 +5,10 @@
   ``cholespy``) of a symmetric positive definite one, or a sparse LU (SuperLU).
 * :class:`ReusedLU`: a factor of the full Jacobian, refactored on demand.
 * :class:`ContactUpdatedLU`: a factor of the Jacobian *without* contact, plus an
-  exact low-rank (Woodbury) correction for the contact stiffness, a diagonal on the
-  y dofs of the contact-candidate nodes. Contact switching on and off then never
-  forces a refactorization: for the active set A with stiffnesses D_A,
-
-      (J0 + P_A D_A P_A^T)^-1 b = y - Z_A (D_A^-1 + S_AA)^-1 y_A,  y = J0^-1 b,
-
-  with Z = J0^-1 P and S = P^T Z. Columns of Z are computed when a candidate first
-  comes into contact and kept until the next factorization.
+  exact low-rank (Woodbury) correction for the contact stiffness P B diag(s) P^T on
+  the y dofs of the contact-candidate nodes (B = I for lumped contact forces, the
+  surface mass for consistent ones). Contact switching on and off then never forces
+  a refactorization; see the class for the formula.
 """
 
 from __future__ import annotations
