@@ -92,10 +92,14 @@ class SolverOptions:
 
     Converged when ||R|| <= max(abs_tol, rel_tol ||R(predictor)||) (dyn). The defaults
     (1e-3 dyn, 1e-5) are looser than the reference code's (1e-8, 1e-10). Measured on
-    the full paper run (8,191 steps) against 1e-8/1e-10: F0, SPL, mean and AC flow,
-    max |u| and the volume means of both damage measures change by <= 6e-5 relative,
-    the per-cell viscous dissipation by 8.6e-4 (L2, relative), for 2.7 instead of 6.3
-    Newton iterations per step (1e-4 gives 5e-6 and 3.6e-4 for 3.3 iterations).
+    the full paper run (8,191 steps, LDL^T solver, consistent contact) against
+    1e-8/1e-10: F0, SPL, p_rms, mean and AC flow, max |u| and the volume means of both
+    damage measures change by <= 1.3e-5 relative, the flow history by 8.3e-5 of its
+    maximum, the per-cell viscous dissipation by 4.0e-4 and the strain energy rate by
+    8.1e-5 (L2, relative), for 2.44 instead of 6.24 Newton iterations per step (32 s
+    instead of 68 s). 1e-2 dyn measured the same accuracy (3.5e-4 per cell) for 2.08
+    iterations per step (25 s); the default keeps a margin for finer meshes, whose
+    nodal forces are smaller.
     ``reuse``: keep the factorized Jacobian across iterations and steps; refactor when
     the residual falls by less than ``slow_ratio`` per iteration (unless the contact
     set changed in that iteration: a linear solver with ``contact_changed(x)`` says
