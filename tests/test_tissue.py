@@ -294,3 +294,42 @@ def test_compensation_without_usable_slope_measures_one():
     for bad in (float("nan"), -1.0, 0.0):
         res = compensate(f, a * 450**1.5, 400.0, CompensationOptions(tol_pa=1e-7), slope0=bad)
         assert res.psub_pa == pytest.approx(450.0, rel=1e-5)
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_compensation_with_failing_voicing_runs(parallel):
+    """Voicing runs that fail above some p_sub (seen on the paper run with Table II's K:
+    an inverted element at 0.01 s of a trial at high p_sub) report NaN: trials move back
+    below the failure, a target below it is still found, and one above it is reported
+    as not reachable, naming the failing p_sub, instead of aborting the tissue loop."""
+    from vfedema.compensation import compensate_parallel
+
+    a = 0.024 / 400**1.5
+    p_fail = 530.0
+
+    def one(p):
+        return (a * p**1.5, {"p": p}) if p < p_fail else (math.nan, f"inverted element at p_sub = {p:.6g} Pa")
+
+    def solve(target, guess, slope):
+        opts = CompensationOptions(tol_pa=1e-6, max_iter=20)
+        if parallel:
+            return compensate_parallel(lambda ps: [one(p) for p in ps], target, guess, opts, slope, 40.0)
+        return compensate(one, target, guess, opts, slope)
+
+    # the Newton step from 500 Pa with a too small slope lands past 530 Pa
+    res = solve(a * 525.0**1.5, 500.0, 0.3 * 1.5 * a * 500**0.5)
+    assert res.psub_pa == pytest.approx(525.0, rel=1e-4) and res.result["p"] == res.psub_pa
+    with pytest.raises(CompensationError, match=r"not reachable.*fails at p_sub = 5[23]\d.*inverted element"):
+        solve(a * 560.0**1.5, 500.0, 1.5 * a * 500**0.5)
+
+
+def test_failed_voicing_run_pickles_with_its_history():
+    """A run that fails inside a worker process reaches the parent intact (it used to
+    break the process pool: the exception could not be unpickled)."""
+    import pickle
+
+    from vfedema.voicing import VoicingFailed
+
+    exc = VoicingFailed("inverted element (det F = -0.077) at t = 0.01 s (p_sub = 540 Pa)", {"t": [0.0, 5e-5]})
+    back = pickle.loads(pickle.dumps(exc))
+    assert isinstance(back, VoicingFailed) and str(back) == str(exc) and back.partial == exc.partial

@@ -6,6 +6,12 @@ pressure is matching the SPL). The first slope is a forward finite difference (s
 ``dp_fd``) unless a slope is passed in (from the previous tissue step); every further
 evaluation updates the slope by the secant through the last two points, so most
 tissue steps need one or two voicing runs.
+
+A voicing run that fails at a trial p_sub (an inverted element, Newton divergence)
+reports p_rms = NaN, with the reason as its result. Trial points at or above the
+lowest failing p_sub are then moved into the gap between it and the highest p_sub
+that ran; once that gap is narrower than ``fail_gap_pa`` and the target still lies
+above, the target is not reachable and the error says so.
 """
 
 from __future__ import annotations
@@ -33,10 +39,11 @@ class CompensationOptions:
     psub_min_pa: float = 50.0
     psub_max_pa: float = 3000.0
     workers: int = 0  # voicing runs per round in the tissue loop: 0 = one per core, 1 = serial
+    fail_gap_pa: float = 5.0  # narrowest gap (Pa) searched below a p_sub whose voicing run fails
 
     def __post_init__(self):
-        if not (self.dp_fd_pa > 0 and self.tol_pa > 0 and self.max_iter >= 1):
-            raise ValueError("compensation.dp_fd_pa, tol_pa must be > 0 and max_iter >= 1")
+        if not (self.dp_fd_pa > 0 and self.tol_pa > 0 and self.max_iter >= 1 and self.fail_gap_pa > 0):
+            raise ValueError("compensation.dp_fd_pa, tol_pa, fail_gap_pa must be > 0 and max_iter >= 1")
         if not 0 < self.psub_min_pa < self.psub_max_pa:
             raise ValueError("compensation: need 0 < psub_min_pa < psub_max_pa")
         if self.workers < 0:
@@ -53,6 +60,45 @@ class CompensationResult:
     history: list = field(default_factory=list)  # (psub_pa, p_rms_pa)
 
 
+class _Failures:
+    """Trial p_sub values whose voicing run failed, and what to try instead."""
+
+    def __init__(self, target_pa: float, gap_pa: float):
+        self.target = target_pa
+        self.gap = gap_pa
+        self.runs: list[tuple[float, str]] = []
+
+    def add(self, p: float, why) -> None:
+        self.runs.append((p, str(why)))
+        log.warning("compensation: the voicing run at p_sub %.6g Pa failed: %s", p, why)
+
+    def lowest(self) -> float:
+        return min(p for p, _ in self.runs) if self.runs else math.inf
+
+    def error(self, hist, reason: str = "") -> "CompensationError":
+        f_min = self.lowest()
+        why = next(w for p, w in self.runs if p == f_min)
+        good = [h for h in hist if h[0] < f_min]
+        top = f"the highest p_sub that runs, {max(good)[0]:.6g} Pa, gives p_rms {max(good)[1]:.6g} Pa" if good else "no p_sub ran"
+        return CompensationError(
+            f"compensation: the target p_rms {self.target:.6g} Pa is not reachable{reason}: the voicing run fails "
+            f"at p_sub = {f_min:.6g} Pa ({why}) and {top}; history {hist}, failed at {[p for p, _ in self.runs]}"
+        )
+
+    def fix(self, cands: list[float], hist) -> list[float]:
+        """Candidates at or above the lowest failing p_sub moved into the gap below it."""
+        f_min = self.lowest()
+        bad = [c for c in cands if c >= f_min]
+        if not bad:
+            return cands
+        good = [h[0] for h in hist if h[0] < f_min]
+        if not good or f_min - max(good) < self.gap:
+            raise self.error(hist)
+        lo = max(good)
+        inner = [lo + (f_min - lo) * (k + 1) / (len(bad) + 1) for k in range(len(bad))]
+        return [c for c in cands if c < f_min] + inner
+
+
 def compensate(
     evaluate: Callable[[float], tuple[float, Any]],
     target_pa: float,
@@ -66,20 +112,32 @@ def compensate(
     """
     hist: list[tuple[float, float]] = []
     results: dict[float, Any] = {}
+    fails = _Failures(target_pa, opts.fail_gap_pa)
+    n_runs = [0]
 
     def ev(p):
-        prms, res = evaluate(p)
-        hist.append((p, prms))
-        results[p] = res
-        log.info("compensation: p_sub %.6g Pa -> p_rms %.6g Pa (target %.6g)", p, prms, target_pa)
-        return prms
+        """p_rms at p (Pa); a failed run moves p halfway back to the last good p_sub
+        (or raises once the gap is closed)."""
+        while True:
+            prms, res = evaluate(p)
+            n_runs[0] += 1
+            if math.isfinite(prms):
+                hist.append((p, prms))
+                results[p] = res
+                log.info("compensation: p_sub %.6g Pa -> p_rms %.6g Pa (target %.6g)", p, prms, target_pa)
+                return p, prms
+            fails.add(p, res)
+            good = [h[0] for h in hist if h[0] < p]
+            if not good or p - max(good) < opts.fail_gap_pa or n_runs[0] >= opts.max_iter:
+                raise fails.error(hist)
+            p = 0.5 * (p + max(good))
 
-    p = float(psub0_pa)
-    g = ev(p) - target_pa
+    p, prms = ev(float(psub0_pa))
+    g = prms - target_pa
     # a missing or unusable slope (none yet, or the last solve converged at once) is
     # re-measured by a finite difference
     slope = slope0 if slope0 is not None and math.isfinite(slope0) and slope0 > 0 else None
-    runs = 1
+    runs = n_runs[0]
     while abs(g) > opts.tol_pa:
         if runs >= opts.max_iter:
             raise CompensationError(
@@ -88,10 +146,10 @@ def compensate(
                 f"history {hist}"
             )
         if slope is None:
-            p_fd = p + opts.dp_fd_pa
-            g_fd = ev(p_fd) - target_pa
-            runs += 1
-            slope = (g_fd - g) / opts.dp_fd_pa
+            p_fd, prms_fd = ev(p + opts.dp_fd_pa)
+            g_fd = prms_fd - target_pa
+            runs = n_runs[0]
+            slope = (g_fd - g) / (p_fd - p)
             if abs(g_fd) <= opts.tol_pa:
                 p, g = p_fd, g_fd
                 break
@@ -102,13 +160,18 @@ def compensate(
                 f"compensation: SPL does not increase with p_sub near {p:.6g} Pa (slope {slope:.3g}); history {hist}"
             )
         p_new = min(max(p - g / slope, opts.psub_min_pa), opts.psub_max_pa)
+        if p_new >= fails.lowest():
+            p_new = 0.5 * (p + fails.lowest()) if fails.lowest() - p >= opts.fail_gap_pa else p
+            if p_new == p:
+                raise fails.error(hist)
         if p_new == p:
             raise CompensationError(f"compensation: p_sub stuck at the bound {p:.6g} Pa; history {hist}")
-        g_new = ev(p_new) - target_pa
-        runs += 1
+        p_new, prms_new = ev(p_new)
+        g_new = prms_new - target_pa
+        runs = n_runs[0]
         slope = (g_new - g) / (p_new - p) if p_new != p else slope
         p, g = p_new, g_new
-    return CompensationResult(p, results[p], g + target_pa, slope if slope is not None else math.nan, runs, hist)
+    return CompensationResult(p, results[p], g + target_pa, slope if slope is not None else math.nan, n_runs[0], hist)
 
 
 def compensate_parallel(
@@ -137,9 +200,15 @@ def compensate_parallel(
     def clamp(p):
         return min(max(float(p), lo), hi)
 
+    fails = _Failures(target_pa, opts.fail_gap_pa)
+
     def ev(ps):
-        ps = [p for p in dict.fromkeys(clamp(p) for p in ps) if p not in results]
+        tried = set(results) | {p for p, _ in fails.runs}
+        ps = [p for p in dict.fromkeys(clamp(p) for p in ps) if p not in tried]
         for p, (prms, res) in zip(ps, evaluate_many(ps)):
+            if not math.isfinite(prms):
+                fails.add(p, res)
+                continue
             hist.append((p, prms))
             results[p] = res
             log.info("compensation: p_sub %.6g Pa -> p_rms %.6g Pa (target %.6g)", p, prms, target_pa)
@@ -153,9 +222,13 @@ def compensate_parallel(
     p0 = clamp(psub0_pa)
     first = [p0 + spread * k / max(width - 1, 1) for k in range(width)] if width > 1 else [p0]
     ev(first)
+    if not hist:
+        raise fails.error(hist, " from the first guesses")
     slope = slope0 if slope0 is not None and math.isfinite(slope0) and slope0 > 0 else None
     while abs(best()[1] - target_pa) > opts.tol_pa:
-        if len(hist) >= opts.max_iter:
+        if len(hist) + len(fails.runs) >= opts.max_iter:
+            if fails.runs:
+                raise fails.error(hist, f" within {opts.max_iter} voicing runs")
             p, prms = best()
             raise CompensationError(
                 f"compensation did not converge in {len(hist)} voicing runs: best p_sub = {p:.6g} Pa gives "
@@ -212,9 +285,11 @@ def compensate_parallel(
                 step = -(prms - target_pa) / slope
                 root = p + step
                 cands = [root] + [root + 0.1 * step * k for k in range(1, width)]
-        n_before = len(hist)
+        if fails.runs:
+            cands = fails.fix(cands, hist)
+        n_before = len(hist) + len(fails.runs)
         ev(cands)
-        if len(hist) == n_before:
+        if len(hist) + len(fails.runs) == n_before:
             raise CompensationError(f"compensation: no new p_sub to try (stuck at the bounds?); history {hist}")
     p, prms = best()
     # slope at the solution from the two runs nearest to it
@@ -222,4 +297,4 @@ def compensate_parallel(
     if len(near) == 2 and near[1][0] != near[0][0]:
         s_ = (near[1][1] - near[0][1]) / (near[1][0] - near[0][0])
         slope = s_ if s_ > 0 else slope
-    return CompensationResult(p, results[p], prms, slope if slope is not None else math.nan, len(hist), hist)
+    return CompensationResult(p, results[p], prms, slope if slope is not None else math.nan, len(hist) + len(fails.runs), hist)

@@ -137,6 +137,7 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "compensation.psub_min_pa": (1.0, 5000.0),
     "compensation.psub_max_pa": (1.0, 10000.0),
     "compensation.workers": (0, 256),
+    "compensation.fail_gap_pa": (0.01, 1000.0),
     "growth.cover_volume_increase": (1e-4, 0.2),
     "growth.dpsub_pa": (0.01, 500.0),
     "growth.lambda_fast": (-100.0, 100.0),

@@ -140,8 +140,35 @@ def _pool_init(cfg_toml: str, threads: int, ppid: int | None = None) -> None:
     _POOL_EVALUATOR = VoicingEvaluator(config_from_dict(tomllib.loads(cfg_toml)))
 
 
-def _pool_run(mu: np.ndarray, psub_pa: float) -> VoicingOutcome:
-    return _POOL_EVALUATOR.run(mu, psub_pa)
+@dataclass(frozen=True)
+class RunFailure:
+    """A voicing run that stopped early (inverted element, Newton divergence): the
+    p_sub it ran at (Pa) and why. Returned rather than raised by the evaluators that
+    compensation uses, so that it crosses process boundaries as plain data."""
+
+    psub_pa: float
+    message: str
+
+    def __str__(self) -> str:
+        return self.message
+
+
+def _run_or_failure(ev: "VoicingEvaluator", mu: np.ndarray, psub_pa: float) -> "VoicingOutcome | RunFailure":
+    from .voicing import VoicingFailed
+
+    try:
+        return ev.run(mu, psub_pa)
+    except VoicingFailed as exc:
+        return RunFailure(float(psub_pa), str(exc))
+
+
+def _prms_and_result(o: "VoicingOutcome | RunFailure") -> tuple[float, object]:
+    """(p_rms_pa, outcome) for compensation; p_rms = NaN for a failed run."""
+    return (float("nan"), o) if isinstance(o, RunFailure) else (o.p_rms_pa, o)
+
+
+def _pool_run(mu: np.ndarray, psub_pa: float) -> "VoicingOutcome | RunFailure":
+    return _run_or_failure(_POOL_EVALUATOR, mu, psub_pa)
 
 
 class VoicingPool:
@@ -160,7 +187,8 @@ class VoicingPool:
         )
         self.runs = 0
 
-    def run_many(self, jobs: list[tuple[np.ndarray, float]]) -> list[VoicingOutcome]:
+    def run_many(self, jobs: list[tuple[np.ndarray, float]]) -> list["VoicingOutcome | RunFailure"]:
+        """The runs' outcomes, in order; a run that failed gives a :class:`RunFailure`."""
         futs = [self._pool.submit(_pool_run, np.asarray(mu, dtype=float), float(p)) for mu, p in jobs]
         out = [f.result() for f in futs]
         self.runs += len(out)
@@ -184,7 +212,11 @@ def run_parallel(cfg: Config, jobs: list[tuple[np.ndarray, float]], workers: int
         ev = VoicingEvaluator(cfg)
         return [ev.run(mu, p) for mu, p in jobs]
     with VoicingPool(cfg, workers) as pool:
-        return pool.run_many(jobs)
+        out = pool.run_many(jobs)
+    failed = [o for o in out if isinstance(o, RunFailure)]
+    if failed:
+        raise RuntimeError("; ".join(f"voicing run at p_sub = {f.psub_pa:.6g} Pa failed: {f.message}" for f in failed))
+    return out
 
 
 # ---------------------------------------------------------------- growth-rate analysis
@@ -352,11 +384,13 @@ def run_progress(
                 # side-by-side runs: the guess and the guess moved by the last step's
                 # correction (its likely error), then bracket roots with hedges
                 comp = compensate_parallel(
-                    lambda ps: [(o.p_rms_pa, o) for o in pool.run_many([(mu, p) for p in ps])],
+                    lambda ps: [_prms_and_result(o) for o in pool.run_many([(mu, p) for p in ps])],
                     target, guess, cfg.compensation, slope, correction, width=pool.workers,
                 )
             else:
-                comp = compensate(lambda p: (lambda o: (o.p_rms_pa, o))(ev.run(mu, p)), target, guess, cfg.compensation, slope)
+                comp = compensate(
+                    lambda p: _prms_and_result(_run_or_failure(ev, mu, p)), target, guess, cfg.compensation, slope
+                )
             correction = comp.psub_pa - guess
             out = comp.result
             psub, slope = comp.psub_pa, comp.slope_pa_per_pa

@@ -67,6 +67,9 @@ class VoicingFailed(RuntimeError):
         super().__init__(message)
         self.partial = partial
 
+    def __reduce__(self):  # picklable (e.g. out of a worker process) with its history
+        return (self.__class__, (self.args[0], self.partial))
+
 
 class VoicingModel:
     """The coupled voicing system on one mesh for one swelling field."""
@@ -406,8 +409,8 @@ def run_voicing(
             if progress is not None:
                 progress(1)
     except DivergenceError as exc:
-        status = f"failed: {exc}"
-        message = str(exc)
+        message = f"{exc} (p_sub = {psub / 10.0:.6g} Pa)"
+        status = f"failed: {message}"
     keep = done + 1
     nav = max(n_avg, 1)
     res = VoicingResult(
