@@ -17,6 +17,7 @@ import numpy as np
 
 import vfedema
 from vfedema.api import progress_case
+from vfedema.compensation import CompensationError
 from vfedema.io import ProgressStore
 from vfedema.plot import swelling_statistics
 
@@ -32,9 +33,15 @@ def main() -> None:
     vfedema.enable_x64()
     out = args.out or Path("runs") / f"bench-{args.preset}"
     t0 = time.perf_counter()
-    progress_case(args.preset, out, overrides=tuple(args.set), resume=True, progress=True)
+    stopped = ""
+    try:
+        progress_case(args.preset, out, overrides=tuple(args.set), resume=True, progress=True)
+    except CompensationError as exc:  # the steps so far are kept; report them
+        stopped = str(exc)
     wall = time.perf_counter() - t0
     d = ProgressStore(out / "progress.h5").read_all()
+    if stopped:
+        print(f"STOPPED before the final time: {stopped[:400]}")
     s = swelling_statistics(d)
     print(f"case {args.preset}: {len(d['t_h'])} tissue steps to {d['t_h'][-1]:.4f} h, "
           f"{int(np.sum(d['runs']))} voicing runs ({np.mean(d['runs'][1:]) if len(d['runs']) > 1 else 0:.1f}/step)")
