@@ -159,3 +159,15 @@ def test_contact_in_step_jacobian_and_solver(distribution):
     lin.factor(x)
     b = rng.standard_normal(model.n)
     np.testing.assert_allclose(lin.solve(b, x), spl.spsolve(J.tocsc(), b), rtol=1e-8, atol=1e-14)
+
+
+def test_psub_ramp():
+    """voicing.psub_ramp_s ramps p_sub in linearly: the clamped end planes (area
+    2 * 0.03 cm, the glottal gap) carry the rigid-channel flow 1.2 * 0.06 * sqrt(2 p(t) /
+    rho) of the ramped pressure."""
+    ramp, steps = 0.004, 120  # 6 ms
+    res = run_voicing_case("coarse", None, n_steps=steps, overrides=(f"voicing.psub_ramp_s={ramp}", "output.field_every=0"))
+    q_end = res.q[:, 0]
+    p = 4000.0 * np.minimum(res.t / ramp, 1.0)
+    np.testing.assert_allclose(q_end, 1.2 * 0.06 * np.sqrt(2 * p / 1.2e-3), rtol=1e-9, atol=1e-9)
+    assert res.summary["psub_pa"] == pytest.approx(400.0)

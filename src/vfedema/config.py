@@ -64,9 +64,12 @@ class TimeConfig:
 
 @dataclass(frozen=True)
 class VoicingConfig:
-    """Subglottal pressure (Pa; 400 Pa nominal, Table I)."""
+    """Subglottal pressure (Pa; 400 Pa nominal, Table I) and its onset: applied as a
+    step at t = 0 (``psub_ramp_s = 0``, the paper's) or ramped linearly over
+    ``psub_ramp_s`` seconds."""
 
     psub_pa: float = 400.0
+    psub_ramp_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -126,6 +129,7 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "solver.max_reuse_iters": (1, 100),
     "output.field_every": (0, 10_000_000),
     "voicing.psub_pa": (0.0, 5000.0),
+    "voicing.psub_ramp_s": (0.0, 0.2),
     "tissue.K": (0.0, 1.0),
     "tissue.H": (0.0, 100.0),
     "tissue.dt_max_h": (1e-6, 100.0),
@@ -285,5 +289,6 @@ def voicing_settings(cfg: Config) -> VoicingSettings:
         solver=cfg.solver,
         output=cfg.output,
         psub=cfg.voicing.psub_pa * 10.0,
+        psub_ramp_s=cfg.voicing.psub_ramp_s,
         n_steps=cfg.time.n_steps,
     )

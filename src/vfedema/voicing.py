@@ -57,6 +57,7 @@ class VoicingSettings:
     solver: SolverOptions = SolverOptions()
     output: OutputOptions = OutputOptions()
     psub: float = 4000.0  # dyn/cm^2 (400 Pa)
+    psub_ramp_s: float = 0.0  # s: p_sub ramps linearly from 0 over this time (0: a step at t = 0)
     n_steps: int = 8191
 
 
@@ -326,7 +327,8 @@ def run_voicing(
     progress: Callable[[int], None] | None = None,
 ) -> VoicingResult:
     """Integrate one voicing run from the static swollen state (v = a = 0) with p_sub
-    applied as a step at t = 0. Explicit (staggered) coupling: each step uses the
+    applied as a step at t = 0 (or ramped in over ``settings.psub_ramp_s``; the p_sub
+    of the result is the final one). Explicit (staggered) coupling: each step uses the
     pressure of the previous geometry.
 
     Raises :class:`VoicingFailed` (with the history so far) on divergence.
@@ -385,7 +387,12 @@ def run_voicing(
             cp_sum[:] += contact_pressure(model.contact_y(s.u), model.y_c, st_.contact.k)
             n_avg += 1
 
-    flow = model.flow(state.u, psub)
+    ramp = float(st_.psub_ramp_s)
+
+    def psub_at(t: float) -> float:
+        return psub if ramp <= 0.0 or t >= ramp else psub * t / ramp
+
+    flow = model.flow(state.u, psub_at(0.0))
     record(0, state, flow)
     message = ""
     try:
@@ -399,7 +406,7 @@ def run_voicing(
             )
             if not np.all(np.isfinite(state.u)):
                 raise DivergenceError(f"non-finite displacement at t = {state.t:.6g} s")
-            flow = model.flow(state.u, psub)
+            flow = model.flow(state.u, psub_at(state.t))
             record(i, state, flow)
             done = i
             if i % 50 == 0 or i == n_samples - 1:
