@@ -13,7 +13,7 @@ The factor is SuperLU's, computed in a given symmetric fill-reducing ordering wi
 diagonal pivots only: for a symmetric matrix A = L U with L unit lower triangular and
 U = D L^T, so A^-1 = P^T L^-T D^-1 L^-1 P and only L and D are kept. Columns of L with
 the same structure below the diagonal (a *supernode*; the three dofs of a mesh node
-always form one) are packed as one dense block:
+always fall in the same one) are packed as one dense block:
 
 * ``diag``: the w x w diagonal block, column-major (only its strict lower part is used);
 * ``off``: the nr x w block of rows below it, column-major (each column contiguous), with
@@ -96,7 +96,11 @@ def _pack(indptr, indices, data, starts, rptr, vptr, rows, vals):
 def ldl_solve(starts, rptr, vptr, rows, vals, dinv, perm, b, out, zero):
     """out = A^-1 b for the packed factor (see the module docstring); ``perm`` the
     symmetric ordering (factor row k is original row perm[k]); arithmetic in the dtype
-    of ``vals`` (``zero`` is a 0 of that dtype), b and out float64."""
+    of ``vals`` (``zero`` is a 0 of that dtype), b and out float64.
+
+    The inner loops run over slices (``col``, ``yt``, ``tt``), indexed from 0 by the
+    loop variable: with computed indices (``vals[base + r]``) numba keeps its
+    negative-index check, the loops do not vectorise and the solve is 5x slower."""
     n = b.size
     y = np.empty(n, vals.dtype)
     for i in range(n):
