@@ -171,3 +171,18 @@ def test_psub_ramp():
     p = 4000.0 * np.minimum(res.t / ramp, 1.0)
     np.testing.assert_allclose(q_end, 1.2 * 0.06 * np.sqrt(2 * p / 1.2e-3), rtol=1e-9, atol=1e-9)
     assert res.summary["psub_pa"] == pytest.approx(400.0)
+
+
+def test_every_shipped_preset_loads():
+    """All presets parse and validate; the reference-* tissue cases carry the reference
+    switches and Table II's K of their paper-* twins."""
+    from vfedema.config import load_config, preset_names
+
+    names = preset_names()
+    assert {"paper", "reference", "demo", "paper-vd-fast", "reference-vd-fast"} <= set(names)
+    for name in names:
+        load_config(name, ())
+    for case in ("vd-fast", "vd-slow", "ser-fast", "ser-slow"):
+        p, r = load_config(f"paper-{case}", ()), load_config(f"reference-{case}", ())
+        assert r.tissue == p.tissue
+        assert (r.solid.nu, r.solid.m_cover, r.solid.density_swelling, r.acoustics.window) == (0.45, 0.0, False, "tukey")
