@@ -21,7 +21,7 @@ from vfedema.compensation import CompensationError
 from vfedema.io import ProgressStore
 from vfedema.plot import swelling_statistics
 
-TARGET_S = {"paper-vd-fast": 15 * 60.0}
+TARGET_S = {"paper-vd-fast": 15 * 60.0, "reference-vd-fast": 15 * 60.0}
 
 
 def main() -> None:
