@@ -90,19 +90,20 @@ def test_consistent_surface_mass():
     """The P1 surface mass integrates constants and linear fields exactly: its row sums
     are the lumped node areas, and 1^T B y = integral y dA."""
     from vfedema.contact import surface_mass
-    from vfedema.solid.kinematics import lumped_node_areas
+    from vfedema.solid.kinematics import lumped_node_areas, tri_geometry
 
     pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 0.2]], float)
     tris = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
     nodes = np.arange(5)
-    B = surface_mass(pts, tris, nodes)
+    _, tri_area, _ = tri_geometry(pts, tris)
+    B = surface_mass(tris, tri_area, 5, nodes)
     np.testing.assert_allclose(B.toarray(), B.toarray().T)
     np.testing.assert_allclose(np.asarray(B.sum(axis=1)).ravel(), lumped_node_areas(pts, tris, 5))
     x = pts[:, 0]
     p = pts[tris]
     area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
     np.testing.assert_allclose(np.ones(5) @ (B @ x), np.sum(area * x[tris].mean(axis=1)))
-    sub = surface_mass(pts, tris, np.array([4, 0]))  # restriction keeps the given order
+    sub = surface_mass(tris, tri_area, 5, np.array([4, 0]))  # restriction keeps the given order
     np.testing.assert_allclose(sub.toarray(), B.toarray()[np.ix_([4, 0], [4, 0])])
 
 

@@ -110,8 +110,8 @@ def test_grouped_ordering_and_single_precision_lu(swollen_block):
 
 def test_supernodal_ldl_solves_step_matrix(swollen_block):
     """The packed LDL^T factor solves the (symmetric) step matrix: to rounding in
-    float64, to float32 accuracy in float32; several right-hand sides at once; every
-    column lands in exactly one supernode and each node's 3 dofs share one."""
+    float64, to float32 accuracy in float32; several right-hand sides at once; the
+    supernodes partition the columns, and some are at least a node (3 dofs) wide."""
     from vfedema.supernodal import SupernodalLDL
 
     mesh, disc, model, rng = swollen_block

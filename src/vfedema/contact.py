@@ -61,16 +61,13 @@ def contact_stiffness_y(y: np.ndarray, y_c: float, k: float, area: np.ndarray) -
     return 3.0 * k * area * g**2
 
 
-def surface_mass(points: np.ndarray, tris: np.ndarray, nodes: np.ndarray) -> sp.csr_matrix:
-    """P1 mass matrix (cm^2) of the triangles ``tris`` on the reference surface,
-    restricted to rows and columns ``nodes`` (in that order): integral N_i N_j dA,
-    area/12 (1 + delta_ij) per triangle. Its row sums are the lumped node areas."""
-    p = points[tris]
-    area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+def surface_mass(tris: np.ndarray, area: np.ndarray, n_nodes: int, nodes: np.ndarray) -> sp.csr_matrix:
+    """P1 mass matrix (cm^2) of the triangles ``tris`` with reference areas ``area``
+    (cm^2), restricted to rows and columns ``nodes`` (in that order): integral N_i N_j
+    dA, area/12 (1 + delta_ij) per triangle. Its row sums are the lumped node areas."""
     local = (np.ones((3, 3)) + np.eye(3)) / 12.0
     rows = np.repeat(tris, 3, axis=1).ravel()
     cols = np.tile(tris, (1, 3)).ravel()
-    vals = (area[:, None, None] * local[None]).ravel()
-    n = points.shape[0]
-    M = sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+    vals = (np.asarray(area)[:, None, None] * local[None]).ravel()
+    M = sp.csr_matrix((vals, (rows, cols)), shape=(n_nodes, n_nodes))
     return M[nodes][:, nodes].tocsr()

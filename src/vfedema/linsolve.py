@@ -57,6 +57,13 @@ def nested_dissection(J: sp.spmatrix, groups: np.ndarray | None = None) -> np.nd
     return np.lexsort((np.arange(n), rank[g]))
 
 
+def diagonal_pivot_lu(J: sp.spmatrix, perm: np.ndarray, dtype=np.float64):
+    """SuperLU factor of ``J`` (as ``dtype``) in the symmetric ordering ``perm``, with
+    diagonal pivots only; RuntimeError on an exactly zero pivot."""
+    Jp = J.astype(dtype).tocsr()[perm][:, perm].tocsc()
+    return spl.splu(Jp, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+
+
 class SparseLU:
     """LU of a sparse matrix in a given symmetric ordering (diagonal pivots, SuperLU),
     or SuperLU's own COLAMD ordering with partial pivoting if ``perm`` is None or the
@@ -72,15 +79,13 @@ class SparseLU:
         self.perm = perm
         self.shape = J.shape
         self.dtype = np.dtype(dtype)
-        J = J.astype(self.dtype)
         if perm is not None:
-            Jp = J.tocsr()[perm][:, perm].tocsc()
             try:
-                self.lu = spl.splu(Jp, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+                self.lu = diagonal_pivot_lu(J, perm, self.dtype)
                 return
             except RuntimeError:  # exactly singular pivot: fall back to partial pivoting
                 self.perm = None
-        self.lu = spl.splu(J.tocsc(), permc_spec="COLAMD")
+        self.lu = spl.splu(J.astype(self.dtype).tocsc(), permc_spec="COLAMD")
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         b = np.asarray(b, dtype=self.dtype)
@@ -182,8 +187,8 @@ class _Ordering:
 
 
 class ReusedLU:
-    """A factor of ``jacobian(x)`` (:func:`factorize`: Cholesky or LU), kept until
-    :meth:`factor` is called again."""
+    """A factor of ``jacobian(x)`` (:func:`factorize`), kept until :meth:`factor` is
+    called again."""
 
     def __init__(
         self,
@@ -241,7 +246,9 @@ class ContactUpdatedLU(ReusedLU):
         super().__init__(jacobian0, **factor_options)
         self.dofs = np.asarray(dofs)
         self.stiffness = stiffness
-        self.B = None if coupling is None else sp.csc_matrix(coupling)
+        m = self.dofs.size
+        self.B = sp.identity(m, format="csc") if coupling is None else sp.csc_matrix(coupling)
+        self._last_act: np.ndarray | None = None  # contact set of the last solve
 
     def factor(self, x: np.ndarray) -> None:
         super().factor(x)
@@ -252,18 +259,15 @@ class ContactUpdatedLU(ReusedLU):
     def contact_changed(self, x: np.ndarray) -> bool:
         """Whether the contact set at ``x`` differs from that of the last solve (a slow
         Newton iteration is then contact switching, which refactoring does not cure)."""
-        last = getattr(self, "_last_act", None)
+        last = self._last_act
         return last is not None and not np.array_equal(np.flatnonzero(self.stiffness(x) > 0), last)
 
     def _rows(self, act: np.ndarray) -> None:
         new = act[~self.have[act]]
         if new.size:
             E = np.zeros((self.Ut.shape[1], new.size))
-            if self.B is None:
-                E[self.dofs[new], np.arange(new.size)] = 1.0
-            else:
-                Bn = self.B[:, new]
-                E[self.dofs[Bn.indices], np.repeat(np.arange(new.size), np.diff(Bn.indptr))] = Bn.data
+            Bn = self.B[:, new]
+            E[self.dofs[Bn.indices], np.repeat(np.arange(new.size), np.diff(Bn.indptr))] = Bn.data
             self.Ut[new] = self.lu.solve(E).T
             self.have[new] = True
 

@@ -13,7 +13,8 @@ The factor is SuperLU's, computed in a given symmetric fill-reducing ordering wi
 diagonal pivots only: for a symmetric matrix A = L U with L unit lower triangular and
 U = D L^T, so A^-1 = P^T L^-T D^-1 L^-1 P and only L and D are kept. Columns of L with
 the same structure below the diagonal (a *supernode*; the three dofs of a mesh node
-always fall in the same one) are packed as one dense block:
+have the same structure, so they usually fall in the same one) are packed as one dense
+block:
 
 * ``diag``: the w x w diagonal block, column-major (only its strict lower part is used);
 * ``off``: the nr x w block of rows below it, column-major (each column contiguous), with
@@ -28,8 +29,9 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spl
 from numba import njit
+
+from .linsolve import diagonal_pivot_lu
 
 MAX_WIDTH = 256  # widest supernode packed as one block (columns)
 
@@ -172,9 +174,8 @@ class SupernodalLDL:
         self.dtype = np.dtype(dtype)
         n = J.shape[0]
         self.perm = np.ascontiguousarray(perm, dtype=np.int64)
-        Jp = J.tocsr()[self.perm][:, self.perm].tocsc().astype(self.dtype)
         try:
-            lu = spl.splu(Jp, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+            lu = diagonal_pivot_lu(J, self.perm, self.dtype)
         except RuntimeError as exc:
             raise ValueError(f"LDL^T factorization failed: {exc}") from exc
         if not (np.array_equal(lu.perm_r, np.arange(n)) and np.array_equal(lu.perm_c, np.arange(n))):

@@ -94,7 +94,7 @@ class VoicingModel:
         self.contact_area = disc.node_area[self.contact_nodes]
         # consistent distribution: nodal forces B t with B the surface mass (cm^2)
         self.contact_B = (
-            surface_mass(mesh.points, np.asarray(disc.p_tris), self.contact_nodes)
+            surface_mass(np.asarray(disc.p_tris), disc.p_area, mesh.n_nodes, self.contact_nodes)
             if settings.contact.distribution == "consistent"
             else None
         )
