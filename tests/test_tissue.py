@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vfedema.compensation import CompensationError, CompensationOptions, compensate
-from vfedema.config import Config, config_from_dict
+from vfedema.config import Config, ConfigError, config_from_dict
 from vfedema.growth import apriori_swelling, growth_rate_terms
 from vfedema.io import ProgressStore
 from vfedema.mesh import box_mesh
@@ -333,3 +333,39 @@ def test_failed_voicing_run_pickles_with_its_history():
     exc = VoicingFailed("inverted element (det F = -0.077) at t = 0.01 s (p_sub = 540 Pa)", {"t": [0.0, 5e-5]})
     back = pickle.loads(pickle.dumps(exc))
     assert isinstance(back, VoicingFailed) and str(back) == str(exc) and back.partial == exc.partial
+
+
+def test_K_from_growth_rate_analysis_and_resume(tmp_path, monkeypatch):
+    """tissue.K_from = "fast" runs the growth-rate analysis first, uses its K_fast in
+    eq. (12) and records it; a resumed run reads the analysis back instead of redoing it."""
+    import json
+
+    import vfedema.pipeline as pl
+    from vfedema.config import load_config
+
+    cfg = load_config(
+        "coarse",
+        ["time.n_steps=400", "output.field_every=0", "tissue.K_from=fast", "tissue.dmu_max=0.003",
+         "tissue.t_final_h=0.0", "compensation.workers=1"],
+    )
+    store = ProgressStore(run_progress(cfg, tmp_path / "a"))
+    report = json.loads((tmp_path / "a" / "growth_rate.json").read_text())
+    K = report["measures"]["viscous_dissipation"]["K_fast"]
+    assert K > 0 and store.attrs()["K"] == K
+    step0 = store.read_step(0)
+    np.testing.assert_allclose(step0.rate, K * step0.dbar_viscous_dissipation, rtol=1e-14)
+    # a run that stopped after the analysis resumes without redoing it
+    store.path.unlink()
+
+    def no_rerun(*a, **k):
+        raise AssertionError("growth-rate analysis re-run on resume")
+
+    monkeypatch.setattr(pl, "growth_rate_analysis", no_rerun)
+    again = ProgressStore(run_progress(cfg, tmp_path / "a", resume=True))
+    assert again.attrs()["K"] == K
+    np.testing.assert_array_equal(again.read_step(0).rate, step0.rate)
+
+
+def test_K_from_refuses_unknown_names():
+    with pytest.raises(ConfigError, match="tissue.K_from"):
+        config_from_dict({"tissue": {"K_from": "quick"}}, Config())

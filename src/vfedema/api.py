@@ -145,36 +145,20 @@ def dataclasses_replace(obj, section: str, **kw):
     return dataclasses.replace(obj, **{section: dataclasses.replace(getattr(obj, section), **kw)})
 
 
-TABLE_II = {
-    ("viscous_dissipation", "fast"): 1.2e-5,
-    ("viscous_dissipation", "slow"): 4.1e-7,
-    ("strain_energy_rate", "fast"): 1.5e-8,
-    ("strain_energy_rate", "slow"): 5.2e-10,
-}
-
-
 def growth_rate_case(config="paper", out_dir=None, *, overrides=(), workers=None) -> dict:
     """Growth-rate analysis (paper Sec. II C) for both damage measures; writes
     ``out_dir/growth_rate.json``. K in cm^3/erg, rates in 1/h."""
     enable_x64()
     from .config import Config, load_config
     from .io import write_json
-    from .pipeline import growth_rate_analysis
+    from .pipeline import growth_rate_analysis, growth_rate_report
 
     cfg = config if isinstance(config, Config) else load_config(config, overrides)
     rates, meta = growth_rate_analysis(cfg, workers=workers)
-    outcomes = meta.pop("outcomes")
-    out = {
-        "chosen_measure": cfg.tissue.measure,
-        "measures": {m: g.as_dict() for m, g in rates.items()},
-        "table_ii_K": {f"{m}_{s}": v for (m, s), v in TABLE_II.items()},
-        **meta,
-    }
-    chosen = rates[cfg.tissue.measure]
-    out.update(D=chosen.D, K_c=chosen.K_c, K_fast=chosen.K_fast, K_slow=chosen.K_slow)
+    out = growth_rate_report(cfg, rates, meta)
     if out_dir is not None:
         write_json(Path(out_dir) / "growth_rate.json", out)
-        write_growth_h5(Path(out_dir) / "growth_rate.h5", outcomes)
+        write_growth_h5(Path(out_dir) / "growth_rate.h5", meta["outcomes"])
     return out
 
 
@@ -219,22 +203,13 @@ def demo(out_dir: str | Path = "runs/demo", *, progress: bool = True) -> str:
     out_dir = Path(out_dir)
     t0 = time.perf_counter()
     cfg = load_config("demo")
-    gpath = out_dir / "growth_rate.json"
-    if gpath.exists():
-        g = json.loads(gpath.read_text())
-    else:
-        if progress:
-            print("demo: growth-rate analysis (4 voicing runs, 2 at a time) ...", flush=True)
-        g = growth_rate_case(cfg, out_dir)
-    K = float(g["K_fast"])
-    if not K > 0:
-        raise RuntimeError(f"demo: the growth-rate analysis gave K_fast = {K}; D = {g['D']}")
-    cfg = dataclasses_replace(cfg, "tissue", K=K)
     if progress:
-        print(f"demo: tissue loop with K_fast = {K:.3g} cm^3/erg to {cfg.tissue.t_final_h} h ...", flush=True)
+        print("demo: growth-rate analysis (4 voicing runs, 2 at a time), then the tissue loop "
+              f"with its K_fast to {cfg.tissue.t_final_h} h ...", flush=True)
     from .pipeline import run_progress
 
     run_progress(cfg, out_dir / "progress", resume=True, progress=progress)
+    g = json.loads((out_dir / "progress" / "growth_rate.json").read_text())
     files = plot_run(out_dir / "progress")
     lines = [
         f"demo finished in {time.perf_counter() - t0:.0f} s",

@@ -19,6 +19,15 @@ from dataclasses import dataclass
 import numpy as np
 
 
+# Table II of the paper: K (cm^3/erg) of its four cases, as printed
+TABLE_II = {
+    ("viscous_dissipation", "fast"): 1.2e-5,
+    ("viscous_dissipation", "slow"): 4.1e-7,
+    ("strain_energy_rate", "fast"): 1.5e-8,
+    ("strain_energy_rate", "slow"): 5.2e-10,
+}
+
+
 @dataclass(frozen=True)
 class GrowthParameters:
     """cover_volume_increase (fraction), dpsub_pa (FD step, Pa), lambda_fast/slow (1/h)."""

@@ -21,8 +21,8 @@ from . import enable_x64
 from .build import mesh_from_config, swelling_from_config
 from .compensation import CompensationError, compensate, compensate_parallel
 from .config import Config, config_from_dict, to_toml, voicing_settings
-from .growth import GrowthRate, apriori_swelling, growth_rate_terms
-from .tissue import euler_step_size, euler_update, swelling_rate
+from .growth import TABLE_II, GrowthRate, apriori_swelling, growth_rate_terms
+from .tissue import K_FROM, euler_step_size, euler_update, swelling_rate
 
 log = logging.getLogger(__name__)
 
@@ -258,6 +258,50 @@ def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[di
     return out, meta
 
 
+def growth_rate_report(cfg: Config, rates: dict[str, GrowthRate], meta: dict) -> dict:
+    """The JSON-ready result of :func:`growth_rate_analysis`: the terms of both measures,
+    D, K_c, K_fast, K_slow (cm^3/erg) of ``tissue.measure``, Table II's K, the runs."""
+    chosen = rates[cfg.tissue.measure]
+    return {
+        "chosen_measure": cfg.tissue.measure,
+        "measures": {m: g.as_dict() for m, g in rates.items()},
+        "table_ii_K": {f"{m}_{s}": v for (m, s), v in TABLE_II.items()},
+        **{k: v for k, v in meta.items() if k != "outcomes"},
+        "D": chosen.D,
+        "K_c": chosen.K_c,
+        "K_fast": chosen.K_fast,
+        "K_slow": chosen.K_slow,
+    }
+
+
+def damage_sensitivity(cfg: Config, out_dir: Path, *, resume: bool, workers: int | None = None) -> float:
+    """K (cm^3/erg) for a new tissue run: ``tissue.K``, or with ``tissue.K_from`` set the
+    K of this configuration's growth-rate analysis, which is written to (and on resume
+    read back from) ``out_dir/growth_rate.json``."""
+    import json
+
+    from .io import write_json
+
+    tp = cfg.tissue
+    field = K_FROM[tp.K_from]
+    if field is None:
+        return tp.K
+    path = out_dir / "growth_rate.json"
+    if resume and path.exists():
+        report = json.loads(path.read_text())
+        log.info("K from %s (%s)", path, tp.K_from)
+    else:
+        log.info("tissue.K_from = %r: growth-rate analysis first (4 voicing runs)", tp.K_from)
+        rates, meta = growth_rate_analysis(cfg, workers=workers)
+        report = growth_rate_report(cfg, rates, meta)
+        write_json(path, report)
+    K = float(report["measures"][tp.measure][field])
+    if not (np.isfinite(K) and K >= 0):
+        D = report["measures"][tp.measure]["D"]
+        raise ProgressError(f"tissue.K_from = {tp.K_from!r}: the growth-rate analysis gives {field} = {K:.4g} (D = {D:.4g}), not a usable K >= 0")
+    return K
+
+
 # ------------------------------------------------------------------------ tissue loop
 class ProgressError(RuntimeError):
     """A tissue run that cannot start or resume (the message says why)."""
@@ -345,6 +389,9 @@ def run_progress(
         if last.mu.size != ev.mesh.n_cells:
             raise ProgressError(f"{store.path} has {last.mu.size} cells, the configured mesh {ev.mesh.n_cells}")
         target = float(attrs["target_p_rms_pa"])
+        if "K" not in attrs and tp.K_from:
+            raise ProgressError(f"{store.path} does not record its K, so it cannot resume with tissue.K_from = {tp.K_from!r}")
+        K = float(attrs.get("K", tp.K))
         if last.dt_h == 0.0:
             if bar:
                 bar.close()
@@ -361,13 +408,14 @@ def run_progress(
         guess_last = last.summary.get("compensation_guess_pa") if isinstance(last.summary, dict) else None
         correction = psub - guess_last if guess_last is not None else None
     else:
+        K = damage_sensitivity(cfg, out_dir, resume=resume, workers=cfg.compensation.workers or None)
         # step 0: the unswollen fold at the nominal p_sub sets the SPL target
         mu0 = ev.unswollen_mu()
         psub = cfg.voicing.psub_pa
         out = ev.run(mu0, psub)
         target = out.p_rms_pa
-        store.create(ev.mesh, ev.volumes, to_toml(cfg), target, tp.measure)
-        rate = swelling_rate(mu0, out.damage(tp.measure), tp.K, tp.H)
+        store.create(ev.mesh, ev.volumes, to_toml(cfg), target, tp.measure, K)
+        rate = swelling_rate(mu0, out.damage(tp.measure), K, tp.H)
         dt = euler_step_size(rate, tp, 0.0)
         t, mu, slope = 0.0, mu0, None
         history = [(0.0, psub)]
@@ -394,7 +442,7 @@ def run_progress(
             correction = comp.psub_pa - guess
             out = comp.result
             psub, slope = comp.psub_pa, comp.slope_pa_per_pa
-            rate = swelling_rate(mu, out.damage(tp.measure), tp.K, tp.H)
+            rate = swelling_rate(mu, out.damage(tp.measure), K, tp.H)
             dt = euler_step_size(rate, tp, t)
             out.summary["compensation_history_pa"] = comp.history
             out.summary["compensation_guess_pa"] = guess

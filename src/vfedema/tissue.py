@@ -19,9 +19,19 @@ import numpy as np
 from .damage import MEASURES
 
 
+# tissue.K_from -> the GrowthRate field it reads ("" = use tissue.K as given)
+K_FROM = {"": None, "fast": "K_fast", "slow": "K_slow", "critical": "K_c"}
+
+
 @dataclass(frozen=True)
 class TissueParameters:
-    """K (cm^3/erg, Table II), H (1/h), measure, Euler step limits, final time (h)."""
+    """K (cm^3/erg, Table II), H (1/h), measure, Euler step limits, final time (h).
+
+    ``K_from``: "" (use ``K``), or "fast", "slow", "critical": take K from the
+    growth-rate analysis of this very configuration (eq. 17; K_fast gives
+    lambda = growth.lambda_fast, K_slow lambda = growth.lambda_slow, K_c lambda = 0),
+    which is how the paper defines its cases. ``K`` is then ignored.
+    """
 
     K: float = 1.2e-5
     H: float = math.log(2.0) / 5.0
@@ -29,8 +39,11 @@ class TissueParameters:
     dt_max_h: float = 1.0
     dmu_max: float = 0.05
     t_final_h: float = 0.16
+    K_from: str = ""
 
     def __post_init__(self):
+        if self.K_from not in K_FROM:
+            raise ValueError(f"tissue.K_from = {self.K_from!r} must be one of {list(K_FROM)}")
         if self.measure not in MEASURES:
             raise ValueError(f"tissue.measure = {self.measure!r} must be one of {list(MEASURES)}")
         if not self.K >= 0:
