@@ -1,10 +1,11 @@
 """Wall time of a tissue-loop case (run by hand; prints figures and ratios).
 
-    python benchmarks/progress_speed.py [PRESET] [--out DIR] [--set k=v ...]
+    python benchmarks/progress_speed.py [PRESET] [--out DIR] [--at T_H] [--set k=v ...]
 
 Runs (or resumes) ``vfedema progress PRESET`` and prints the wall time, tissue steps,
-voicing runs per step and the swelling/compensation results at the end, against the
-issue's target for ``paper-vd-fast`` (to 0.16 h in <= 15 min).
+voicing runs per step and the swelling/compensation results at the end and at tissue
+time ``--at`` (default 0.15 h, where the paper reports its fast case), against the
+issue's target for the fast viscous-dissipation case (to 0.16 h in <= 15 min).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import vfedema
 from vfedema.api import progress_case
 from vfedema.compensation import CompensationError
 from vfedema.io import ProgressStore
-from vfedema.plot import swelling_statistics
+from vfedema.plot import statistics_at, swelling_statistics
 
 TARGET_S = {"paper-vd-fast": 15 * 60.0, "reference-vd-fast": 15 * 60.0}
 
@@ -28,6 +29,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("preset", nargs="?", default="paper-vd-fast")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--at", type=float, default=0.15, help="tissue time (h) to report the results at")
     ap.add_argument("--set", action="append", default=[])
     args = ap.parse_args()
     vfedema.enable_x64()
@@ -51,6 +53,13 @@ def main() -> None:
     print(f"p_sub {d['psub_pa'][0]:.1f} -> {d['psub_pa'][-1]:.1f} Pa ({100 * (d['psub_pa'][-1] / d['psub_pa'][0] - 1):+.1f}%)")
     print(f"peak local dmu {100 * (d['mu'][-1].max() - 1):.1f}%, mean dmu cover {100 * s['cover'][-1]:.2f}%, "
           f"body {100 * s['body'][-1]:.2f}%, volume fraction > 5%: {100 * s['above_5'][-1]:.1f}%")
+    at = statistics_at(d, args.at)
+    if at is None:
+        print(f"did not reach {args.at} h")
+    else:
+        print(f"at {args.at} h: p_sub {at['psub_increase_pct']:+.1f}%, peak dmu {at['peak_dmu_pct']:.1f}%, mean dmu "
+              f"{at['mean_dmu_pct']:.2f}% (cover {at['mean_dmu_cover_pct']:.2f}%, body {at['mean_dmu_body_pct']:.2f}%), "
+              f"volume > 5%: {at['volume_above_5_pct']:.1f}%  (paper, fast VD case: +25%, 20%, 2% / 2%, 10%)")
 
 
 if __name__ == "__main__":

@@ -369,3 +369,21 @@ def test_K_from_growth_rate_analysis_and_resume(tmp_path, monkeypatch):
 def test_K_from_refuses_unknown_names():
     with pytest.raises(ConfigError, match="tissue.K_from"):
         config_from_dict({"tissue": {"K_from": "quick"}}, Config())
+
+
+def test_statistics_at_interpolates_between_steps(tmp_path):
+    """The reported measures at a tissue time: exact at a step, linear in between,
+    None past the end of the run."""
+    from vfedema.plot import statistics_at
+
+    d = ProgressStore(run_progress(_cfg(), tmp_path / "s", evaluator=SyntheticEvaluator())).read_all()
+    t = d["t_h"]
+    assert len(t) >= 3
+    at2 = statistics_at(d, t[2])
+    assert at2["peak_dmu_pct"] == pytest.approx(100 * (d["mu"][2].max() - 1))
+    assert at2["psub_increase_pct"] == pytest.approx(100 * (d["psub_pa"][2] / d["psub_pa"][0] - 1))
+    mid = statistics_at(d, 0.5 * (t[1] + t[2]))
+    at1 = statistics_at(d, t[1])
+    for k in ("psub_pa", "mean_dmu_pct", "peak_dmu_pct"):
+        assert mid[k] == pytest.approx(0.5 * (at1[k] + at2[k]))
+    assert statistics_at(d, t[-1] + 1.0) is None

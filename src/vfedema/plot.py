@@ -133,6 +133,37 @@ def swelling_statistics(d) -> dict:
     return stats
 
 
+def statistics_at(d, t_h: float) -> dict | None:
+    """The issue's result measures at tissue time ``t_h`` (h), linear in time between
+    the two steps around it; None if the run did not get there. Percentages: p_sub
+    increase over step 0, peak local dmu, volume-mean dmu total/cover/body, volume
+    fraction with dmu above 5 / 10 %."""
+    t = np.asarray(d["t_h"])
+    if len(t) == 0 or t[-1] < t_h:
+        return None
+    s = swelling_statistics(d)
+    peak = d["mu"].max(axis=1) - 1
+    psub = np.asarray(d["psub_pa"])
+    i = max(int(np.searchsorted(t, t_h)), 1) if len(t) > 1 else 0
+    w = 0.0 if len(t) == 1 else (t_h - t[i - 1]) / (t[i] - t[i - 1])
+
+    def at(a):
+        a = np.asarray(a)
+        return float(a[0]) if len(t) == 1 else float((1 - w) * a[i - 1] + w * a[i])
+
+    return {
+        "t_h": float(t_h),
+        "psub_pa": at(psub),
+        "psub_increase_pct": 100 * (at(psub) / float(psub[0]) - 1),
+        "peak_dmu_pct": 100 * at(peak),
+        "mean_dmu_pct": 100 * at(s["total"]),
+        "mean_dmu_cover_pct": 100 * at(s["cover"]),
+        "mean_dmu_body_pct": 100 * at(s["body"]),
+        "volume_above_5_pct": 100 * at(s["above_5"]),
+        "volume_above_10_pct": 100 * at(s["above_10"]),
+    }
+
+
 def fig_swelling(d, path):
     s = swelling_statistics(d)
     t = d["t_h"]
