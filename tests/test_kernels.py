@@ -10,11 +10,11 @@ from vfedema.newmark import NewmarkParameters, NewmarkState
 from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
 
 
-@pytest.fixture(scope="module")
-def swollen_block():
+@pytest.fixture(scope="module", params=["svk", "neo-hookean"])
+def swollen_block(request):
     mesh = box_mesh(1.0, 0.5, 0.8, 4, 3, 3, fixed=("y0",))
     rng = np.random.default_rng(3)
-    params = SolidParameters()
+    params = SolidParameters(law=request.param)
     mu = rng.uniform(1.0, 1.3, mesh.n_cells)
     disc = Discretization.build(mesh)
     return mesh, disc, SolidModel(disc, cell_fields(mesh, params, mu), params), rng
@@ -57,7 +57,7 @@ def test_damage_and_det_match_reference(swollen_block):
     kernels.damage_rates(x, v, model.edof, disc.dN, model.lam, model.g, *model.swell, model.eta, vd, ser, 2)
     lam, g = lame(f.e, f.nu)
     rvd, rser = damage.damage_rates(
-        disc.dofmap.expand(x), disc.dofmap.expand(v), mesh.tets, disc.dN, lam, g, f.mu, f.m, f.eta
+        disc.dofmap.expand(x), disc.dofmap.expand(v), mesh.tets, disc.dN, lam, g, f.mu, f.m, f.eta, law=model.law
     )
     assert np.allclose(vd, np.asarray(rvd), rtol=1e-12, atol=0)
     assert np.allclose(ser, np.asarray(rser), rtol=1e-12, atol=1e-12 * np.max(rser))

@@ -67,19 +67,55 @@ def test_tangents_match_finite_differences(block):
     _fd_check(lambda y: model.static_residual(y, p), lambda y: model.static_tangent(y, p), x, rng)
 
 
-def _swollen_model_and_u(block, rng):
+def _swollen_model_and_u(block, rng, law="svk"):
     """A model with random swelling mu in [0.9, 1.3] per cell and a random nodal u (cm)."""
-    params = SolidParameters()
+    params = SolidParameters(law=law)
     disc = Discretization.build(block)
     model = SolidModel(disc, cell_fields(block, params, rng.uniform(0.9, 1.3, block.n_cells)), params)
     return model, rng.standard_normal((block.n_nodes, 3)) * 3e-2
 
 
-def test_fast_tangent_equals_energy_hessian(block):
-    model, u = _swollen_model_and_u(block, np.random.default_rng(1))
-    a = np.asarray(forms.elastic_tangent_elements(u, model._tets, *model._kargs))
-    b = np.asarray(forms.elastic_hessian_elements(u, model._tets, *model._kargs))
+@pytest.mark.parametrize("law", ["svk", "neo-hookean"])
+def test_fast_tangent_equals_energy_hessian(block, law):
+    model, u = _swollen_model_and_u(block, np.random.default_rng(1), law)
+    a = np.asarray(forms.elastic_tangent_elements(u, model._tets, *model._kargs, law=law))
+    b = np.asarray(forms.elastic_hessian_elements(u, model._tets, *model._kargs, law=law))
     assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+    c = np.asarray(forms.elastic_residual_elements(u, model._tets, *model._kargs, law=law))
+    d = np.asarray(forms.elastic_energy_gradient_elements(u, model._tets, *model._kargs, law=law))
+    assert np.max(np.abs(c - d)) <= 1e-12 * np.max(np.abs(d))
+
+
+def test_neo_hookean_option():
+    """The neo-Hookean option: S = dpsi/dE, a freely swollen body is stress-free, the
+    moduli at that state equal eq. (4)'s, and unlike SVK its stress in uniaxial
+    compression keeps growing (SVK's peaks at stretch 1/sqrt(3))."""
+    import jax
+
+    from vfedema.solid.materials import lame, swelling_nh_energy, swelling_nh_stress, swelling_svk_stress
+
+    rng = np.random.default_rng(5)
+    lam, g = lame(2.5e4, 0.4)
+    for mu, m in ((1.0, -0.8), (1.3, -0.8), (0.9, 0.0)):
+        E = rng.standard_normal((3, 3)) * 0.05
+        E = 0.5 * (E + E.T)
+        S_ad = jax.grad(swelling_nh_energy)(E, lam, g, mu, m)
+        np.testing.assert_allclose(swelling_nh_stress(E, lam, g, mu, m), S_ad, rtol=1e-10, atol=1e-9)
+        E0 = 0.5 * (mu ** (2.0 / 3.0) - 1.0) * np.eye(3)  # F = mu^(1/3) I
+        np.testing.assert_allclose(swelling_nh_stress(E0, lam, g, mu, m), 0.0, atol=1e-9)
+        C_nh = jax.jacfwd(swelling_nh_stress)(E0, lam, g, mu, m)
+        C_svk = jax.jacfwd(swelling_svk_stress)(E0, lam, g, mu, m)
+        np.testing.assert_allclose(C_nh, C_svk, rtol=1e-10, atol=1e-9 * np.abs(C_svk).max())
+    stretch = np.linspace(0.1, 1.0, 91)
+
+    def p11(stress, s):  # first Piola-Kirchhoff stress of F = diag(s, 1, 1)
+        E = np.diag([0.5 * (s * s - 1.0), 0.0, 0.0])
+        return s * float(stress(E, lam, g, 1.0, -0.8)[0, 0])
+
+    svk = np.array([p11(swelling_svk_stress, s) for s in stretch])
+    nh = np.array([p11(swelling_nh_stress, s) for s in stretch])
+    assert np.all(np.diff(nh) > 0)  # ever more compressive as the stretch falls
+    assert stretch[np.argmin(svk)] == pytest.approx(1 / np.sqrt(3), abs=0.01)
 
 
 def test_stress_and_force_are_energy_derivatives(block):

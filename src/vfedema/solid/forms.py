@@ -8,10 +8,12 @@ Units: displacement cm, stress dyn/cm^2, energy erg, forces dyn.
 
 from __future__ import annotations
 
+from functools import partial
+
 import jax
 import jax.numpy as jnp
 
-from .materials import swelling_svk_energy, swelling_svk_stress
+from .materials import LAWS
 
 
 def deformation_gradient(ue, dN):
@@ -24,10 +26,11 @@ def green_lagrange(F):
     return 0.5 * (F.T @ F - jnp.eye(3, dtype=F.dtype))
 
 
-def elastic_energy(ue, dN, vol, lam, g, mu, m):
-    """Element strain energy (erg) of the swelling SVK solid, eq. (4)."""
+def elastic_energy(ue, dN, vol, lam, g, mu, m, law="svk"):
+    """Element strain energy (erg) of the swelling solid: SVK, eq. (4), or the
+    neo-Hookean option (``law``, see :mod:`~vfedema.solid.materials`)."""
     E = green_lagrange(deformation_gradient(ue, dN))
-    return vol * swelling_svk_energy(E, lam, g, mu, m)
+    return vol * LAWS[law][0](E, lam, g, mu, m)
 
 
 def small_strain(ue, dN):
@@ -78,19 +81,24 @@ def pressure_force(ue, xe, pe):
     return w[:, None] * n_area[None, :]
 
 
-def elastic_force(ue, dN, vol, lam, g, mu, m):
+def elastic_force(ue, dN, vol, lam, g, mu, m, law="svk"):
     """Element internal force (4, 3) in dyn: r_a = vol P grad N_a with P = F S(E), the
     gradient of :func:`elastic_energy` written out (1.5x faster than ``jax.grad`` of the
     energy in the time loop; equal to it to round-off, tested)."""
     F = deformation_gradient(ue, dN)
-    S = swelling_svk_stress(green_lagrange(F), lam, g, mu, m)
+    S = LAWS[law][1](green_lagrange(F), lam, g, mu, m)
     return vol * dN @ (F @ S).T
 
 
-# vectorised element kernels --------------------------------------------------------
-_elastic_force = jax.vmap(elastic_force)
-_elastic_grad = jax.vmap(jax.grad(elastic_energy))
-_elastic_hess = jax.vmap(jax.hessian(elastic_energy))
+# vectorised element kernels (``law`` is a static argument: one trace per law) -------
+def _per_law(fn, transform=None):
+    """vmap of ``fn`` (optionally transformed, e.g. by jax.grad) with ``law`` fixed."""
+    return lambda law: jax.vmap(transform(partial(fn, law=law)) if transform else partial(fn, law=law))
+
+
+_elastic_force = _per_law(elastic_force)
+_elastic_grad = _per_law(elastic_energy, jax.grad)
+_elastic_hess = _per_law(elastic_energy, jax.hessian)
 _visc_hess = jax.vmap(jax.hessian(viscous_potential))
 _kin_hess = jax.vmap(jax.hessian(kinetic_energy))
 _membrane_hess = jax.vmap(jax.hessian(membrane_energy))
@@ -98,19 +106,19 @@ _pressure_f = jax.vmap(pressure_force)
 _pressure_jac = jax.vmap(jax.jacfwd(pressure_force))
 
 
-@jax.jit
-def elastic_residual_elements(u, tets, dN, vol, lam, g, mu, m):
+@partial(jax.jit, static_argnames="law")
+def elastic_residual_elements(u, tets, dN, vol, lam, g, mu, m, law="svk"):
     """(n_cells, 12) element internal forces (dyn) at nodal displacement ``u`` (n_nodes, 3)."""
-    return _elastic_force(u[tets], dN, vol, lam, g, mu, m).reshape(tets.shape[0], 12)
+    return _elastic_force(law)(u[tets], dN, vol, lam, g, mu, m).reshape(tets.shape[0], 12)
 
 
-@jax.jit
-def elastic_energy_gradient_elements(u, tets, dN, vol, lam, g, mu, m):
+@partial(jax.jit, static_argnames="law")
+def elastic_energy_gradient_elements(u, tets, dN, vol, lam, g, mu, m, law="svk"):
     """(n_cells, 12) gradient of the element energies by autodiff (reference for tests)."""
-    return _elastic_grad(u[tets], dN, vol, lam, g, mu, m).reshape(tets.shape[0], 12)
+    return _elastic_grad(law)(u[tets], dN, vol, lam, g, mu, m).reshape(tets.shape[0], 12)
 
 
-def elastic_tangent(ue, dN, vol, lam, g, mu, m):
+def elastic_tangent(ue, dN, vol, lam, g, mu, m, law="svk"):
     """Exact element tangent (4, 3, 4, 3) of the elastic residual (dyn/cm).
 
     The consistent linearisation of int S : dE: a material part B^T (dS/dE) B with
@@ -118,10 +126,11 @@ def elastic_tangent(ue, dN, vol, lam, g, mu, m):
     dS/dE comes from JAX (``jax.jacfwd`` of eq. 4); this route is ~7x faster than the
     Hessian of the element energy and agrees with it to round-off (tested).
     """
+    stress = LAWS[law][1]
     F = deformation_gradient(ue, dN)
     E = green_lagrange(F)
-    S = swelling_svk_stress(E, lam, g, mu, m)
-    C = jax.jacfwd(swelling_svk_stress)(E, lam, g, mu, m)  # (3, 3, 3, 3)
+    S = stress(E, lam, g, mu, m)
+    C = jax.jacfwd(stress)(E, lam, g, mu, m)  # (3, 3, 3, 3)
     B = jnp.einsum("ij,al->aijl", F, dN)
     B = 0.5 * (B + jnp.swapaxes(B, 2, 3))  # dE_jl / du_ai
     material = jnp.einsum("aijl,jlmn,bkmn->aibk", B, C, B)
@@ -129,25 +138,26 @@ def elastic_tangent(ue, dN, vol, lam, g, mu, m):
     return vol * (material + geometric)
 
 
-_elastic_tan = jax.vmap(elastic_tangent)
+_elastic_tan = _per_law(elastic_tangent)
+_elastic_en = _per_law(elastic_energy)
 
 
-@jax.jit
-def elastic_tangent_elements(u, tets, dN, vol, lam, g, mu, m):
+@partial(jax.jit, static_argnames="law")
+def elastic_tangent_elements(u, tets, dN, vol, lam, g, mu, m, law="svk"):
     """(n_cells, 12, 12) exact element tangents (dyn/cm)."""
-    return _elastic_tan(u[tets], dN, vol, lam, g, mu, m).reshape(tets.shape[0], 12, 12)
+    return _elastic_tan(law)(u[tets], dN, vol, lam, g, mu, m).reshape(tets.shape[0], 12, 12)
 
 
-@jax.jit
-def elastic_hessian_elements(u, tets, dN, vol, lam, g, mu, m):
+@partial(jax.jit, static_argnames="law")
+def elastic_hessian_elements(u, tets, dN, vol, lam, g, mu, m, law="svk"):
     """(n_cells, 12, 12) Hessian of the element energy by autodiff (reference for tests)."""
-    return _elastic_hess(u[tets], dN, vol, lam, g, mu, m).reshape(tets.shape[0], 12, 12)
+    return _elastic_hess(law)(u[tets], dN, vol, lam, g, mu, m).reshape(tets.shape[0], 12, 12)
 
 
-@jax.jit
-def elastic_energy_elements(u, tets, dN, vol, lam, g, mu, m):
+@partial(jax.jit, static_argnames="law")
+def elastic_energy_elements(u, tets, dN, vol, lam, g, mu, m, law="svk"):
     """(n_cells,) element strain energies (erg)."""
-    return jax.vmap(elastic_energy)(u[tets], dN, vol, lam, g, mu, m)
+    return _elastic_en(law)(u[tets], dN, vol, lam, g, mu, m)
 
 
 @jax.jit

@@ -8,7 +8,8 @@ pass over the elements with no temporaries. Equality with the JAX forms is teste
 
 Conventions: ``edof`` (n_el, 3k) free-dof index of each element dof, -1 where fixed;
 per-cell swelling constants ``sa = mu^(-2/3)``, ``sb = (1 - mu^(2/3))/2`` and
-``sc = mu^(m+1/3)`` (see :func:`swelling_constants`). CGS units as in ``forms``.
+``sc = mu^(m+1/3)``, and the law code (0 SVK, 1 neo-Hookean; see
+:func:`swelling_constants`). CGS units as in ``forms``.
 """
 
 from __future__ import annotations
@@ -25,12 +26,15 @@ def threads() -> int:
     return int(numba.get_num_threads())
 
 
-def swelling_constants(mu: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(mu^(-2/3), (1 - mu^(2/3))/2, mu^(m+1/3)) per cell: eq. (4) is
-    S = sc (lam tr(Eb) I + 2 G Eb) with Eb = sa (E + sb I)."""
+def swelling_constants(mu: np.ndarray, m: np.ndarray, law: str = "svk") -> tuple:
+    """(mu^(-2/3), (1 - mu^(2/3))/2, mu^(m+1/3)) per cell and the law's code: eq. (4)
+    is S = sc (lam tr(Eb) I + 2 G Eb) with Eb = sa (E + sb I); the neo-Hookean option
+    S = sc (G (I - C^-1 / sa) + lam ln J_e C^-1 / sa), ln J_e = ln J + 3/2 ln sa."""
+    from .materials import LAW_CODES
+
     mu = np.asarray(mu, dtype=float)
     m = np.broadcast_to(np.asarray(m, dtype=float), mu.shape)
-    return mu ** (-2.0 / 3.0), 0.5 * (1.0 - mu ** (2.0 / 3.0)), mu ** (m + 1.0 / 3.0)
+    return mu ** (-2.0 / 3.0), 0.5 * (1.0 - mu ** (2.0 / 3.0)), mu ** (m + 1.0 / 3.0), LAW_CODES[law]
 
 
 @njit(cache=True, inline="always")
@@ -59,8 +63,12 @@ def _deformation(x, edof, dN, e, ue, F):
 
 
 @njit(cache=True, inline="always")
-def _stress(F, lam, g, sa, sb, sc, S):
-    """S <- second Piola-Kirchhoff stress of eq. (4) for deformation gradient F."""
+def _stress(F, lam, g, sa, sb, sc, law, S):
+    """S <- second Piola-Kirchhoff stress for deformation gradient F: eq. (4) (law 0)
+    or the neo-Hookean option (law 1)."""
+    if law == 1:
+        _stress_nh(F, lam, g, sa, sc, S)
+        return
     for i in range(3):
         for j in range(3):
             c = F[0, i] * F[0, j] + F[1, i] * F[1, j] + F[2, i] * F[2, j]
@@ -75,14 +83,41 @@ def _stress(F, lam, g, sa, sb, sc, S):
 
 
 @njit(cache=True, inline="always")
-def _elastic_range(x, edof, dN, vol, lam, g, sa, sb, sc, lo, hi, out):
+def _stress_nh(F, lam, g, sa, sc, S):
+    """S <- sc (G (I - C^-1/sa) + lam ln J_e C^-1/sa), :func:`~vfedema.solid.materials.swelling_nh_stress`."""
+    c00 = F[0, 0] * F[0, 0] + F[1, 0] * F[1, 0] + F[2, 0] * F[2, 0]
+    c11 = F[0, 1] * F[0, 1] + F[1, 1] * F[1, 1] + F[2, 1] * F[2, 1]
+    c22 = F[0, 2] * F[0, 2] + F[1, 2] * F[1, 2] + F[2, 2] * F[2, 2]
+    c01 = F[0, 0] * F[0, 1] + F[1, 0] * F[1, 1] + F[2, 0] * F[2, 1]
+    c02 = F[0, 0] * F[0, 2] + F[1, 0] * F[1, 2] + F[2, 0] * F[2, 2]
+    c12 = F[0, 1] * F[0, 2] + F[1, 1] * F[1, 2] + F[2, 1] * F[2, 2]
+    # cofactors of the symmetric C
+    a00 = c11 * c22 - c12 * c12
+    a01 = c02 * c12 - c01 * c22
+    a02 = c01 * c12 - c02 * c11
+    a11 = c00 * c22 - c02 * c02
+    a12 = c01 * c02 - c00 * c12
+    a22 = c00 * c11 - c01 * c01
+    det = c00 * a00 + c01 * a01 + c02 * a02
+    s = 1.0 / (sa * det)  # mu^(2/3) / det C
+    t = lam * (0.5 * np.log(det) + 1.5 * np.log(sa)) - g  # lam ln J_e - G
+    S[0, 0] = sc * (g + t * s * a00)
+    S[1, 1] = sc * (g + t * s * a11)
+    S[2, 2] = sc * (g + t * s * a22)
+    S[0, 1] = S[1, 0] = sc * t * s * a01
+    S[0, 2] = S[2, 0] = sc * t * s * a02
+    S[1, 2] = S[2, 1] = sc * t * s * a12
+
+
+@njit(cache=True, inline="always")
+def _elastic_range(x, edof, dN, vol, lam, g, sa, sb, sc, law, lo, hi, out):
     ue = np.empty((4, 3))
     F = np.empty((3, 3))
     S = np.empty((3, 3))
     P = np.empty((3, 3))
     for e in range(lo, hi):
         _deformation(x, edof, dN, e, ue, F)
-        _stress(F, lam[e], g[e], sa[e], sb[e], sc[e], S)
+        _stress(F, lam[e], g[e], sa[e], sb[e], sc[e], law, S)
         for i in range(3):
             for j in range(3):
                 P[i, j] = vol[e] * (F[i, 0] * S[0, j] + F[i, 1] * S[1, j] + F[i, 2] * S[2, j])
@@ -94,20 +129,20 @@ def _elastic_range(x, edof, dN, vol, lam, g, sa, sb, sc, lo, hi, out):
 
 
 @njit(cache=True)
-def elastic_force(x, edof, dN, vol, lam, g, sa, sb, sc, out):
+def elastic_force(x, edof, dN, vol, lam, g, sa, sb, sc, law, out):
     """Add the internal force int S : dE (dyn) of every tet to ``out`` (n_free,):
     r_a = vol (F S) grad N_a, as :func:`vfedema.solid.forms.elastic_force`."""
-    _elastic_range(x, edof, dN, vol, lam, g, sa, sb, sc, 0, edof.shape[0], out)
+    _elastic_range(x, edof, dN, vol, lam, g, sa, sb, sc, law, 0, edof.shape[0], out)
 
 
 @njit(cache=True, parallel=True)
-def elastic_force_threads(x, edof, dN, vol, lam, g, sa, sb, sc, out, n_chunks):
+def elastic_force_threads(x, edof, dN, vol, lam, g, sa, sb, sc, law, out, n_chunks):
     """:func:`elastic_force` on ``n_chunks`` threads, each over its own block of tets
     into its own buffer (no write races); the buffers are summed at the end."""
     n_el = edof.shape[0]
     buf = np.zeros((n_chunks, out.size))
     for c in prange(n_chunks):
-        _elastic_range(x, edof, dN, vol, lam, g, sa, sb, sc, c * n_el // n_chunks, (c + 1) * n_el // n_chunks, buf[c])
+        _elastic_range(x, edof, dN, vol, lam, g, sa, sb, sc, law, c * n_el // n_chunks, (c + 1) * n_el // n_chunks, buf[c])
     for c in range(n_chunks):
         out += buf[c]
 
@@ -141,7 +176,7 @@ def pressure_force(x, edof, tris, X, p, out):
 
 
 @njit(cache=True, inline="always")
-def _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, eta, lo, hi, vd, ser):
+def _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, lo, hi, vd, ser):
     ue = np.empty((4, 3))
     ve = np.empty((4, 3))
     F = np.empty((3, 3))
@@ -151,7 +186,7 @@ def _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, eta, lo, hi, vd, ser):
         _deformation(x, edof, dN, e, ue, F)
         _gather(v, edof, e, 4, ve)
         _grad(ve, dN, e, Gv)
-        _stress(F, lam[e], g[e], sa[e], sb[e], sc[e], S)
+        _stress(F, lam[e], g[e], sa[e], sb[e], sc[e], law, S)
         d = 0.0
         w = 0.0
         for i in range(3):
@@ -170,13 +205,13 @@ def _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, eta, lo, hi, vd, ser):
 
 
 @njit(cache=True, parallel=True)
-def damage_rates(x, v, edof, dN, lam, g, sa, sb, sc, eta, vd, ser, n_chunks=1):
+def damage_rates(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, vd, ser, n_chunks=1):
     """Add each tet's viscous dissipation eta eps(v):eps(v) (eq. 7) to ``vd`` and its
     positive strain energy rate [S : E_dot]_+ (eq. 8) to ``ser`` (erg cm^-3 s^-1),
     as :func:`vfedema.damage.damage_rates`; on ``n_chunks`` threads (disjoint cells)."""
     n_el = edof.shape[0]
     for c in prange(n_chunks):
-        _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, eta, c * n_el // n_chunks, (c + 1) * n_el // n_chunks, vd, ser)
+        _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, c * n_el // n_chunks, (c + 1) * n_el // n_chunks, vd, ser)
 
 
 @njit(cache=True)

@@ -91,7 +91,8 @@ class SolidModel:
         self.lam = np.ascontiguousarray(np.broadcast_to(lam, (cells,)), dtype=float)
         self.g = np.ascontiguousarray(np.broadcast_to(g, (cells,)), dtype=float)
         self.eta = np.ascontiguousarray(np.broadcast_to(fields.eta, (cells,)), dtype=float)
-        self.swell = kernels.swelling_constants(fields.mu, fields.m)
+        self.law = params.law
+        self.swell = kernels.swelling_constants(fields.mu, fields.m, params.law)
         pat = disc.pattern
         rho_eff = fields.rho * fields.mu if params.density_swelling else fields.rho
         self.M_data = pat.matrix_data("tet", forms.mass_matrix_elements(jnp.asarray(disc.vol), jnp.asarray(rho_eff)))
@@ -136,17 +137,17 @@ class SolidModel:
 
     def elastic_residual_jax(self, x: np.ndarray) -> np.ndarray:
         """:meth:`elastic_residual` from the JAX element forms (the reference)."""
-        fe = forms.elastic_residual_elements(self.nodal(x), self._tets, *self._kargs)
+        fe = forms.elastic_residual_elements(self.nodal(x), self._tets, *self._kargs, law=self.law)
         return self.disc.pattern.vector("tet", fe)
 
     def elastic_tangent_data(self, x: np.ndarray) -> np.ndarray:
         """Exact tangent of :meth:`elastic_residual` as CSR data (dyn/cm)."""
-        ke = forms.elastic_tangent_elements(self.nodal(x), self._tets, *self._kargs)
+        ke = forms.elastic_tangent_elements(self.nodal(x), self._tets, *self._kargs, law=self.law)
         return self.disc.pattern.matrix_data("tet", ke)
 
     def elastic_energy(self, x: np.ndarray) -> float:
         """Total strain energy (erg)."""
-        return float(jnp.sum(forms.elastic_energy_elements(self.nodal(x), self._tets, *self._kargs)))
+        return float(jnp.sum(forms.elastic_energy_elements(self.nodal(x), self._tets, *self._kargs, law=self.law)))
 
     # --- epithelium membrane ---------------------------------------------------------
     def membrane_residual(self, x: np.ndarray) -> np.ndarray:

@@ -21,6 +21,9 @@ class SolidParameters:
     e_epi, nu_epi, d_epi : epithelium membrane modulus (dyn/cm^2), Poisson ratio and
         thickness (cm); 50 kPa, 0.4, 0.005 cm.
     density_swelling : density rho*mu (paper) or constant rho (reference code).
+    law : "svk" (paper eq. 4) or "neo-hookean" (same swelling split and small-strain
+        moduli, stable in large compression; not the paper's), see
+        :mod:`vfedema.solid.materials`.
     """
 
     e_body: float = 5.0e4
@@ -34,8 +37,11 @@ class SolidParameters:
     nu_epi: float = 0.4
     d_epi: float = 0.005
     density_swelling: bool = True
+    law: str = "svk"
 
     def __post_init__(self):
+        if self.law not in ("svk", "neo-hookean"):
+            raise ValueError(f"solid.law = {self.law!r} must be 'svk' (paper eq. 4) or 'neo-hookean'")
         for name in ("e_body", "e_cover", "rho", "e_epi"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"solid parameter {name} = {getattr(self, name)} must be > 0")
