@@ -37,7 +37,7 @@ def _cmd_mesh_info(args) -> int:
 def _cmd_static(args) -> int:
     from .api import static_swollen
 
-    out = static_swollen(args.mesh, mu_cover=args.mu_cover, mu_body=args.mu_body, m=args.m, nu=args.nu)
+    out = static_swollen(args.mesh, mu_cover=args.mu_cover, mu_body=args.mu_body, m=args.m, nu=args.nu, law=args.law)
     if args.json:
         _print_json(out)
     else:
@@ -145,6 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--mu-body", type=float, default=1.0, help="body swelling volume ratio")
     s.add_argument("--m", type=float, default=-0.8, help="swelling stiffness exponent m of eq. 4")
     s.add_argument("--nu", type=float, default=0.4, help="bulk Poisson ratio (the membrane keeps 0.4)")
+    s.add_argument("--law", choices=["svk", "neo-hookean"], default="svk", help="hyperelastic law (svk: paper eq. 4)")
     s.add_argument("--json", action="store_true", help="print JSON")
     s.set_defaults(func=_cmd_static)
     v = sub.add_parser("voicing", help="one voicing run: flow, voice measures, phonotrauma")
