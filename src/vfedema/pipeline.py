@@ -298,7 +298,10 @@ def damage_sensitivity(cfg: Config, out_dir: Path, *, resume: bool, workers: int
     K = float(report["measures"][tp.measure][field])
     if not (np.isfinite(K) and K >= 0):
         D = report["measures"][tp.measure]["D"]
-        raise ProgressError(f"tissue.K_from = {tp.K_from!r}: the growth-rate analysis gives {field} = {K:.4g} (D = {D:.4g}), not a usable K >= 0")
+        raise ProgressError(
+            f"tissue.K_from = {tp.K_from!r}: the growth-rate analysis gives {field} = {K:.4g} "
+            f"(D = {D:.4g}), not a usable K >= 0"
+        )
     return K
 
 
@@ -390,7 +393,9 @@ def run_progress(
             raise ProgressError(f"{store.path} has {last.mu.size} cells, the configured mesh {ev.mesh.n_cells}")
         target = float(attrs["target_p_rms_pa"])
         if "K" not in attrs and tp.K_from:
-            raise ProgressError(f"{store.path} does not record its K, so it cannot resume with tissue.K_from = {tp.K_from!r}")
+            raise ProgressError(
+                f"{store.path} does not record its K, so it cannot resume with tissue.K_from = {tp.K_from!r}"
+            )
         K = float(attrs.get("K", tp.K))
         if last.dt_h == 0.0:
             if bar:

@@ -62,7 +62,9 @@ class ProgressStore:
     def exists(self) -> bool:
         return self.path.exists()
 
-    def create(self, mesh, volumes: np.ndarray, config_toml: str, target_p_rms_pa: float, measure: str, K: float) -> None:
+    def create(
+        self, mesh, volumes: np.ndarray, config_toml: str, target_p_rms_pa: float, measure: str, K: float
+    ) -> None:
         """A new store: mesh, config, SPL target (Pa), damage measure and the K it runs
         with (cm^3/erg; from the growth-rate analysis when ``tissue.K_from`` is set)."""
         with atomic_path(self.path) as tmp:

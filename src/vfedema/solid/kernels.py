@@ -142,7 +142,8 @@ def elastic_force_threads(x, edof, dN, vol, lam, g, sa, sb, sc, law, out, n_chun
     n_el = edof.shape[0]
     buf = np.zeros((n_chunks, out.size))
     for c in prange(n_chunks):
-        _elastic_range(x, edof, dN, vol, lam, g, sa, sb, sc, law, c * n_el // n_chunks, (c + 1) * n_el // n_chunks, buf[c])
+        lo, hi = c * n_el // n_chunks, (c + 1) * n_el // n_chunks
+        _elastic_range(x, edof, dN, vol, lam, g, sa, sb, sc, law, lo, hi, buf[c])
     for c in range(n_chunks):
         out += buf[c]
 
@@ -211,7 +212,8 @@ def damage_rates(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, vd, ser, n_chunks
     as :func:`vfedema.damage.damage_rates`; on ``n_chunks`` threads (disjoint cells)."""
     n_el = edof.shape[0]
     for c in prange(n_chunks):
-        _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, c * n_el // n_chunks, (c + 1) * n_el // n_chunks, vd, ser)
+        lo, hi = c * n_el // n_chunks, (c + 1) * n_el // n_chunks
+        _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, lo, hi, vd, ser)
 
 
 @njit(cache=True)
