@@ -387,3 +387,27 @@ def test_statistics_at_interpolates_between_steps(tmp_path):
     for k in ("psub_pa", "mean_dmu_pct", "peak_dmu_pct"):
         assert mid[k] == pytest.approx(0.5 * (at1[k] + at2[k]))
     assert statistics_at(d, t[-1] + 1.0) is None
+
+
+def test_central_difference_cancels_the_quadratic_term():
+    """growth.difference = "central": a damage field and SPL quadratic in the swelling
+    give the same terms as their linear parts give with forward differences."""
+    rng = np.random.default_rng(1)
+    n = 40
+    cover = np.arange(n) < 25
+    vol = rng.uniform(1e-5, 5e-5, n)
+    d0 = rng.uniform(1e3, 1e4, n)
+    dmu = apriori_swelling(d0, cover, vol, 0.01)
+    s = np.linalg.norm(dmu)
+    lin = d0 + 3e3 * dmu
+    args = ("viscous_dissipation", H, dmu, d0, d0 * 1.02)
+    fwd = growth_rate_terms(*args, lin, 0.024, 0.0246, 0.024 - 0.05 * s, 10.0)
+    quad = d0 + 3e3 * dmu + 4e5 * dmu**2
+    quad_minus = d0 - 3e3 * dmu + 4e5 * dmu**2
+    cen = growth_rate_terms(*args, quad, 0.024, 0.0246, 0.024 - 0.05 * s + 7 * s**2, 10.0,
+                            dbar_minus=quad_minus, prms_minus=0.024 + 0.05 * s + 7 * s**2)
+    for k in ("d_dbar_dmu", "dprms_dmu", "dpsub_dmu", "D", "K_fast"):
+        assert getattr(cen, k) == pytest.approx(getattr(fwd, k), rel=1e-10)
+    # the forward difference of the quadratic data is off
+    off = growth_rate_terms(*args, quad, 0.024, 0.0246, 0.024 - 0.05 * s + 7 * s**2, 10.0)
+    assert abs(off.d_dbar_dmu - fwd.d_dbar_dmu) > 1e-3 * abs(fwd.d_dbar_dmu)

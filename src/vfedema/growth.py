@@ -9,7 +9,9 @@ unswollen damage field, scaled so that mu* = 1 + dmu* raises the cover volume by
 with dp_sub/dmu d = -(dp_rms/dmu d) / (dp_rms/dp_sub) from the compensation (SPL held).
 K_c = H / D gives lambda = 0; K for a chosen lambda is (lambda + H) / D ("fast":
 lambda = 1/h, "slow": lambda = -0.1/h). Derivatives are finite differences between
-three voicing runs: (mu = 1, p0), (mu = 1, p0 + dp), (mu = mu*, p0).
+three voicing runs: (mu = 1, p0), (mu = 1, p0 + dp), (mu = mu*, p0) (the paper's forward
+differences); with ``difference = "central"`` the swelling derivatives are central,
+with a fourth run at mu = 1 - dmu*.
 """
 
 from __future__ import annotations
@@ -30,14 +32,18 @@ TABLE_II = {
 
 @dataclass(frozen=True)
 class GrowthParameters:
-    """cover_volume_increase (fraction), dpsub_pa (FD step, Pa), lambda_fast/slow (1/h)."""
+    """cover_volume_increase (fraction), dpsub_pa (FD step, Pa), lambda_fast/slow (1/h),
+    difference: "forward" (the paper's) or "central" for the derivatives in swelling."""
 
     cover_volume_increase: float = 0.01
     dpsub_pa: float = 10.0
     lambda_fast: float = 1.0
     lambda_slow: float = -0.1
+    difference: str = "forward"
 
     def __post_init__(self):
+        if self.difference not in ("forward", "central"):
+            raise ValueError(f"growth.difference = {self.difference!r} must be 'forward' or 'central'")
         if not 0 < self.cover_volume_increase < 0.5:
             raise ValueError(f"growth.cover_volume_increase = {self.cover_volume_increase} must be in (0, 0.5)")
         if not self.dpsub_pa > 0:
@@ -110,14 +116,21 @@ def growth_rate_terms(
     prms_mu: float,
     dpsub_pa: float,
     gp: GrowthParameters = GrowthParameters(),
+    dbar_minus: np.ndarray | None = None,
+    prms_minus: float | None = None,
 ) -> GrowthRate:
     """Eqs. (14)-(17) from the three runs: base (dbar0, prms0), p_sub + dp (dbar_p,
-    prms_p) and swollen mu* (dbar_mu, prms_mu). Pressures in Pa."""
+    prms_p) and swollen mu* (dbar_mu, prms_mu). Pressures in Pa. Given the run at
+    1 - dmu* (dbar_minus, prms_minus), the swelling derivatives are central differences."""
     nrm = float(np.linalg.norm(dmu_star))
     d = dmu_star / nrm
-    ddbar_dmu_d = (dbar_mu - dbar0) / nrm  # directional derivative along d
+    if dbar_minus is None:
+        ddbar_dmu_d = (dbar_mu - dbar0) / nrm  # directional derivative along d
+        dprms_dmu = (prms_mu - prms0) / nrm
+    else:
+        ddbar_dmu_d = (dbar_mu - dbar_minus) / (2.0 * nrm)
+        dprms_dmu = (prms_mu - prms_minus) / (2.0 * nrm)
     ddbar_dp = (dbar_p - dbar0) / dpsub_pa
-    dprms_dmu = (prms_mu - prms0) / nrm
     dprms_dp = (prms_p - prms0) / dpsub_pa
     dp_dmu = -dprms_dmu / dprms_dp
     t1 = float(d @ ddbar_dmu_d)

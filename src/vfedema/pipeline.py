@@ -221,8 +221,9 @@ def run_parallel(cfg: Config, jobs: list[tuple[np.ndarray, float]], workers: int
 
 # ---------------------------------------------------------------- growth-rate analysis
 def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[dict[str, GrowthRate], dict]:
-    """Eqs. (13)-(17) for both damage measures from three voicing runs; the base run and
-    the p_sub + dp run go in parallel, then the run with the a-priori swelling."""
+    """Eqs. (13)-(17) for both damage measures from four voicing runs: the base run and
+    the p_sub + dp run in parallel, then the runs with each measure's a-priori swelling
+    (and, with ``growth.difference = "central"``, with the opposite swelling)."""
     ev = VoicingEvaluator(cfg)
     mu1 = ev.unswollen_mu()
     p0 = cfg.voicing.psub_pa
@@ -232,17 +233,18 @@ def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[di
     out: dict[str, GrowthRate] = {}
     runs = {"base": base.summary, "psub_plus": plus.summary}
     outcomes = {"base": (mu1, base), "psub_plus": (mu1, plus)}
-    swollen_runs = []
-    dmus = {}
-    for measure in ("viscous_dissipation", "strain_energy_rate"):
-        dmus[measure] = apriori_swelling(base.damage(measure), ev.cover, ev.volumes, cfg.growth.cover_volume_increase)
-        swollen_runs.append((mu1 + dmus[measure], p0))
-    swollen = run_parallel(cfg, swollen_runs, workers)
-    for (measure, dmu), sw in zip(dmus.items(), swollen):
+    measures = ("viscous_dissipation", "strain_energy_rate")
+    central = cfg.growth.difference == "central"
+    dmus = {m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, cfg.growth.cover_volume_increase) for m in measures}
+    jobs = [(mu1 + dmus[m], p0) for m in measures] + ([(mu1 - dmus[m], p0) for m in measures] if central else [])
+    done = run_parallel(cfg, jobs, workers)
+    for k, measure in enumerate(measures):
+        sw = done[k]
+        lo = done[len(measures) + k] if central else None
         out[measure] = growth_rate_terms(
             measure,
             cfg.tissue.H,
-            dmu,
+            dmus[measure],
             base.damage(measure),
             plus.damage(measure),
             sw.damage(measure),
@@ -251,9 +253,14 @@ def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[di
             sw.p_rms_pa,
             dp,
             cfg.growth,
+            dbar_minus=lo.damage(measure) if lo is not None else None,
+            prms_minus=lo.p_rms_pa if lo is not None else None,
         )
         runs[f"swollen_{measure}"] = sw.summary
         outcomes[f"swollen_{measure}"] = (mu1 + dmus[measure], sw)
+        if lo is not None:
+            runs[f"shrunk_{measure}"] = lo.summary
+            outcomes[f"shrunk_{measure}"] = (mu1 - dmus[measure], lo)
     meta = {"wall_s": time.perf_counter() - t0, "runs": runs, "psub_pa": p0, "dpsub_pa": dp, "outcomes": outcomes}
     return out, meta
 
