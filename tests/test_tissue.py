@@ -71,13 +71,18 @@ def test_compensation_recovers_known_psub():
         compensate(evaluate, a * 900**1.5, 400.0, CompensationOptions(tol_pa=1e-12, max_iter=2))
 
 
-def test_growth_rate_is_linear_in_K():
-    rng = np.random.default_rng(0)
-    n = 50
-    cover = np.arange(n) < 30
+def _synthetic_damage(seed: int, n: int, n_cover: int):
+    """Cells 0..n_cover-1 are cover: their mask, random volumes (cm^3) and damage field
+    (erg cm^-3 s^-1), and the a-priori swelling for +1% cover volume."""
+    rng = np.random.default_rng(seed)
+    cover = np.arange(n) < n_cover
     vol = rng.uniform(1e-5, 5e-5, n)
     d0 = rng.uniform(1e3, 1e4, n)
-    dmu = apriori_swelling(d0, cover, vol, 0.01)
+    return cover, vol, d0, apriori_swelling(d0, cover, vol, 0.01)
+
+
+def test_growth_rate_is_linear_in_K():
+    cover, vol, d0, dmu = _synthetic_damage(0, 50, 30)
     assert np.all(dmu[~cover] == 0)
     assert np.sum(dmu * vol) == pytest.approx(0.01 * vol[cover].sum())
     g = growth_rate_terms("viscous_dissipation", H, dmu, d0, d0 * 1.02, d0 + 3e3 * dmu, 0.024, 0.0246, 0.0236, 10.0)
@@ -392,12 +397,7 @@ def test_statistics_at_interpolates_between_steps(tmp_path):
 def test_central_difference_cancels_the_quadratic_term():
     """growth.difference = "central": a damage field and SPL quadratic in the swelling
     give the same terms as their linear parts give with forward differences."""
-    rng = np.random.default_rng(1)
-    n = 40
-    cover = np.arange(n) < 25
-    vol = rng.uniform(1e-5, 5e-5, n)
-    d0 = rng.uniform(1e3, 1e4, n)
-    dmu = apriori_swelling(d0, cover, vol, 0.01)
+    _, _, d0, dmu = _synthetic_damage(1, 40, 25)
     s = np.linalg.norm(dmu)
     lin = d0 + 3e3 * dmu
     args = ("viscous_dissipation", H, dmu, d0, d0 * 1.02)
