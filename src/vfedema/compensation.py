@@ -72,6 +72,10 @@ class _Failures:
         self.runs.append((p, str(why)))
         log.warning("compensation: the voicing run at p_sub %.6g Pa failed: %s", p, why)
 
+    def n_runs(self, hist) -> int:
+        """Voicing runs so far: those in the history and those that failed."""
+        return len(hist) + len(self.runs)
+
     def lowest(self) -> float:
         return min(p for p, _ in self.runs) if self.runs else math.inf
 
@@ -113,14 +117,12 @@ def compensate(
     hist: list[tuple[float, float]] = []
     results: dict[float, Any] = {}
     fails = _Failures(target_pa, opts.fail_gap_pa)
-    n_runs = [0]
 
     def ev(p):
         """p_rms at p (Pa); a failed run moves p halfway back to the last good p_sub
         (or raises once the gap is closed)."""
         while True:
             prms, res = evaluate(p)
-            n_runs[0] += 1
             if math.isfinite(prms):
                 hist.append((p, prms))
                 results[p] = res
@@ -128,7 +130,7 @@ def compensate(
                 return p, prms
             fails.add(p, res)
             good = [h[0] for h in hist if h[0] < p]
-            if not good or p - max(good) < opts.fail_gap_pa or n_runs[0] >= opts.max_iter:
+            if not good or p - max(good) < opts.fail_gap_pa or fails.n_runs(hist) >= opts.max_iter:
                 raise fails.error(hist)
             p = 0.5 * (p + max(good))
 
@@ -137,18 +139,16 @@ def compensate(
     # a missing or unusable slope (none yet, or the last solve converged at once) is
     # re-measured by a finite difference
     slope = slope0 if slope0 is not None and math.isfinite(slope0) and slope0 > 0 else None
-    runs = n_runs[0]
     while abs(g) > opts.tol_pa:
-        if runs >= opts.max_iter:
+        if fails.n_runs(hist) >= opts.max_iter:
             raise CompensationError(
-                f"compensation did not converge in {runs} voicing runs: p_sub = {p:.6g} Pa gives "
+                f"compensation did not converge in {fails.n_runs(hist)} voicing runs: p_sub = {p:.6g} Pa gives "
                 f"p_rms {g + target_pa:.6g} Pa vs target {target_pa:.6g} Pa (|error| {abs(g):.3g} > {opts.tol_pa} Pa); "
                 f"history {hist}"
             )
         if slope is None:
             p_fd, prms_fd = ev(p + opts.dp_fd_pa)
             g_fd = prms_fd - target_pa
-            runs = n_runs[0]
             slope = (g_fd - g) / (p_fd - p)
             if abs(g_fd) <= opts.tol_pa:
                 p, g = p_fd, g_fd
@@ -168,10 +168,9 @@ def compensate(
             raise CompensationError(f"compensation: p_sub stuck at the bound {p:.6g} Pa; history {hist}")
         p_new, prms_new = ev(p_new)
         g_new = prms_new - target_pa
-        runs = n_runs[0]
         slope = (g_new - g) / (p_new - p) if p_new != p else slope
         p, g = p_new, g_new
-    return CompensationResult(p, results[p], g + target_pa, slope if slope is not None else math.nan, n_runs[0], hist)
+    return CompensationResult(p, results[p], g + target_pa, slope if slope is not None else math.nan, fails.n_runs(hist), hist)
 
 
 def compensate_parallel(
@@ -226,7 +225,7 @@ def compensate_parallel(
         raise fails.error(hist, " from the first guesses")
     slope = slope0 if slope0 is not None and math.isfinite(slope0) and slope0 > 0 else None
     while abs(best()[1] - target_pa) > opts.tol_pa:
-        if len(hist) + len(fails.runs) >= opts.max_iter:
+        if fails.n_runs(hist) >= opts.max_iter:
             if fails.runs:
                 raise fails.error(hist, f" within {opts.max_iter} voicing runs")
             p, prms = best()
@@ -287,9 +286,9 @@ def compensate_parallel(
                 cands = [root] + [root + 0.1 * step * k for k in range(1, width)]
         if fails.runs:
             cands = fails.fix(cands, hist)
-        n_before = len(hist) + len(fails.runs)
+        n_before = fails.n_runs(hist)
         ev(cands)
-        if len(hist) + len(fails.runs) == n_before:
+        if fails.n_runs(hist) == n_before:
             raise CompensationError(f"compensation: no new p_sub to try (stuck at the bounds?); history {hist}")
     p, prms = best()
     # slope at the solution from the two runs nearest to it
@@ -297,4 +296,4 @@ def compensate_parallel(
     if len(near) == 2 and near[1][0] != near[0][0]:
         s_ = (near[1][1] - near[0][1]) / (near[1][0] - near[0][0])
         slope = s_ if s_ > 0 else slope
-    return CompensationResult(p, results[p], prms, slope if slope is not None else math.nan, len(hist) + len(fails.runs), hist)
+    return CompensationResult(p, results[p], prms, slope if slope is not None else math.nan, fails.n_runs(hist), hist)
