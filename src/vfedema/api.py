@@ -30,6 +30,7 @@ __all__ = [
     "progress_case",
     "run_voicing_case",
     "static_swollen",
+    "sweep_case",
     "swelling_from_config",
 ]
 
@@ -189,6 +190,19 @@ def progress_case(config="paper-vd-fast", out_dir="runs/progress", *, overrides=
 
     cfg = config if isinstance(config, Config) else load_config(config, overrides)
     return run_progress(cfg, out_dir, resume=resume, progress=progress)
+
+
+def sweep_case(config="paper", vary=(), out_dir="runs/sweep", *, overrides=(), workers=None, progress=False) -> dict:
+    """Voicing runs over a grid of configuration values; see :mod:`vfedema.sweep`.
+
+    ``vary``: ``"section.key=v1,v2,..."`` or ``"section.key=start:stop:step"`` strings
+    (or :class:`~vfedema.sweep.Axis`), e.g. ``("voicing.psub_pa=300:700:50",
+    "solid.nu=0.4,0.45")``. Returns the content of ``out_dir/sweep.json``."""
+    enable_x64()
+    from .sweep import Axis, parse_axis, run_sweep
+
+    axes = [a if isinstance(a, Axis) else parse_axis(a) for a in vary]
+    return run_sweep(config, axes, out_dir, overrides=tuple(overrides), workers=workers, progress=progress)
 
 
 def demo(out_dir: str | Path = "runs/demo", *, progress: bool = True) -> str:

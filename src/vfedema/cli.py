@@ -104,6 +104,30 @@ def _cmd_progress(args) -> int:
     return 0
 
 
+def _cmd_sweep(args) -> int:
+    from .api import sweep_case
+    from .plot import plot_sweep
+
+    out = sweep_case(
+        args.config, tuple(args.vary), args.out, overrides=tuple(args.set or ()), workers=args.workers,
+        progress=not args.no_progress,
+    )
+    keys = list(out["axes"])
+    cols = [("f0_hz", "F0 Hz", ".2f"), ("spl_db", "SPL dB", ".2f"), ("mean_flow_cm3s", "flow cm3/s", ".1f"),
+            ("closed_quotient", "CQ", ".3f"), ("max_abs_u_cm", "max|u| cm", ".4f")]
+    print("  ".join([*(f"{k:>14s}" for k in keys), *(f"{c[1]:>11s}" for c in cols), "status"]))
+    for r in out["points"]:
+        vals = [f"{r['values'][k]!s:>14s}" for k in keys]
+        if r["status"] == "complete":
+            vals += [f"{r['summary'][m]:>11{fmt}}" for m, _, fmt in cols] + ["ok"]
+        else:
+            vals += [f"{'':>11s}"] * len(cols) + [r["message"]]
+        print("  ".join(vals))
+    plot_sweep(args.out)
+    print(f"wrote {args.out}/sweep.csv, sweep.json, sweep.png and points/NNNN/ ({out['ran_now']} runs now, {out['wall_s']:.0f} s)")
+    return 0
+
+
 def _cmd_plot(args) -> int:
     from .plot import plot_run
 
@@ -172,7 +196,18 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true")
     r.set_defaults(func=_cmd_progress)
 
-    pl = sub.add_parser("plot", help="PNG figures like the paper's from a progress run directory")
+    w = sub.add_parser("sweep", help="voicing runs over a grid of configuration values, side by side on the cores")
+    w.add_argument("config", help="a TOML config or a preset name (the base of every point)")
+    w.add_argument("--vary", action="append", required=True, metavar="KEY=V1,V2,...",
+                   help="a swept key: comma-separated values or start:stop:step, e.g. voicing.psub_pa=300:700:100 "
+                        "(repeat for a grid)")
+    w.add_argument("--out", required=True, type=Path, help="output directory; a re-run there runs only the missing points")
+    w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key for every point")
+    w.add_argument("--workers", type=int, default=None, help="runs side by side (default: cores)")
+    w.add_argument("--no-progress", action="store_true")
+    w.set_defaults(func=_cmd_sweep)
+
+    pl = sub.add_parser("plot", help="PNG figures like the paper's from a progress run directory (or sweep.png of a sweep)")
     pl.add_argument("dir", type=Path)
     pl.set_defaults(func=_cmd_plot)
 

@@ -6,6 +6,8 @@
                           fraction above 5/10/15 percent (Figs. 5, 8b)
 * fig6_medial_surface.png mid-plane surface shape over time (Fig. 6)
 * fig7_flow_cq.png        mean flow and closed quotient vs time (Fig. 7)
+
+and, for a parameter sweep (:mod:`vfedema.sweep`), ``sweep.png``.
 """
 
 from __future__ import annotations
@@ -219,11 +221,14 @@ def fig_flow_cq(d, path):
 
 
 def plot_run(run_dir: str | Path) -> list[Path]:
-    """All figures for ``run_dir/progress.h5`` (or a path to it); returns the files."""
+    """All figures for ``run_dir/progress.h5`` (or a path to it), or the sweep figure
+    of a sweep directory (``sweep.json``); returns the files."""
     run_dir = Path(run_dir)
+    if (run_dir / "sweep.json").exists() or run_dir.name == "sweep.json":
+        return plot_sweep(run_dir if run_dir.is_dir() else run_dir.parent)
     h5 = run_dir if run_dir.suffix == ".h5" else run_dir / "progress.h5"
     if not h5.exists():
-        raise FileNotFoundError(f"no progress.h5 in {run_dir}")
+        raise FileNotFoundError(f"no progress.h5 (tissue run) or sweep.json (sweep) in {run_dir}")
     d = ProgressStore(h5).read_all()
     out = h5.parent
     files = []
@@ -237,3 +242,43 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         fn(d, out / name)
         files.append(out / name)
     return files
+
+
+def plot_sweep(sweep_dir: str | Path) -> list[Path]:
+    """``sweep.png``: the voice measures of a sweep against its first swept key, one
+    line per combination of the other keys; failed points are marked on the x axis."""
+    from .sweep import read_sweep
+
+    sweep_dir = Path(sweep_dir)
+    s = read_sweep(sweep_dir)
+    keys = list(s["axes"])
+    x_key, others = keys[0], keys[1:]
+    panels = [
+        ("spl_db", "SPL (dB)"),
+        ("f0_hz", "F0 (Hz)"),
+        ("mean_flow_cm3s", "mean flow (cm$^3$/s)"),
+        ("closed_quotient", "closed quotient"),
+        ("vd_volume_mean", "mean viscous dissipation\n(erg cm$^{-3}$ s$^{-1}$)"),
+        ("max_abs_u_cm", "max |u$_i$| (cm)"),
+    ]
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
+    groups: dict[tuple, list[dict]] = {}
+    for r in s["points"]:
+        groups.setdefault(tuple(r["values"][k] for k in others), []).append(r)
+    for g, recs in groups.items():
+        label = ", ".join(f"{k} = {v}" for k, v in zip(others, g)) or None
+        recs = sorted(recs, key=lambda r: r["values"][x_key])
+        ok = [r for r in recs if r["status"] == "complete"]
+        bad = [r for r in recs if r["status"] != "complete"]
+        for ax, (m, ylabel) in zip(axes.ravel(), panels):
+            (line,) = ax.plot([r["values"][x_key] for r in ok], [r["summary"][m] for r in ok], "o-", ms=4, label=label)
+            if bad:
+                ax.plot([r["values"][x_key] for r in bad], [0.0] * len(bad), "x", color=line.get_color(), ms=8,
+                        clip_on=False, transform=ax.get_xaxis_transform())
+            ax.set_ylabel(ylabel)
+    if others:
+        axes[0, 0].legend(fontsize=8)
+    fig.suptitle("x: run failed (inverted element or diverging Newton solve)", fontsize=9)
+    out = sweep_dir / "sweep.png"
+    _finish(fig, axes, out, xlabel=x_key)
+    return [out]

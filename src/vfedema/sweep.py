@@ -1,0 +1,280 @@
+"""Parameter sweeps: voicing runs over a grid of configuration values.
+
+A sweep is the cartesian product of ``--vary section.key=v1,v2,...`` axes over one
+base configuration. Each grid point is one voicing run of its own configuration,
+kept in ``DIR/points/NNNN/`` (``voicing.h5``, ``summary.json``, ``point.json``); the
+table of all points is ``DIR/sweep.csv`` and ``DIR/sweep.json`` (units in the JSON).
+Points run side by side on the machine's cores. A point is done once its
+``point.json`` exists, so a sweep that is killed and started again with the same
+command runs only the points still missing. A run that fails (inverted element,
+diverging Newton solve) is a result of the sweep, recorded with its message, not an
+error of the sweep.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import math
+import multiprocessing as mp
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+from .config import (
+    Config,
+    ConfigError,
+    config_from_dict,
+    load_config,
+    parse_override,
+    to_toml,
+)
+
+# Columns of the table, from each run's voice measures (latter half of the run), and
+# their units.
+MEASURES = {
+    "f0_hz": "Hz",
+    "spl_db": "dB SPL at the radiation distance",
+    "p_rms_pa": "Pa",
+    "mean_flow_cm3s": "cm^3/s",
+    "ac_flow_cm3s": "cm^3/s (peak to peak)",
+    "closed_quotient": "1",
+    "max_abs_u_cm": "cm",
+    "vd_volume_mean": "erg cm^-3 s^-1 (viscous dissipation, volume mean)",
+    "vd_max": "erg cm^-3 s^-1 (viscous dissipation, cell max)",
+    "ser_volume_mean": "erg cm^-3 s^-1 (strain energy rate, volume mean)",
+    "newton_iters_mean": "1",
+    "wall_s": "s",
+}
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept configuration key (``section.key``) and its values."""
+
+    key: str
+    values: tuple
+
+
+def _number_range(text: str) -> tuple[float, ...]:
+    """``start:stop:step`` -> start, start + step, ... up to stop (inclusive when on
+    the grid, to a relative 1e-9 of the step)."""
+    try:
+        start, stop, step = (float(v) for v in text.split(":"))
+    except ValueError as exc:
+        raise ConfigError(f"range {text!r}: expected start:stop:step with numbers") from exc
+    if step == 0 or (stop - start) / step < 0:
+        raise ConfigError(f"range {text!r}: the step must be nonzero and lead from start to stop")
+    n = math.floor((stop - start) / step + 1e-9) + 1
+    if n > 10_000:
+        raise ConfigError(f"range {text!r} has {n} values (at most 10,000)")
+    return tuple(round(start + i * step, 12) for i in range(n))
+
+
+def parse_axis(item: str) -> Axis:
+    """``section.key=v1,v2,...`` (each value a TOML literal, else a string) or
+    ``section.key=start:stop:step`` for numbers."""
+    section, key, _ = parse_override(item)  # checks the section.key=... form
+    rhs = item.split("=", 1)[1].strip()
+    if not rhs:
+        raise ConfigError(f"--vary {item!r}: no values")
+    if rhs.count(":") == 2 and "," not in rhs:
+        values = _number_range(rhs)
+    else:
+        values = tuple(parse_override(f"{section}.{key}={v}")[2] for v in rhs.split(","))
+    if len(set(map(repr, values))) != len(values):
+        raise ConfigError(f"--vary {item!r}: a value is repeated")
+    return Axis(f"{section}.{key}", values)
+
+
+def _literal(v) -> str:
+    """A value as a ``--set`` right-hand side (TOML literal)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    return repr(v)
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    index: int
+    values: dict  # swept key -> value
+    config: Config
+
+    @property
+    def name(self) -> str:
+        return f"{self.index:04d}"
+
+
+def sweep_points(config, axes: list[Axis], overrides: tuple[str, ...] = ()) -> list[SweepPoint]:
+    """The grid (first axis varying slowest), each point's configuration checked: a
+    bad key or an out-of-range value is refused here, before any run starts."""
+    keys = [a.key for a in axes]
+    if len(set(keys)) != len(keys):
+        raise ConfigError(f"a key is swept twice: {keys}")
+    points = []
+    for i, combo in enumerate(itertools.product(*(a.values for a in axes))):
+        sets = tuple(overrides) + tuple(f"{k}={_literal(v)}" for k, v in zip(keys, combo))
+        if isinstance(config, Config):
+            extra: dict[str, dict] = {}
+            for s in sets:
+                sec, k, v = parse_override(s)
+                extra.setdefault(sec, {})[k] = v
+            cfg = config_from_dict(extra, config)
+        else:
+            cfg = load_config(config, sets)
+        values = {k: getattr(getattr(cfg, k.split(".")[0]), k.split(".")[1]) for k in keys}  # as coerced
+        points.append(SweepPoint(i, values, cfg))
+    return points
+
+
+# ------------------------------------------------------------------ running points
+def _worker_init(threads: int, ppid: int) -> None:
+    import numba
+
+    from . import enable_x64
+    from .pipeline import _exit_with_parent
+
+    _exit_with_parent(ppid)
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    enable_x64()
+
+
+def run_point(cfg_toml: str, out_dir: str, values: dict, index: int) -> dict:
+    """One voicing run of a sweep point; writes its files and returns its record."""
+    import tomllib
+
+    from .api import run_voicing_case
+    from .io import write_json
+    from .solid.static import NewtonError
+    from .voicing import VoicingFailed
+
+    cfg = config_from_dict(tomllib.loads(cfg_toml))
+    t0 = time.perf_counter()
+    rec = {"index": index, "values": values, "status": "complete", "message": ""}
+    try:
+        res = run_voicing_case(cfg, out_dir)
+        summary = res.summary
+    except VoicingFailed as exc:  # stopped early: its measures cover only part of the run
+        summary = {"steps": exc.partial.summary.get("steps", 0)}
+        rec.update(status="failed", message=str(exc))
+    except NewtonError as exc:  # no swollen static state to start from
+        summary = {"steps": 0}
+        rec.update(status="failed", message=f"static state: {exc}")
+    rec["summary"] = summary
+    rec["wall_s"] = time.perf_counter() - t0
+    rec["config_toml"] = cfg_toml
+    write_json(Path(out_dir) / "point.json", rec)  # written last: the point is done
+    return rec
+
+
+def _done(point_dir: Path, cfg_toml: str) -> dict | None:
+    f = point_dir / "point.json"
+    if not f.exists():
+        return None
+    rec = json.loads(f.read_text())
+    if rec.get("config_toml") != cfg_toml:
+        raise ConfigError(
+            f"{point_dir} holds a point of a different sweep (its configuration differs); "
+            "use a new output directory, or remove that one"
+        )
+    return rec
+
+
+def run_sweep(
+    config,
+    axes: list[Axis],
+    out_dir: str | Path,
+    *,
+    overrides: tuple[str, ...] = (),
+    workers: int | None = None,
+    progress: bool = False,
+) -> dict:
+    """Run every point of the grid not yet done in ``out_dir``; write the table.
+
+    Returns the ``sweep.json`` content (axes, units, one record per point)."""
+    from .build import mesh_from_config
+    from .io import provenance, write_json
+
+    if not axes:
+        raise ConfigError("a sweep needs at least one --vary section.key=values")
+    out_dir = Path(out_dir)
+    points = sweep_points(config, axes, overrides)
+    tomls = [to_toml(p.config) for p in points]
+    records: dict[int, dict] = {}
+    todo = []
+    for p, t in zip(points, tomls):
+        rec = _done(out_dir / "points" / p.name, t)
+        if rec is None:
+            todo.append((p, t))
+        else:
+            records[p.index] = rec
+    for mc in {p.config.mesh for p, _ in todo}:  # generate each mesh once, before the workers
+        mesh_from_config(mc)
+    t0 = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(points), initial=len(records), desc="sweep points", unit="run")
+    workers = max(1, min(workers or (os.cpu_count() or 1), len(todo) or 1))
+    try:
+        if workers == 1:
+            for p, t in todo:
+                records[p.index] = run_point(t, str(out_dir / "points" / p.name), p.values, p.index)
+                if bar:
+                    bar.update(1)
+        else:
+            threads = max(1, (os.cpu_count() or 1) // workers)
+            with ProcessPoolExecutor(
+                max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_worker_init,
+                initargs=(threads, os.getpid()),
+            ) as pool:
+                futs = {pool.submit(run_point, t, str(out_dir / "points" / p.name), p.values, p.index): p for p, t in todo}
+                for f in as_completed(futs):
+                    rec = f.result()
+                    records[rec["index"]] = rec
+                    if bar:
+                        bar.update(1)
+    finally:
+        if bar:
+            bar.close()
+    out = {
+        "axes": {a.key: list(a.values) for a in axes},
+        "overrides": list(overrides),
+        "units": MEASURES,
+        "points": [{k: v for k, v in records[i].items() if k != "config_toml"} for i in sorted(records)],
+        "ran_now": len(todo),
+        "wall_s": time.perf_counter() - t0,
+        "provenance": provenance(),
+    }
+    write_json(out_dir / "sweep.json", out)
+    write_table(out_dir / "sweep.csv", [a.key for a in axes], out["points"])
+    return out
+
+
+def write_table(path: Path, keys: list[str], records: list[dict]) -> None:
+    """One row per point: the swept values, status, the voice measures, message."""
+    from .io import atomic_path
+
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["index", *keys, "status", *MEASURES, "message"])
+            for r in records:
+                s = r["summary"]
+                w.writerow(
+                    [r["index"], *(r["values"][k] for k in keys), r["status"], *(s.get(m, "") for m in MEASURES), r["message"]]
+                )
+
+
+def read_sweep(path: str | Path) -> dict:
+    path = Path(path)
+    f = path if path.suffix == ".json" else path / "sweep.json"
+    if not f.exists():
+        raise FileNotFoundError(f"no sweep.json in {path}")
+    return json.loads(f.read_text())

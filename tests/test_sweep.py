@@ -1,0 +1,101 @@
+"""Parameter sweeps: grid parsing and checking, runs side by side, failed points kept as
+results, resuming, the table and the figure."""
+
+import csv
+import json
+
+import pytest
+
+from vfedema.cli import main
+from vfedema.config import ConfigError, load_config
+from vfedema.sweep import parse_axis, run_sweep, sweep_points
+
+SHORT = ("time.n_steps=200",)  # 0.01 s of voicing on the coarse mesh: enough to compare pressures
+
+
+def test_axis_lists_and_ranges():
+    assert parse_axis("solid.nu=0.4,0.45").values == (0.4, 0.45)
+    assert parse_axis("voicing.psub_pa=300:500:100").values == (300.0, 400.0, 500.0)
+    assert parse_axis("voicing.psub_pa=300:450:100").values == (300.0, 400.0)  # stop off the grid
+    assert parse_axis("solid.law=svk,neo-hookean").values == ("svk", "neo-hookean")
+    for bad, why in [
+        ("solid.nu", "section.key=value"),
+        ("nu=0.4", "section.key=value"),
+        ("solid.nu=", "no values"),
+        ("solid.nu=0.4,0.4", "repeated"),
+        ("voicing.psub_pa=500:300:100", "step"),
+        ("voicing.psub_pa=a:b:c", "start:stop:step"),
+    ]:
+        with pytest.raises(ConfigError, match=why):
+            parse_axis(bad)
+
+
+def test_grid_is_checked_before_any_run():
+    pts = sweep_points("coarse", [parse_axis("voicing.psub_pa=300,400"), parse_axis("solid.nu=0.4,0.45")])
+    assert [p.values for p in pts] == [
+        {"voicing.psub_pa": 300.0, "solid.nu": 0.4},
+        {"voicing.psub_pa": 300.0, "solid.nu": 0.45},
+        {"voicing.psub_pa": 400.0, "solid.nu": 0.4},
+        {"voicing.psub_pa": 400.0, "solid.nu": 0.45},
+    ]
+    assert pts[3].config.solid.nu == 0.45 and pts[3].config.voicing.psub_pa == 400.0
+    assert pts[0].config.mesh == load_config("coarse").mesh
+    with pytest.raises(ConfigError, match="solid.nu = 0.55 is out of range"):
+        sweep_points("coarse", [parse_axis("solid.nu=0.4,0.55")])
+    with pytest.raises(ConfigError, match="unknown key"):
+        sweep_points("coarse", [parse_axis("solid.poisson=0.4")])
+    with pytest.raises(ConfigError, match="swept twice"):
+        sweep_points("coarse", [parse_axis("solid.nu=0.4"), parse_axis("solid.nu=0.45")])
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    """Three pressures on the coarse mesh, one so high that the fold inverts."""
+    out = tmp_path_factory.mktemp("sweep")
+    res = run_sweep("coarse", [parse_axis("voicing.psub_pa=300,500,3000")], out, overrides=SHORT, workers=2)
+    return out, res
+
+
+def test_sweep_runs_points_and_keeps_failures(swept):
+    out, res = swept
+    assert res["ran_now"] == 3
+    ok, fail = res["points"][:2], res["points"][2]
+    assert [p["status"] for p in ok] == ["complete", "complete"]
+    # more pressure: more flow and a louder voice (Bernoulli flow through a wider glottis)
+    assert ok[1]["summary"]["mean_flow_cm3s"] > ok[0]["summary"]["mean_flow_cm3s"]
+    assert ok[1]["summary"]["spl_db"] > ok[0]["summary"]["spl_db"]
+    assert fail["status"] == "failed" and "inverted element" in fail["message"]
+    assert "spl_db" not in fail["summary"]  # a partial run's measures are not reported
+    for i in range(3):
+        assert (out / "points" / f"{i:04d}" / "point.json").exists()
+    assert (out / "points" / "0000" / "voicing.h5").exists()
+    rows = list(csv.DictReader((out / "sweep.csv").read_text().splitlines()))
+    assert [r["status"] for r in rows] == ["complete", "complete", "failed"]
+    assert float(rows[1]["spl_db"]) == pytest.approx(ok[1]["summary"]["spl_db"])
+    assert rows[2]["spl_db"] == "" and "inverted" in rows[2]["message"]
+    units = json.loads((out / "sweep.json").read_text())["units"]
+    assert units["f0_hz"] == "Hz" and "erg" in units["vd_volume_mean"]
+
+
+def test_sweep_resumes_only_missing_points(swept):
+    out, first = swept
+    (out / "points" / "0001" / "point.json").unlink()  # as if killed during that run
+    again = run_sweep("coarse", [parse_axis("voicing.psub_pa=300,500,3000")], out, overrides=SHORT, workers=1)
+    assert again["ran_now"] == 1
+    for a, b in zip(first["points"], again["points"]):
+        assert a["status"] == b["status"]
+        if a["status"] == "complete":
+            assert a["summary"]["spl_db"] == pytest.approx(b["summary"]["spl_db"], rel=1e-12)
+    with pytest.raises(ConfigError, match="different sweep"):
+        run_sweep("coarse", [parse_axis("voicing.psub_pa=300,500,3000")], out, overrides=("time.n_steps=100",))
+
+
+def test_cli_sweep_and_plot(swept, capsys):
+    out, _ = swept
+    assert main(["sweep", "coarse", "--vary", "voicing.psub_pa=300,500,3000", "--set", SHORT[0], "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "0 runs now" in text and "inverted element" in text
+    assert (out / "sweep.png").stat().st_size > 10_000
+    assert main(["plot", str(out)]) == 0
+    assert main(["sweep", "coarse", "--vary", "solid.nu=0.6", "--out", str(out / "bad")]) == 2
+    assert "solid.nu = 0.6 is out of range" in capsys.readouterr().err
