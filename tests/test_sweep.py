@@ -99,3 +99,21 @@ def test_cli_sweep_and_plot(swept, capsys):
     assert main(["plot", str(out)]) == 0
     assert main(["sweep", "coarse", "--vary", "solid.nu=0.6", "--out", str(out / "bad")]) == 2
     assert "solid.nu = 0.6 is out of range" in capsys.readouterr().err
+
+
+def test_growth_rate_sweep_matches_the_analysis(tmp_path):
+    """A growth-rate sweep point holds the same K_c, K_fast as the analysis run alone."""
+    from vfedema.api import growth_rate_case
+
+    res = run_sweep("coarse", [parse_axis("solid.nu=0.45")], tmp_path / "s", overrides=SHORT, analysis="growth-rate")
+    (p,) = res["points"]
+    assert p["status"] == "complete" and res["analysis"] == "growth-rate"
+    direct = growth_rate_case("coarse", overrides=(*SHORT, "solid.nu=0.45"))
+    for short, measure in (("vd", "viscous_dissipation"), ("ser", "strain_energy_rate")):
+        for term in ("D", "K_c", "K_fast"):
+            assert p["summary"][f"{short}_{term}"] == pytest.approx(direct["measures"][measure][term], rel=1e-9)
+    assert (tmp_path / "s" / "points" / "0000" / "growth_rate.json").exists()
+    row = next(csv.DictReader((tmp_path / "s" / "sweep.csv").read_text().splitlines()))
+    assert float(row["vd_K_fast"]) == pytest.approx(p["summary"]["vd_K_fast"])
+    with pytest.raises(ConfigError, match="configuration or analysis differs"):
+        run_sweep("coarse", [parse_axis("solid.nu=0.45")], tmp_path / "s", overrides=SHORT)

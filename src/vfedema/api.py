@@ -192,8 +192,11 @@ def progress_case(config="paper-vd-fast", out_dir="runs/progress", *, overrides=
     return run_progress(cfg, out_dir, resume=resume, progress=progress)
 
 
-def sweep_case(config="paper", vary=(), out_dir="runs/sweep", *, overrides=(), workers=None, progress=False) -> dict:
-    """Voicing runs over a grid of configuration values; see :mod:`vfedema.sweep`.
+def sweep_case(
+    config="paper", vary=(), out_dir="runs/sweep", *, overrides=(), analysis="voicing", workers=None, progress=False
+) -> dict:
+    """Voicing runs (or growth-rate analyses, ``analysis="growth-rate"``) over a grid
+    of configuration values; see :mod:`vfedema.sweep`.
 
     ``vary``: ``"section.key=v1,v2,..."`` or ``"section.key=start:stop:step"`` strings
     (or :class:`~vfedema.sweep.Axis`), e.g. ``("voicing.psub_pa=300:700:50",
@@ -202,7 +205,9 @@ def sweep_case(config="paper", vary=(), out_dir="runs/sweep", *, overrides=(), w
     from .sweep import Axis, parse_axis, run_sweep
 
     axes = [a if isinstance(a, Axis) else parse_axis(a) for a in vary]
-    return run_sweep(config, axes, out_dir, overrides=tuple(overrides), workers=workers, progress=progress)
+    return run_sweep(
+        config, axes, out_dir, overrides=tuple(overrides), analysis=analysis, workers=workers, progress=progress
+    )
 
 
 def demo(out_dir: str | Path = "runs/demo", *, progress: bool = True) -> str:

@@ -109,12 +109,16 @@ def _cmd_sweep(args) -> int:
     from .plot import plot_sweep
 
     out = sweep_case(
-        args.config, tuple(args.vary), args.out, overrides=tuple(args.set or ()), workers=args.workers,
-        progress=not args.no_progress,
+        args.config, tuple(args.vary), args.out, overrides=tuple(args.set or ()), analysis=args.analysis,
+        workers=args.workers, progress=not args.no_progress,
     )
     keys = list(out["axes"])
-    cols = [("f0_hz", "F0 Hz", ".2f"), ("spl_db", "SPL dB", ".2f"), ("mean_flow_cm3s", "flow cm3/s", ".1f"),
-            ("closed_quotient", "CQ", ".3f"), ("max_abs_u_cm", "max|u| cm", ".4f")]
+    if args.analysis == "growth-rate":
+        cols = [("spl_db", "SPL dB", ".2f"), ("vd_D", "vd D", ".4g"), ("vd_K_c", "vd K_c", ".3g"),
+                ("vd_K_fast", "vd K_fast", ".3g"), ("ser_K_c", "ser K_c", ".3g"), ("ser_K_fast", "ser K_fast", ".3g")]
+    else:
+        cols = [("f0_hz", "F0 Hz", ".2f"), ("spl_db", "SPL dB", ".2f"), ("mean_flow_cm3s", "flow cm3/s", ".1f"),
+                ("closed_quotient", "CQ", ".3f"), ("max_abs_u_cm", "max|u| cm", ".4f")]
     print("  ".join([*(f"{k:>14s}" for k in keys), *(f"{c[1]:>11s}" for c in cols), "status"]))
     for r in out["points"]:
         vals = [f"{r['values'][k]!s:>14s}" for k in keys]
@@ -196,13 +200,16 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true")
     r.set_defaults(func=_cmd_progress)
 
-    w = sub.add_parser("sweep", help="voicing runs over a grid of configuration values, side by side on the cores")
+    w = sub.add_parser("sweep", help="voicing runs (or growth-rate analyses) over a grid of configuration values")
     w.add_argument("config", help="a TOML config or a preset name (the base of every point)")
     w.add_argument("--vary", action="append", required=True, metavar="KEY=V1,V2,...",
                    help="a swept key: comma-separated values or start:stop:step, e.g. voicing.psub_pa=300:700:100 "
                         "(repeat for a grid)")
     w.add_argument("--out", required=True, type=Path, help="output directory; a re-run there runs only the missing points")
     w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key for every point")
+    w.add_argument("--analysis", choices=["voicing", "growth-rate"], default="voicing",
+                   help="what each point runs: one voicing run, or the growth-rate analysis (K_c, K_fast, K_slow "
+                        "in cm^3/erg for both damage measures; 4 runs per point)")
     w.add_argument("--workers", type=int, default=None, help="runs side by side (default: cores)")
     w.add_argument("--no-progress", action="store_true")
     w.set_defaults(func=_cmd_sweep)

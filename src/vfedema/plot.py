@@ -245,22 +245,33 @@ def plot_run(run_dir: str | Path) -> list[Path]:
 
 
 def plot_sweep(sweep_dir: str | Path) -> list[Path]:
-    """``sweep.png``: the voice measures of a sweep against its first swept key, one
-    line per combination of the other keys; failed points are marked on the x axis."""
+    """``sweep.png``: the voice measures (or growth-rate results) of a sweep against
+    its first swept key, one line per combination of the other keys; failed points are
+    marked on the x axis."""
     from .sweep import read_sweep
 
     sweep_dir = Path(sweep_dir)
     s = read_sweep(sweep_dir)
     keys = list(s["axes"])
     x_key, others = keys[0], keys[1:]
-    panels = [
-        ("spl_db", "SPL (dB)"),
-        ("f0_hz", "F0 (Hz)"),
-        ("mean_flow_cm3s", "mean flow (cm$^3$/s)"),
-        ("closed_quotient", "closed quotient"),
-        ("vd_volume_mean", "mean viscous dissipation\n(erg cm$^{-3}$ s$^{-1}$)"),
-        ("max_abs_u_cm", "max |u$_i$| (cm)"),
-    ]
+    if s.get("analysis", "voicing") == "growth-rate":
+        panels = [
+            ("vd_K_c", "K$_c$, viscous dissipation (cm$^3$/erg)"),
+            ("vd_K_fast", "K$_{fast}$, viscous dissipation (cm$^3$/erg)"),
+            ("vd_dpsub_dmu_d_pa", "d$p_{sub}$/d$\\mu \\cdot d$, viscous dissipation (Pa)"),
+            ("ser_K_c", "K$_c$, strain energy rate (cm$^3$/erg)"),
+            ("ser_K_fast", "K$_{fast}$, strain energy rate (cm$^3$/erg)"),
+            ("spl_db", "SPL, unswollen (dB)"),
+        ]
+    else:
+        panels = [
+            ("spl_db", "SPL (dB)"),
+            ("f0_hz", "F0 (Hz)"),
+            ("mean_flow_cm3s", "mean flow (cm$^3$/s)"),
+            ("closed_quotient", "closed quotient"),
+            ("vd_volume_mean", "mean viscous dissipation\n(erg cm$^{-3}$ s$^{-1}$)"),
+            ("max_abs_u_cm", "max |u$_i$| (cm)"),
+        ]
     fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
     groups: dict[tuple, list[dict]] = {}
     for r in s["points"]:

@@ -33,9 +33,9 @@ from .config import (
     to_toml,
 )
 
-# Columns of the table, from each run's voice measures (latter half of the run), and
-# their units.
-MEASURES = {
+# Columns of the table for each analysis a sweep can run per point, with their units.
+# "voicing": one voicing run's measures (latter half of the run).
+VOICING_COLUMNS = {
     "f0_hz": "Hz",
     "spl_db": "dB SPL at the radiation distance",
     "p_rms_pa": "Pa",
@@ -49,6 +49,24 @@ MEASURES = {
     "newton_iters_mean": "1",
     "wall_s": "s",
 }
+# "growth-rate": the growth-rate analysis (eqs. 13-17) for both damage measures
+# (vd: viscous dissipation, ser: strain energy rate), and the unswollen base run.
+_GROWTH_TERMS = {
+    "D": "erg cm^-3 s^-1 (eq. 17)",
+    "K_c": "cm^3/erg (lambda = 0)",
+    "K_fast": "cm^3/erg (lambda = growth.lambda_fast)",
+    "K_slow": "cm^3/erg (lambda = growth.lambda_slow)",
+    "d_ddbar_dmu_d": "erg cm^-3 s^-1 (swelling term d . dd/dmu . d)",
+    "dpsub_dmu_d_pa": "Pa (compensation: dp_sub/dmu . d)",
+}
+_SHORT = {"vd": "viscous_dissipation", "ser": "strain_energy_rate"}
+GROWTH_COLUMNS = {
+    "f0_hz": "Hz (unswollen base run)",
+    "spl_db": "dB SPL (unswollen base run)",
+    **{f"{m}_{t}": u for m in _SHORT for t, u in _GROWTH_TERMS.items()},
+    "wall_s": "s",
+}
+ANALYSES = {"voicing": VOICING_COLUMNS, "growth-rate": GROWTH_COLUMNS}
 
 
 @dataclass(frozen=True)
@@ -144,27 +162,45 @@ def _worker_init(threads: int, ppid: int) -> None:
     enable_x64()
 
 
-def run_point(cfg_toml: str, out_dir: str, values: dict, index: int) -> dict:
-    """One voicing run of a sweep point; writes its files and returns its record."""
+def _growth_summary(report: dict) -> dict:
+    base = report["runs"]["base"]
+    out = {"f0_hz": base.get("f0_hz"), "spl_db": base.get("spl_db")}
+    for short, measure in _SHORT.items():
+        g = report["measures"][measure]
+        out.update({f"{short}_{t}": g[t] for t in _GROWTH_TERMS})
+    return out
+
+
+def run_point(cfg_toml: str, out_dir: str, values: dict, index: int, analysis: str = "voicing") -> dict:
+    """One sweep point: a voicing run (``DIR/voicing.h5``, ``summary.json``) or a
+    growth-rate analysis (``growth_rate.json``, ``growth_rate.h5``, its runs on the
+    cores); writes ``point.json`` last and returns that record."""
     import tomllib
 
-    from .api import run_voicing_case
+    from .api import growth_rate_case, run_voicing_case
     from .io import write_json
     from .solid.static import NewtonError
     from .voicing import VoicingFailed
 
     cfg = config_from_dict(tomllib.loads(cfg_toml))
     t0 = time.perf_counter()
-    rec = {"index": index, "values": values, "status": "complete", "message": ""}
+    rec = {"index": index, "values": values, "analysis": analysis, "status": "complete", "message": ""}
     try:
-        res = run_voicing_case(cfg, out_dir)
-        summary = res.summary
+        if analysis == "growth-rate":
+            summary = _growth_summary(growth_rate_case(cfg, out_dir))
+        else:
+            summary = run_voicing_case(cfg, out_dir).summary
     except VoicingFailed as exc:  # stopped early: its measures cover only part of the run
         summary = {"steps": exc.partial.summary.get("steps", 0)}
         rec.update(status="failed", message=str(exc))
     except NewtonError as exc:  # no swollen static state to start from
         summary = {"steps": 0}
         rec.update(status="failed", message=f"static state: {exc}")
+    except RuntimeError as exc:  # a run of the growth-rate analysis failed
+        if analysis != "growth-rate":
+            raise
+        summary = {}
+        rec.update(status="failed", message=str(exc))
     rec["summary"] = summary
     rec["wall_s"] = time.perf_counter() - t0
     rec["config_toml"] = cfg_toml
@@ -172,14 +208,14 @@ def run_point(cfg_toml: str, out_dir: str, values: dict, index: int) -> dict:
     return rec
 
 
-def _done(point_dir: Path, cfg_toml: str) -> dict | None:
+def _done(point_dir: Path, cfg_toml: str, analysis: str) -> dict | None:
     f = point_dir / "point.json"
     if not f.exists():
         return None
     rec = json.loads(f.read_text())
-    if rec.get("config_toml") != cfg_toml:
+    if rec.get("config_toml") != cfg_toml or rec.get("analysis") != analysis:
         raise ConfigError(
-            f"{point_dir} holds a point of a different sweep (its configuration differs); "
+            f"{point_dir} holds a point of a different sweep (its configuration or analysis differs); "
             "use a new output directory, or remove that one"
         )
     return rec
@@ -191,24 +227,30 @@ def run_sweep(
     out_dir: str | Path,
     *,
     overrides: tuple[str, ...] = (),
+    analysis: str = "voicing",
     workers: int | None = None,
     progress: bool = False,
 ) -> dict:
     """Run every point of the grid not yet done in ``out_dir``; write the table.
 
-    Returns the ``sweep.json`` content (axes, units, one record per point)."""
+    ``analysis``: ``"voicing"`` (one run per point, points side by side on the cores)
+    or ``"growth-rate"`` (one analysis per point, one point at a time: each analysis
+    runs its own voicing runs side by side). Returns the ``sweep.json`` content (axes,
+    units, one record per point)."""
     from .build import mesh_from_config
     from .io import provenance, write_json
 
     if not axes:
         raise ConfigError("a sweep needs at least one --vary section.key=values")
+    if analysis not in ANALYSES:
+        raise ConfigError(f"sweep analysis {analysis!r}: expected one of {sorted(ANALYSES)}")
     out_dir = Path(out_dir)
     points = sweep_points(config, axes, overrides)
     tomls = [to_toml(p.config) for p in points]
     records: dict[int, dict] = {}
     todo = []
     for p, t in zip(points, tomls):
-        rec = _done(out_dir / "points" / p.name, t)
+        rec = _done(out_dir / "points" / p.name, t, analysis)
         if rec is None:
             todo.append((p, t))
         else:
@@ -221,11 +263,11 @@ def run_sweep(
         from tqdm import tqdm
 
         bar = tqdm(total=len(points), initial=len(records), desc="sweep points", unit="run")
-    workers = max(1, min(workers or (os.cpu_count() or 1), len(todo) or 1))
+    workers = 1 if analysis == "growth-rate" else max(1, min(workers or (os.cpu_count() or 1), len(todo) or 1))
     try:
         if workers == 1:
             for p, t in todo:
-                records[p.index] = run_point(t, str(out_dir / "points" / p.name), p.values, p.index)
+                records[p.index] = run_point(t, str(out_dir / "points" / p.name), p.values, p.index, analysis)
                 if bar:
                     bar.update(1)
         else:
@@ -234,7 +276,10 @@ def run_sweep(
                 max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_worker_init,
                 initargs=(threads, os.getpid()),
             ) as pool:
-                futs = {pool.submit(run_point, t, str(out_dir / "points" / p.name), p.values, p.index): p for p, t in todo}
+                futs = {
+                    pool.submit(run_point, t, str(out_dir / "points" / p.name), p.values, p.index, analysis): p
+                    for p, t in todo
+                }
                 for f in as_completed(futs):
                     rec = f.result()
                     records[rec["index"]] = rec
@@ -244,31 +289,32 @@ def run_sweep(
         if bar:
             bar.close()
     out = {
+        "analysis": analysis,
         "axes": {a.key: list(a.values) for a in axes},
         "overrides": list(overrides),
-        "units": MEASURES,
+        "units": ANALYSES[analysis],
         "points": [{k: v for k, v in records[i].items() if k != "config_toml"} for i in sorted(records)],
         "ran_now": len(todo),
         "wall_s": time.perf_counter() - t0,
         "provenance": provenance(),
     }
     write_json(out_dir / "sweep.json", out)
-    write_table(out_dir / "sweep.csv", [a.key for a in axes], out["points"])
+    write_table(out_dir / "sweep.csv", [a.key for a in axes], list(ANALYSES[analysis]), out["points"])
     return out
 
 
-def write_table(path: Path, keys: list[str], records: list[dict]) -> None:
-    """One row per point: the swept values, status, the voice measures, message."""
+def write_table(path: Path, keys: list[str], columns: list[str], records: list[dict]) -> None:
+    """One row per point: the swept values, status, the results' columns, message."""
     from .io import atomic_path
 
     with atomic_path(path) as tmp:
         with open(tmp, "w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(["index", *keys, "status", *MEASURES, "message"])
+            w.writerow(["index", *keys, "status", *columns, "message"])
             for r in records:
                 s = r["summary"]
                 w.writerow(
-                    [r["index"], *(r["values"][k] for k in keys), r["status"], *(s.get(m, "") for m in MEASURES), r["message"]]
+                    [r["index"], *(r["values"][k] for k in keys), r["status"], *(s.get(m, "") for m in columns), r["message"]]
                 )
 
 
