@@ -120,7 +120,7 @@ def test_contact_woodbury_update_is_exact(coupled):
     A = sp.random(n, n, density=0.05, random_state=2)
     J0 = (A @ A.T + sp.identity(n) * 2.0).tocsr()
     dofs = rng.choice(n, m, replace=False)
-    B = None
+    B = sp.identity(m, format="csr")
     if coupled:
         T = sp.random(m, m, density=0.2, random_state=3)
         B = (T + T.T + sp.identity(m) * 3.0).tocsr()
@@ -129,12 +129,11 @@ def test_contact_woodbury_update_is_exact(coupled):
     lin = ContactUpdatedLU(lambda x: J0, dofs, lambda x: s_now["s"], coupling=B, method="lu", groups=None)
     lin.factor(np.zeros(n))
     P = sp.csr_matrix((np.ones(m), (dofs, np.arange(m))), shape=(n, m))
-    Bm = sp.identity(m) if B is None else B
     for active in ([], [0, 3], [0, 3, 5, 11], [2]):
         s = np.zeros(m)
         s[active] = rng.uniform(1.0, 50.0, len(active))
         s_now["s"] = s
         b = rng.standard_normal(n)
-        J = (J0 + P @ Bm @ sp.diags(s) @ P.T).tocsc()
+        J = (J0 + P @ B @ sp.diags(s) @ P.T).tocsc()
         x = lin.solve(b, np.zeros(n))
         np.testing.assert_allclose(x, sp.linalg.spsolve(J, b), rtol=1e-9, atol=1e-12)

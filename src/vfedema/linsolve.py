@@ -218,6 +218,11 @@ class ReusedLU:
     def solve(self, b: np.ndarray, x: np.ndarray) -> np.ndarray:
         return self.lu.solve(b)
 
+    def contact_changed(self, x: np.ndarray) -> bool:
+        """Whether the contact set at ``x`` differs from the one the solves use: never
+        here, where contact (if any) is in the factor itself."""
+        return False
+
 
 class ContactUpdatedLU(ReusedLU):
     """A factor (:func:`factorize`) of the contact-free Jacobian with an exact
@@ -225,9 +230,9 @@ class ContactUpdatedLU(ReusedLU):
 
     ``jacobian0(x)``: Jacobian without the contact term; ``dofs``: the m free dofs that
     may carry contact stiffness; ``stiffness(x)``: their current stiffness s (>= 0,
-    zero where not in contact); ``coupling``: an m x m sparse B with the contact
-    Jacobian P B diag(s) P^T (P the columns ``dofs`` of the identity), or None for
-    B = I (a diagonal contact stiffness).
+    zero where not in contact); ``coupling``: the m x m sparse B of the contact
+    Jacobian P B diag(s) P^T (P the columns ``dofs`` of the identity; B = I for a
+    diagonal contact stiffness).
 
     For the active set A: with the update columns U = J0^-1 P B[:, A] (one solve per
     candidate when it first comes into contact, kept until the next factorization),
@@ -240,14 +245,13 @@ class ContactUpdatedLU(ReusedLU):
         jacobian0: Callable[[np.ndarray], sp.spmatrix],
         dofs: np.ndarray,
         stiffness: Callable[[np.ndarray], np.ndarray],
-        coupling: sp.spmatrix | None = None,
+        coupling: sp.spmatrix,
         **factor_options,
     ):
         super().__init__(jacobian0, **factor_options)
         self.dofs = np.asarray(dofs)
         self.stiffness = stiffness
-        m = self.dofs.size
-        self.B = sp.identity(m, format="csc") if coupling is None else sp.csc_matrix(coupling)
+        self.B = sp.csc_matrix(coupling)
         self._last_act: np.ndarray | None = None  # contact set of the last solve
 
     def factor(self, x: np.ndarray) -> None:

@@ -102,8 +102,8 @@ class SolverOptions:
     nodal forces are smaller.
     ``reuse``: keep the factorized Jacobian across iterations and steps; refactor when
     the residual falls by less than ``slow_ratio`` per iteration (unless the contact
-    set changed in that iteration: a linear solver with ``contact_changed(x)`` says
-    so), or after ``max_reuse_iters`` iterations of one step. (With contact added exactly by the
+    set changed in that iteration, as the linear solver's ``contact_changed(x)``
+    says), or after ``max_reuse_iters`` iterations of one step. (With contact added exactly by the
     low-rank update, slow iterations come from contact switching, which refactoring
     does not cure: 0.9 instead of 0.5 cut a paper run's factorizations from 153 to 37.)
     ``contact_update``: keep contact out of the factorization and add it exactly by a
@@ -193,7 +193,7 @@ def newmark_newton_step(
         ratio = new / rn if rn > 0 else 0.0
         hist.append(new)
         rn = new
-        slow = ratio > opts.slow_ratio and not (hasattr(lin, "contact_changed") and lin.contact_changed(x))
+        slow = ratio > opts.slow_ratio and not lin.contact_changed(x)
         if rn > tol and (not opts.reuse or slow or it % opts.max_reuse_iters == 0):
             lin.factor(x)  # at the current iterate: never twice at one point
             stats.factorizations += 1

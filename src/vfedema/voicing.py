@@ -144,8 +144,15 @@ class VoicingModel:
         on the contact dofs if consistent."""
         c = self.contact_dofs
         P = sp.csr_matrix((np.ones(c.size), (c, np.arange(c.size))), shape=(self.n, c.size))
-        B = sp.identity(c.size, format="csr") if self.contact_B is None else self.contact_B
-        return (P @ (B @ sp.diags(self.contact_stiffness(x))) @ P.T).tocsr()
+        return (P @ (self.contact_coupling @ sp.diags(self.contact_stiffness(x))) @ P.T).tocsr()
+
+    @property
+    def contact_coupling(self) -> sp.csr_matrix:
+        """B of the contact tangent P B diag(contact_stiffness) P^T: the consistent
+        surface mass matrix, or I when lumped (the stiffness then holds the areas)."""
+        if self.contact_B is None:
+            return sp.identity(self.contact_dofs.size, format="csr")
+        return self.contact_B
 
     # --- step system -------------------------------------------------------------------
     def residual(self, x, v, a, p_nodal) -> np.ndarray:
@@ -206,7 +213,7 @@ class VoicingModel:
                 lambda x: self.jacobian(x, pressure(), nm, with_contact=False, with_pressure=not chol),
                 self.contact_dofs,
                 self.contact_stiffness,
-                coupling=self.contact_B,
+                coupling=self.contact_coupling,
                 **kw,
             )
         return ReusedLU(lambda x: self.jacobian(x, pressure(), nm, with_pressure=not chol), **kw)
