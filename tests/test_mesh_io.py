@@ -1,4 +1,4 @@
-"""Reading the shared paper mesh and refusing incomplete meshes."""
+"""Reading the shared paper mesh, refusing incomplete meshes, and reading swelling fields."""
 
 import numpy as np
 import pytest
@@ -73,3 +73,38 @@ def test_read_missing_file_and_bad_file(tmp_path):
     bad.write_text("not a mesh")
     with pytest.raises(MeshError, match="cannot read"):
         read_msh(bad)
+
+
+def test_swelling_from_files(tmp_path):
+    """swelling.file: a .npy, an .h5 with 'mu', or a step of a tissue run's progress.h5;
+    a wrong size, a missing step or a non-positive mu is refused by name."""
+    import h5py
+
+    from vfedema.build import mesh_from_config, swelling_from_config
+    from vfedema.config import load_config
+
+    cfg = load_config("coarse")
+    mesh = mesh_from_config(cfg.mesh)
+    n = mesh.n_cells
+
+    def mu_of(**kw):
+        return swelling_from_config(type(cfg.swelling)(**kw), mesh)
+
+    np.testing.assert_array_equal(mu_of(mu_cover=1.1), np.where(mesh.region_mask("cover"), 1.1, 1.0))
+    np.save(tmp_path / "mu.npy", np.full(n, 1.02))
+    assert mu_of(file=str(tmp_path / "mu.npy"))[0] == 1.02
+    with h5py.File(tmp_path / "progress.h5", "w") as f:
+        for k in range(3):
+            f[f"steps/{k:05d}/mu"] = np.full(n, 1.0 + 0.01 * k)
+    assert mu_of(file=str(tmp_path / "progress.h5"))[0] == pytest.approx(1.02)
+    assert mu_of(file=str(tmp_path / "progress.h5"), step=1)[0] == pytest.approx(1.01)
+    with pytest.raises(ValueError, match="holds 3 tissue steps"):
+        mu_of(file=str(tmp_path / "progress.h5"), step=3)
+    np.save(tmp_path / "short.npy", np.ones(n - 1))
+    with pytest.raises(ValueError, match=f"{n - 1} values for a mesh of {n} cells"):
+        mu_of(file=str(tmp_path / "short.npy"))
+    np.save(tmp_path / "neg.npy", np.r_[np.ones(n - 1), -1.0])
+    with pytest.raises(ValueError, match="must be finite and > 0"):
+        mu_of(file=str(tmp_path / "neg.npy"))
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        mu_of(file=str(tmp_path / "nothing.npy"))

@@ -70,21 +70,32 @@ def mesh_from_config(mc) -> Mesh:
 
 def swelling_from_config(sc, mesh: Mesh) -> np.ndarray:
     """Per-cell swelling volume ratio (n_cells,) from a :class:`~vfedema.config.SwellingConfig`."""
-    if sc.file:
-        p = Path(sc.file)
-        if not p.exists():
-            raise FileNotFoundError(f"swelling.file {sc.file!r} does not exist")
-        if p.suffix == ".npy":
-            mu = np.load(p)
-        else:
-            import h5py
+    if not sc.file:
+        return np.where(mesh.region_mask("cover"), sc.mu_cover, sc.mu_body)
+    p = Path(sc.file)
+    if not p.exists():
+        raise FileNotFoundError(f"swelling.file {sc.file!r} does not exist")
+    if p.suffix == ".npy":
+        mu = np.load(p)
+    else:
+        import h5py
 
-            with h5py.File(p, "r") as f:
-                if "mu" not in f:
-                    raise ValueError(f"swelling.file {sc.file!r} has no dataset 'mu'")
+        with h5py.File(p, "r") as f:
+            if "steps" in f:  # a tissue run's progress.h5: one group per completed step
+                names = sorted(f["steps"])
+                if not -len(names) <= sc.step < len(names):
+                    raise ValueError(
+                        f"swelling.step = {sc.step}: {sc.file!r} holds {len(names)} tissue steps "
+                        f"(0 ... {len(names) - 1}, or -1 for the last)"
+                    )
+                mu = f["steps"][names[sc.step]]["mu"][()]
+            elif "mu" in f:
                 mu = f["mu"][()]
-        mu = np.asarray(mu, dtype=float).ravel()
-        if mu.size != mesh.n_cells:
-            raise ValueError(f"swelling.file {sc.file!r} has {mu.size} values for a mesh of {mesh.n_cells} cells")
-        return mu
-    return np.where(mesh.region_mask("cover"), sc.mu_cover, sc.mu_body)
+            else:
+                raise ValueError(f"swelling.file {sc.file!r} has neither a dataset 'mu' nor tissue steps")
+    mu = np.asarray(mu, dtype=float).ravel()
+    if mu.size != mesh.n_cells:
+        raise ValueError(f"swelling.file {sc.file!r} has {mu.size} values for a mesh of {mesh.n_cells} cells")
+    if not np.all(np.isfinite(mu) & (mu > 0)):
+        raise ValueError(f"swelling.file {sc.file!r}: the volume ratio mu must be finite and > 0 in every cell")
+    return mu

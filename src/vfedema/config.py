@@ -45,11 +45,14 @@ class MeshConfig:
 @dataclass(frozen=True)
 class SwellingConfig:
     """Swelling volume ratio per region (1 = unswollen), or ``file``: a per-cell array
-    (.npy, or .h5 with dataset ``mu``) that overrides the uniform values."""
+    that overrides the uniform values: a .npy, an .h5 with dataset ``mu``, or a tissue
+    run's ``progress.h5``, of which ``step`` (0 = unswollen start, -1 = the last
+    completed step) is taken."""
 
     mu_cover: float = 1.0
     mu_body: float = 1.0
     file: str = ""
+    step: int = -1
 
 
 @dataclass(frozen=True)
