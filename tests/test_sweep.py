@@ -30,6 +30,15 @@ def test_axis_lists_and_ranges():
             parse_axis(bad)
 
 
+def test_bad_swelling_field_is_refused_before_any_run(tmp_path):
+    import numpy as np
+
+    np.save(tmp_path / "short.npy", np.ones(10))
+    with pytest.raises(ValueError, match="10 values for a mesh of"):
+        run_sweep("coarse", [parse_axis("solid.nu=0.4,0.45")], tmp_path / "s", overrides=(f"swelling.file={tmp_path / 'short.npy'}",))
+    assert not (tmp_path / "s" / "points").exists()
+
+
 def test_grid_is_checked_before_any_run():
     pts = sweep_points("coarse", [parse_axis("voicing.psub_pa=300,400"), parse_axis("solid.nu=0.4,0.45")])
     assert [p.values for p in pts] == [

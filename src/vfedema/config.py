@@ -245,7 +245,11 @@ def load_config(source: str | Path = "paper", overrides: list[str] | tuple[str, 
     data, _ = _read_toml(source)
     extends = data.pop("extends", None)
     base = load_config(extends) if extends else Config()
-    cfg = config_from_dict(data, base)
+    return apply_overrides(config_from_dict(data, base), overrides)
+
+
+def apply_overrides(cfg: Config, overrides: list[str] | tuple[str, ...]) -> Config:
+    """``cfg`` with ``section.key=value`` overrides applied (each checked)."""
     extra: dict[str, dict] = {}
     for item in overrides:
         section, key, value = parse_override(item)

@@ -27,6 +27,7 @@ from pathlib import Path
 from .config import (
     Config,
     ConfigError,
+    apply_overrides,
     config_from_dict,
     load_config,
     parse_override,
@@ -137,14 +138,7 @@ def sweep_points(config, axes: list[Axis], overrides: tuple[str, ...] = ()) -> l
     points = []
     for i, combo in enumerate(itertools.product(*(a.values for a in axes))):
         sets = tuple(overrides) + tuple(f"{k}={_literal(v)}" for k, v in zip(keys, combo))
-        if isinstance(config, Config):
-            extra: dict[str, dict] = {}
-            for s in sets:
-                sec, k, v = parse_override(s)
-                extra.setdefault(sec, {})[k] = v
-            cfg = config_from_dict(extra, config)
-        else:
-            cfg = load_config(config, sets)
+        cfg = apply_overrides(config, sets) if isinstance(config, Config) else load_config(config, sets)
         values = {k: getattr(getattr(cfg, k.split(".")[0]), k.split(".")[1]) for k in keys}  # as coerced
         points.append(SweepPoint(i, values, cfg))
     return points
@@ -171,10 +165,13 @@ def _growth_summary(report: dict) -> dict:
     return out
 
 
-def run_point(cfg_toml: str, out_dir: str, values: dict, index: int, analysis: str = "voicing") -> dict:
+def run_point(
+    cfg_toml: str, out_dir: str, values: dict, index: int, analysis: str = "voicing", workers: int | None = None
+) -> dict:
     """One sweep point: a voicing run (``DIR/voicing.h5``, ``summary.json``) or a
-    growth-rate analysis (``growth_rate.json``, ``growth_rate.h5``, its runs on the
-    cores); writes ``point.json`` last and returns that record."""
+    growth-rate analysis (``growth_rate.json``, ``growth_rate.h5``; its runs
+    ``workers`` at a time, default one per core); writes ``point.json`` last and
+    returns that record."""
     import tomllib
 
     from .api import growth_rate_case, run_voicing_case
@@ -187,7 +184,7 @@ def run_point(cfg_toml: str, out_dir: str, values: dict, index: int, analysis: s
     rec = {"index": index, "values": values, "analysis": analysis, "status": "complete", "message": ""}
     try:
         if analysis == "growth-rate":
-            summary = _growth_summary(growth_rate_case(cfg, out_dir))
+            summary = _growth_summary(growth_rate_case(cfg, out_dir, workers=workers))
         else:
             summary = run_voicing_case(cfg, out_dir).summary
     except VoicingFailed as exc:  # stopped early: its measures cover only part of the run
@@ -237,7 +234,7 @@ def run_sweep(
     or ``"growth-rate"`` (one analysis per point, one point at a time: each analysis
     runs its own voicing runs side by side). Returns the ``sweep.json`` content (axes,
     units, one record per point)."""
-    from .build import mesh_from_config
+    from .build import mesh_from_config, swelling_from_config
     from .io import provenance, write_json
 
     if not axes:
@@ -255,19 +252,24 @@ def run_sweep(
             todo.append((p, t))
         else:
             records[p.index] = rec
-    for mc in {p.config.mesh for p, _ in todo}:  # generate each mesh once, before the workers
-        mesh_from_config(mc)
+    meshes = {mc: mesh_from_config(mc) for mc in {p.config.mesh for p, _ in todo}}  # each generated once
+    for p, _ in todo:  # a bad swelling field is an input error, found before any run
+        swelling_from_config(p.config.swelling, meshes[p.config.mesh])
     t0 = time.perf_counter()
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(points), initial=len(records), desc="sweep points", unit="run")
-    workers = 1 if analysis == "growth-rate" else max(1, min(workers or (os.cpu_count() or 1), len(todo) or 1))
+    inner = None
+    if analysis == "growth-rate":  # one point at a time, its own runs side by side
+        workers, inner = 1, workers
+    else:
+        workers = max(1, min(workers or (os.cpu_count() or 1), len(todo) or 1))
     try:
         if workers == 1:
             for p, t in todo:
-                records[p.index] = run_point(t, str(out_dir / "points" / p.name), p.values, p.index, analysis)
+                records[p.index] = run_point(t, str(out_dir / "points" / p.name), p.values, p.index, analysis, inner)
                 if bar:
                     bar.update(1)
         else:
