@@ -274,19 +274,22 @@ def run_sweep(
                     bar.update(1)
         else:
             threads = max(1, (os.cpu_count() or 1) // workers)
-            with ProcessPoolExecutor(
+            pool = ProcessPoolExecutor(
                 max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_worker_init,
                 initargs=(threads, os.getpid()),
-            ) as pool:
-                futs = {
-                    pool.submit(run_point, t, str(out_dir / "points" / p.name), p.values, p.index, analysis): p
+            )
+            try:
+                futs = [
+                    pool.submit(run_point, t, str(out_dir / "points" / p.name), p.values, p.index, analysis)
                     for p, t in todo
-                }
+                ]
                 for f in as_completed(futs):
                     rec = f.result()
                     records[rec["index"]] = rec
                     if bar:
                         bar.update(1)
+            finally:  # on an error or Ctrl-C no further point starts; finished points are kept
+                pool.shutdown(wait=True, cancel_futures=True)
     finally:
         if bar:
             bar.close()
