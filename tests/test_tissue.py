@@ -273,6 +273,35 @@ def test_parallel_compensation_reports_an_unreachable_target():
     assert abs(res.p_rms_pa - 0.027005) <= 1e-4
 
 
+@pytest.mark.parametrize("guess", [532.0, 560.0, 600.0])
+def test_parallel_compensation_from_past_the_loudest_psub(guess):
+    """Seen on the 16,644-tet mesh with Table I's nu: the first guess lies past the p_sub
+    of the loudest voice, where p_rms falls as p_sub rises. The search turns down to the
+    rising branch: it finds a root there, or reports the maximum below the target
+    (before, it kept stepping up with the last step's slope until the runs failed)."""
+    from vfedema.compensation import compensate_parallel
+
+    target = 0.02709
+
+    def solve(peak):
+        f = lambda p: peak - 4e-7 * (p - 495.0) ** 2  # noqa: E731
+        res = compensate_parallel(lambda ps: [(f(p), p) for p in ps], target, guess, CompensationOptions(), 4.9e-5, 23.0)
+        assert abs(res.p_rms_pa - target) <= 1e-4 and res.runs <= 10
+        return res
+
+    solve(0.0280)  # a root on either branch within the tolerance
+    assert abs(solve(0.02712).psub_pa - 495.0) < 20.0  # a peak just above the target
+    with pytest.raises(CompensationError, match="not reachable.*local maximum of about 0.0262 Pa near p_sub = 495 Pa"):
+        solve(0.0262)
+
+
+def test_parallel_compensation_on_a_falling_curve_stops_at_the_bound():
+    from vfedema.compensation import compensate_parallel
+
+    with pytest.raises(CompensationError, match="falls as p_sub rises down to the lower bound 50 Pa"):
+        compensate_parallel(lambda ps: [(0.03 - 1e-5 * p, p) for p in ps], 0.04, 400.0, CompensationOptions(), 4.9e-5, 20.0)
+
+
 @pytest.mark.slow
 def test_parallel_tissue_steps_on_coarse_mesh(tmp_path):
     """The tissue loop with two voicing workers per round returns every step to the

@@ -173,6 +173,22 @@ def compensate(
     return CompensationResult(p, results[p], g + target_pa, slope if slope is not None else math.nan, fails.n_runs(hist), hist)
 
 
+def _rising_bracket(below, above):
+    """The tightest pair ((p_a, g_a) with g_a below the target, (p_b, g_b) above it)
+    with p_a < p_b: the target crossed where p_rms rises with p_sub; or None."""
+    pairs = [(a, b) for b in above for a in [max((h for h in below if h[0] < b[0]), default=None)] if a is not None]
+    return min(pairs, key=lambda ab: ab[1][0] - ab[0][0]) if pairs else None
+
+
+def _falling_at(run, hist) -> bool:
+    """Whether p_rms falls as p_sub rises between ``run`` and its nearest run in p_sub."""
+    others = [h for h in hist if h[0] != run[0]]
+    if not others:
+        return False
+    q, gq = min(others, key=lambda h: abs(h[0] - run[0]))
+    return (run[1] - gq) / (run[0] - q) <= 0
+
+
 def compensate_parallel(
     evaluate_many: Callable[[list[float]], list[tuple[float, Any]]],
     target_pa: float,
@@ -236,54 +252,63 @@ def compensate_parallel(
             )
         below = [h for h in hist if h[1] < target_pa]
         above = [h for h in hist if h[1] > target_pa]
-        if below and above:
-            # a bracket: its regula-falsi root, hedged toward the wider side of the bracket
-            (pa, ga), (pb, gb) = max(below), min(above)
-            if not pa < pb:
-                raise CompensationError(
-                    f"compensation: p_rms is not increasing in p_sub between {pb:.6g} and {pa:.6g} Pa; history {hist}"
-                )
+        bracket = _rising_bracket(below, above)
+        p, prms = best()
+        lower = [h for h in hist if h[0] < p]
+        higher = [h for h in hist if h[0] > p]
+        side = (lambda g: g <= prms) if prms < target_pa else (lambda g: g >= prms)
+        if bracket is not None:
+            # a bracket on the rising branch: its regula-falsi root, hedged toward the
+            # wider side of the bracket
+            (pa, ga), (pb, gb) = bracket
             root = pa + (target_pa - ga) * (pb - pa) / (gb - ga)
             wide = pb if pb - root > root - pa else pa
             cands = [root] + [root + (wide - root) * k / (2 * width) for k in range(1, width)]
+        elif lower and higher and side(max(lower)[1]) and side(min(higher)[1]):
+            # p_rms turns around between the best run's neighbours: the parabola through
+            # the three runs estimates the extremum; try it unless it too misses the target
+            (x0, y0), (x2, y2) = max(lower), min(higher)
+            den = (x0 - p) * (x0 - x2) * (p - x2)
+            A = (x2 * (prms - y0) + p * (y0 - y2) + x0 * (y2 - prms)) / den
+            B = (x2 * x2 * (y0 - prms) + p * p * (y2 - y0) + x0 * x0 * (prms - y2)) / den
+            xv = -B / (2 * A) if A != 0 else p
+            yv = prms + A * (xv * xv - p * p) + B * (xv - p)
+            reach = yv >= target_pa - opts.tol_pa if prms < target_pa else yv <= target_pa + opts.tol_pa
+            if not reach or not x0 < xv < x2 or clamp(xv) in results:
+                kind = "maximum" if prms < target_pa else "minimum"
+                raise CompensationError(
+                    f"compensation: the target p_rms {target_pa:.6g} Pa is not reachable by p_sub: p_rms has a "
+                    f"local {kind} of about {yv:.6g} Pa near p_sub = {xv:.6g} Pa (runs at {x0:.6g}, {p:.6g}, "
+                    f"{x2:.6g} Pa); history {hist}"
+                )
+            cands = [xv] + [xv + (x2 - xv) * k / (2 * width) for k in range(1, width)]
+        elif (below and above) or _falling_at((p, prms), hist):
+            # past the loudest p_sub: the runs cross the target only where p_rms falls as
+            # p_sub rises, or it falls next to the best run. The root a speaker reaches
+            # by pushing harder lies on the rising branch, below every run so far.
+            # Steps down grow with the span searched so far (a bracket in few rounds).
+            ps = sorted(h[0] for h in hist)
+            if ps[0] <= lo:
+                raise CompensationError(
+                    f"compensation: p_rms falls as p_sub rises down to the lower bound {lo:.6g} Pa, so the target "
+                    f"p_rms {target_pa:.6g} Pa is not reachable on a rising branch; history {hist}"
+                )
+            d = max(opts.dp_fd_pa, ps[-1] - ps[0])
+            cands = [max(lo, ps[0] - d * k) for k in range(1, width + 1)]
         else:
-            # no bracket yet: the turning point of p_rms if the best run sits at one, else
             # Newton from the best run with the slope to its nearest neighbour in p_sub
-            p, prms = best()
-            lower = [h for h in hist if h[0] < p]
-            higher = [h for h in hist if h[0] > p]
-            side = (lambda g: g < prms) if prms < target_pa else (lambda g: g > prms)
-            if lower and higher and side(max(lower)[1]) and side(min(higher)[1]):
-                # p_rms turns around between the neighbours: the parabola through the three
-                # runs estimates the extremum; try it unless it too misses the target
-                (x0, y0), (x2, y2) = max(lower), min(higher)
-                den = (x0 - p) * (x0 - x2) * (p - x2)
-                A = (x2 * (prms - y0) + p * (y0 - y2) + x0 * (y2 - prms)) / den
-                B = (x2 * x2 * (y0 - prms) + p * p * (y2 - y0) + x0 * x0 * (prms - y2)) / den
-                xv = -B / (2 * A) if A != 0 else p
-                yv = prms + A * (xv * xv - p * p) + B * (xv - p)
-                reach = yv >= target_pa - opts.tol_pa if prms < target_pa else yv <= target_pa + opts.tol_pa
-                if not reach or not x0 < xv < x2 or clamp(xv) in results:
-                    kind = "maximum" if prms < target_pa else "minimum"
-                    raise CompensationError(
-                        f"compensation: the target p_rms {target_pa:.6g} Pa is not reachable by p_sub: p_rms has a "
-                        f"local {kind} of about {yv:.6g} Pa near p_sub = {xv:.6g} Pa (runs at {x0:.6g}, {p:.6g}, "
-                        f"{x2:.6g} Pa); history {hist}"
-                    )
-                cands = [xv] + [xv + (x2 - xv) * k / (2 * width) for k in range(1, width)]
-            else:
-                others = [h for h in hist if h[0] != p]
-                if others:
-                    q, gq = min(others, key=lambda h: abs(h[0] - p))
-                    s_ = (prms - gq) / (p - q)
-                    slope = s_ if s_ > 0 else slope
-                if slope is None or not slope > 0:
-                    raise CompensationError(
-                        f"compensation: SPL does not increase with p_sub near {p:.6g} Pa (slope {slope}); history {hist}"
-                    )
-                step = -(prms - target_pa) / slope
-                root = p + step
-                cands = [root] + [root + 0.1 * step * k for k in range(1, width)]
+            # (rising there), or the given slope if it is the only run
+            others = [h for h in hist if h[0] != p]
+            if others:
+                q, gq = min(others, key=lambda h: abs(h[0] - p))
+                slope = (prms - gq) / (p - q)
+            if slope is None or not slope > 0:
+                raise CompensationError(
+                    f"compensation: SPL does not increase with p_sub near {p:.6g} Pa (slope {slope}); history {hist}"
+                )
+            step = -(prms - target_pa) / slope
+            root = p + step
+            cands = [root] + [root + 0.1 * step * k for k in range(1, width)]
         if fails.runs:
             cands = fails.fix(cands, hist)
         n_before = fails.n_runs(hist)
