@@ -12,6 +12,11 @@ reports p_rms = NaN, with the reason as its result. Trial points at or above the
 lowest failing p_sub are then moved into the gap between it and the highest p_sub
 that ran; once that gap is narrower than ``fail_gap_pa`` and the target still lies
 above, the target is not reachable and the error says so.
+
+Past the loudest p_sub, p_rms falls as p_sub rises (a swollen fold that stops closing).
+The side-by-side search (:func:`compensate_parallel`) then turns down to the rising
+branch, the one a speaker climbs by pushing harder; a maximum of p_rms below the target
+is reported as such. Any run within the tolerance is accepted.
 """
 
 from __future__ import annotations
@@ -202,10 +207,12 @@ def compensate_parallel(
 
     Round 1 evaluates the guess and the guess + ``spread_pa`` (the expected error of
     the guess, e.g. the correction the last tissue step needed; the finite-difference
-    step ``dp_fd`` if unknown). Once runs lie on both sides of the target, each round
-    evaluates the regula-falsi root of the tightest bracket plus points between it and
-    the wider end of the bracket; before that, the Newton step from the best run (slope
-    from its nearest run) plus points beyond it. Every p_rms comes from a voicing run at
+    step ``dp_fd`` if unknown). Once runs bracket the target on the rising branch (the
+    lower p_sub below it), each round evaluates the regula-falsi root of the tightest
+    such bracket plus points between it and the wider end of the bracket. Before that:
+    the vertex of the parabola through the best run and its neighbours if p_rms turns
+    there; steps down past the lowest run if p_rms falls as p_sub rises; else the Newton
+    step from the best run (slope from its nearest run) plus points beyond it. Every p_rms comes from a voicing run at
     that p_sub, and the result is the run within ``tol_pa``. ``evaluate_many(ps) -> [(p_rms_pa, result), ...]``.
     """
     hist: list[tuple[float, float]] = []
