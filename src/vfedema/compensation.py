@@ -212,8 +212,9 @@ def compensate_parallel(
     such bracket plus points between it and the wider end of the bracket. Before that:
     the vertex of the parabola through the best run and its neighbours if p_rms turns
     there; steps down past the lowest run if p_rms falls as p_sub rises; else the Newton
-    step from the best run (slope from its nearest run) plus points beyond it. Every p_rms comes from a voicing run at
-    that p_sub, and the result is the run within ``tol_pa``. ``evaluate_many(ps) -> [(p_rms_pa, result), ...]``.
+    step from the best run (slope from its nearest run) plus points beyond it. Every
+    p_rms comes from a voicing run at that p_sub, and the result is the run within
+    ``tol_pa``. ``evaluate_many(ps) -> [(p_rms_pa, result), ...]``.
     """
     hist: list[tuple[float, float]] = []
     results: dict[float, Any] = {}
