@@ -126,3 +126,36 @@ def test_growth_rate_sweep_matches_the_analysis(tmp_path):
     assert float(row["vd_K_fast"]) == pytest.approx(p["summary"]["vd_K_fast"])
     with pytest.raises(ConfigError, match="configuration or analysis differs"):
         run_sweep("coarse", [parse_axis("solid.nu=0.45")], tmp_path / "s", overrides=SHORT)
+
+
+TISSUE = ("time.n_steps=400", "output.field_every=0", "tissue.dmu_max=0.003", "tissue.t_final_h=0.01",
+          "compensation.tol_pa=1e-3")
+
+
+@pytest.mark.slow
+def test_progress_sweep_runs_stops_and_resumes(tmp_path):
+    """Tissue runs as sweep points: twice the K gives about twice the swelling in the
+    same tissue time; the table holds the runs' own statistics; a point killed after
+    its run resumes without rerunning it; a run that stops is kept with its steps."""
+    from vfedema.io import ProgressStore
+    from vfedema.plot import statistics_at
+
+    out = tmp_path / "s"
+    axes = [parse_axis("tissue.K=5e-5,1e-4")]
+    res = run_sweep("coarse", axes, out, overrides=TISSUE, analysis="progress")
+    lo, hi = (p["summary"] for p in res["points"])
+    assert [p["status"] for p in res["points"]] == ["complete", "complete"]
+    assert lo["t_reached_h"] == hi["t_reached_h"] == pytest.approx(0.01)
+    assert (lo["K"], hi["K"]) == (5e-5, 1e-4)
+    assert 1.7 < hi["mean_dmu_pct"] / lo["mean_dmu_pct"] < 2.3
+    d = ProgressStore(out / "points" / "0001" / "progress.h5").read_all()
+    assert hi["peak_dmu_pct"] == pytest.approx(statistics_at(d, 0.01)["peak_dmu_pct"])
+    (out / "points" / "0001" / "point.json").unlink()
+    again = run_sweep("coarse", axes, out, overrides=TISSUE, analysis="progress")
+    assert again["ran_now"] == 1 and again["points"][1]["summary"] == hi
+    # p_sub may not rise above 401 Pa: the first tissue step cannot restore the SPL
+    stop = run_sweep("coarse", [parse_axis("tissue.K=1e-3")], tmp_path / "stop", analysis="progress",
+                     overrides=(*TISSUE[:2], "tissue.dmu_max=0.01", "compensation.psub_max_pa=401"))
+    (p,) = stop["points"]
+    assert p["status"] == "stopped" and "compensation" in p["message"]
+    assert p["summary"]["t_reached_h"] == 0.0 and p["summary"]["voicing_runs"] == 1

@@ -113,7 +113,10 @@ def _cmd_sweep(args) -> int:
         workers=args.workers, progress=not args.no_progress,
     )
     keys = list(out["axes"])
-    if args.analysis == "growth-rate":
+    if args.analysis == "progress":
+        cols = [("t_reached_h", "t h", ".4f"), ("psub_increase_pct", "dp_sub %", ".2f"), ("peak_dmu_pct", "peak %", ".2f"),
+                ("mean_dmu_pct", "mean %", ".3f"), ("volume_above_5_pct", ">5% vol %", ".2f")]
+    elif args.analysis == "growth-rate":
         cols = [("spl_db", "SPL dB", ".2f"), ("vd_D", "vd D", ".4g"), ("vd_K_c", "vd K_c", ".3g"),
                 ("vd_K_fast", "vd K_fast", ".3g"), ("ser_K_c", "ser K_c", ".3g"), ("ser_K_fast", "ser K_fast", ".3g")]
     else:
@@ -122,8 +125,8 @@ def _cmd_sweep(args) -> int:
     print("  ".join([*(f"{k:>14s}" for k in keys), *(f"{c[1]:>11s}" for c in cols), "status"]))
     for r in out["points"]:
         vals = [f"{r['values'][k]!s:>14s}" for k in keys]
-        if r["status"] == "complete":
-            vals += [f"{r['summary'][m]:>11{fmt}}" for m, _, fmt in cols] + ["ok"]
+        if r["status"] in ("complete", "stopped"):
+            vals += [f"{r['summary'][m]:>11{fmt}}" for m, _, fmt in cols] + ["ok" if r["status"] == "complete" else r["message"][:160]]
         else:
             vals += [f"{'':>11s}"] * len(cols) + [r["message"]]
         print("  ".join(vals))
@@ -207,10 +210,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "(repeat for a grid)")
     w.add_argument("--out", required=True, type=Path, help="output directory; a re-run there runs only the missing points")
     w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key for every point")
-    w.add_argument("--analysis", choices=["voicing", "growth-rate"], default="voicing",
-                   help="what each point runs: one voicing run, or the growth-rate analysis (K_c, K_fast, K_slow "
-                        "in cm^3/erg for both damage measures; 4 runs per point)")
-    w.add_argument("--workers", type=int, default=None, help="runs side by side (default: cores)")
+    w.add_argument("--analysis", choices=["voicing", "growth-rate", "progress"], default="voicing",
+                   help="what each point runs: one voicing run; the growth-rate analysis (K_c, K_fast, K_slow "
+                        "in cm^3/erg for both damage measures; 4 runs per point); or a tissue run to "
+                        "tissue.t_final_h (its measures at the last step; resumes part-way)")
+    w.add_argument("--workers", type=int, default=None,
+                   help="runs side by side (default: cores); for progress use --set compensation.workers=N")
     w.add_argument("--no-progress", action="store_true")
     w.set_defaults(func=_cmd_sweep)
 

@@ -254,7 +254,17 @@ def plot_sweep(sweep_dir: str | Path) -> list[Path]:
     s = read_sweep(sweep_dir)
     keys = list(s["axes"])
     x_key, others = keys[0], keys[1:]
-    if s.get("analysis", "voicing") == "growth-rate":
+    analysis = s.get("analysis", "voicing")
+    if analysis == "progress":
+        panels = [
+            ("t_reached_h", "tissue time reached (h)"),
+            ("psub_increase_pct", "p$_{sub}$ increase (%)"),
+            ("peak_dmu_pct", "peak $\\Delta\\mu$ (%)"),
+            ("mean_dmu_pct", "mean $\\Delta\\mu$ (%)"),
+            ("mean_dmu_cover_pct", "mean $\\Delta\\mu$, cover (%)"),
+            ("volume_above_5_pct", "volume with $\\Delta\\mu$ > 5% (%)"),
+        ]
+    elif analysis == "growth-rate":
         panels = [
             ("vd_K_c", "K$_c$, viscous dissipation (cm$^3$/erg)"),
             ("vd_K_fast", "K$_{fast}$, viscous dissipation (cm$^3$/erg)"),
@@ -279,8 +289,9 @@ def plot_sweep(sweep_dir: str | Path) -> list[Path]:
     for g, recs in groups.items():
         label = ", ".join(f"{k} = {v}" for k, v in zip(others, g)) or None
         recs = sorted(recs, key=lambda r: r["values"][x_key])
-        ok = [r for r in recs if r["status"] == "complete"]
-        bad = [r for r in recs if r["status"] != "complete"]
+        # a stopped tissue run is a result (at the time it reached); a failed run is not
+        ok = [r for r in recs if r["status"] in ("complete", "stopped")]
+        bad = [r for r in recs if r["status"] == "failed"]
         for ax, (m, ylabel) in zip(axes.ravel(), panels):
             (line,) = ax.plot([r["values"][x_key] for r in ok], [r["summary"][m] for r in ok], "o-", ms=4, label=label)
             if bad:
@@ -289,7 +300,10 @@ def plot_sweep(sweep_dir: str | Path) -> list[Path]:
             ax.set_ylabel(ylabel)
     if others:
         axes[0, 0].legend(fontsize=8)
-    fig.suptitle("x: run failed (inverted element or diverging Newton solve)", fontsize=9)
+    title = "x: run failed (inverted element or diverging Newton solve)"
+    if analysis == "progress":
+        title = "each tissue run at its last completed step (stopped runs: where no p_sub restores the SPL); " + title
+    fig.suptitle(title, fontsize=9)
     out = sweep_dir / "sweep.png"
     _finish(fig, axes, out, xlabel=x_key)
     return [out]

@@ -67,7 +67,26 @@ GROWTH_COLUMNS = {
     **{f"{m}_{t}": u for m in _SHORT for t, u in _GROWTH_TERMS.items()},
     "wall_s": "s",
 }
-ANALYSES = {"voicing": VOICING_COLUMNS, "growth-rate": GROWTH_COLUMNS}
+# "progress": a tissue run (the tissue loop to tissue.t_final_h), measured at its last
+# completed step (percentages of the volume ratio mu - 1, volume-weighted means).
+PROGRESS_COLUMNS = {
+    "t_reached_h": "h (tissue time of the last completed step)",
+    "tissue_steps": "1",
+    "voicing_runs": "1",
+    "K": "cm^3/erg (the K of eq. 12 used)",
+    "psub_pa": "Pa (compensated p_sub at the last step)",
+    "psub_increase_pct": "% over the unswollen p_sub",
+    "peak_dmu_pct": "% (largest cell swelling)",
+    "mean_dmu_pct": "% (volume mean)",
+    "mean_dmu_cover_pct": "% (cover volume mean)",
+    "mean_dmu_body_pct": "% (body volume mean)",
+    "volume_above_5_pct": "% of the volume with dmu > 5%",
+    "volume_above_10_pct": "% of the volume with dmu > 10%",
+    "wall_s": "s",
+}
+ANALYSES = {"voicing": VOICING_COLUMNS, "growth-rate": GROWTH_COLUMNS, "progress": PROGRESS_COLUMNS}
+# analyses that run one point at a time, each using the cores for its own runs
+_SERIAL = ("growth-rate", "progress")
 
 
 @dataclass(frozen=True)
@@ -165,16 +184,45 @@ def _growth_summary(report: dict) -> dict:
     return out
 
 
+def _progress_summary(path: Path) -> dict:
+    """The tissue run's measures at its last completed step (see PROGRESS_COLUMNS)."""
+    from .io import ProgressStore
+    from .plot import statistics_at
+
+    store = ProgressStore(path)
+    d = store.read_all()
+    t = float(d["t_h"][-1])
+    out = {"t_reached_h": t, "tissue_steps": len(d["t_h"]) - 1, "voicing_runs": int(sum(d["runs"]))}
+    out["K"] = float(store.attrs().get("K", float("nan")))
+    out.update({k: v for k, v in statistics_at(d, t).items() if k != "t_h"})
+    return out
+
+
+def _start_progress(cfg, out_dir: Path):
+    """Run the tissue loop, or resume it if this point's earlier run was killed."""
+    from .io import ProgressStore
+    from .pipeline import run_progress
+
+    store = ProgressStore(out_dir / "progress.h5")
+    resume = store.exists()
+    if resume and store.n_steps() and store.attrs().get("config") != to_toml(cfg):
+        raise ConfigError(f"{store.path} holds a tissue run of another configuration; use a new output directory")
+    run_progress(cfg, out_dir, resume=resume)
+
+
 def run_point(
     cfg_toml: str, out_dir: str, values: dict, index: int, analysis: str = "voicing", workers: int | None = None
 ) -> dict:
-    """One sweep point: a voicing run (``DIR/voicing.h5``, ``summary.json``) or a
+    """One sweep point: a voicing run (``DIR/voicing.h5``, ``summary.json``), a
     growth-rate analysis (``growth_rate.json``, ``growth_rate.h5``; its runs
-    ``workers`` at a time, default one per core); writes ``point.json`` last and
-    returns that record."""
+    ``workers`` at a time, default one per core) or a tissue run (``progress.h5``,
+    ``progress.xdmf``; its runs side by side as ``compensation.workers`` says; a point
+    killed part-way resumes from its last step).
+    Writes ``point.json`` last and returns that record."""
     import tomllib
 
     from .api import growth_rate_case, run_voicing_case
+    from .compensation import CompensationError
     from .io import write_json
     from .solid.static import NewtonError
     from .voicing import VoicingFailed
@@ -185,6 +233,9 @@ def run_point(
     try:
         if analysis == "growth-rate":
             summary = _growth_summary(growth_rate_case(cfg, out_dir, workers=workers))
+        elif analysis == "progress":
+            _start_progress(cfg, Path(out_dir))
+            summary = _progress_summary(Path(out_dir) / "progress.h5")
         else:
             summary = run_voicing_case(cfg, out_dir).summary
     except VoicingFailed as exc:  # stopped early: its measures cover only part of the run
@@ -193,8 +244,11 @@ def run_point(
     except NewtonError as exc:  # no swollen static state to start from
         summary = {"steps": 0}
         rec.update(status="failed", message=f"static state: {exc}")
-    except RuntimeError as exc:  # a run of the growth-rate analysis failed
-        if analysis != "growth-rate":
+    except CompensationError as exc:  # a tissue run that stopped: its steps so far are results
+        summary = _progress_summary(Path(out_dir) / "progress.h5")
+        rec.update(status="stopped", message=str(exc))
+    except RuntimeError as exc:  # a run of the growth-rate analysis failed, or a tissue run could not start
+        if analysis not in _SERIAL:
             raise
         summary = {}
         rec.update(status="failed", message=str(exc))
@@ -230,9 +284,9 @@ def run_sweep(
 ) -> dict:
     """Run every point of the grid not yet done in ``out_dir``; write the table.
 
-    ``analysis``: ``"voicing"`` (one run per point, points side by side on the cores)
-    or ``"growth-rate"`` (one analysis per point, one point at a time: each analysis
-    runs its own voicing runs side by side). Returns the ``sweep.json`` content (axes,
+    ``analysis``: ``"voicing"`` (one run per point, points side by side on the cores),
+    ``"growth-rate"`` or ``"progress"`` (one analysis or tissue run per point, one point
+    at a time: each runs its own voicing runs side by side). Returns the ``sweep.json`` content (axes,
     units, one record per point)."""
     from .build import mesh_from_config, swelling_from_config
     from .io import provenance, write_json
@@ -262,7 +316,7 @@ def run_sweep(
 
         bar = tqdm(total=len(points), initial=len(records), desc="sweep points", unit="run")
     inner = None
-    if analysis == "growth-rate":  # one point at a time, its own runs side by side
+    if analysis in _SERIAL:  # one point at a time, its own runs side by side
         workers, inner = 1, workers
     else:
         workers = max(1, min(workers or (os.cpu_count() or 1), len(todo) or 1))
