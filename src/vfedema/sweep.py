@@ -1,14 +1,17 @@
-"""Parameter sweeps: voicing runs over a grid of configuration values.
+"""Parameter sweeps: voicing runs, growth-rate analyses or tissue runs over a grid of
+configuration values.
 
 A sweep is the cartesian product of ``--vary section.key=v1,v2,...`` axes over one
-base configuration. Each grid point is one voicing run of its own configuration,
-kept in ``DIR/points/NNNN/`` (``voicing.h5``, ``summary.json``, ``point.json``); the
-table of all points is ``DIR/sweep.csv`` and ``DIR/sweep.json`` (units in the JSON).
-Points run side by side on the machine's cores. A point is done once its
-``point.json`` exists, so a sweep that is killed and started again with the same
-command runs only the points still missing. A run that fails (inverted element,
-diverging Newton solve) is a result of the sweep, recorded with its message, not an
-error of the sweep.
+base configuration. Each grid point is one analysis of its own configuration, kept in
+``DIR/points/NNNN/`` (its own files and ``point.json``); the table of all points is
+``DIR/sweep.csv`` and ``DIR/sweep.json`` (units in the JSON). Voicing points run side
+by side on the machine's cores; growth-rate and tissue points one at a time, each with
+its own voicing runs side by side. A point is done once its ``point.json`` exists, so
+a sweep that is killed and started again with the same command runs only the points
+still missing (a tissue run killed part-way resumes from its last step). A run that
+fails (inverted element, diverging Newton solve) or a tissue run that stops (no p_sub
+restores the SPL) is a result of the sweep, recorded with its message, not an error
+of the sweep.
 """
 
 from __future__ import annotations
