@@ -4,8 +4,10 @@ swollen fold at the unswollen target.
 Newton-Raphson on g(p_sub) = p_rms(p_sub) - p_rms_target (matching the radiated RMS
 pressure is matching the SPL). The first slope is a forward finite difference (step
 ``dp_fd``) unless a slope is passed in (from the previous tissue step); every further
-evaluation updates the slope by the secant through the last two points, so most
-tissue steps need one or two voicing runs.
+step takes the secant slope to the nearest run, and once runs bracket the target the
+regula-falsi root, so most tissue steps need one or two voicing runs.
+:func:`compensate_parallel` does this with several runs per round, side by side;
+:func:`compensate` is the same search with one run per round.
 
 A voicing run that fails at a trial p_sub (an inverted element, Newton divergence)
 reports p_rms = NaN, with the reason as its result. Trial points at or above the
@@ -14,8 +16,7 @@ that ran; once that gap is narrower than ``fail_gap_pa`` and the target still li
 above, the target is not reachable and the error says so.
 
 Past the loudest p_sub, p_rms falls as p_sub rises (a swollen fold that stops closing).
-The side-by-side search (:func:`compensate_parallel`) then turns down to the rising
-branch, the one a speaker climbs by pushing harder; a maximum of p_rms below the target
+The search then turns down to the rising branch, the one a speaker climbs by pushing harder; a maximum of p_rms below the target
 is reported as such. Any run within the tolerance is accepted.
 """
 
@@ -115,67 +116,13 @@ def compensate(
     opts: CompensationOptions = CompensationOptions(),
     slope0: float | None = None,
 ) -> CompensationResult:
-    """Find p_sub (Pa) with |p_rms(p_sub) - target| <= tol.
+    """Find p_sub (Pa) with |p_rms(p_sub) - target| <= tol, one voicing run at a time:
+    :func:`compensate_parallel` with one run per round (a finite-difference run at
+    p_sub + ``dp_fd`` first if no usable ``slope0`` is given, then secant steps).
 
     ``evaluate(psub_pa) -> (p_rms_pa, result)`` runs the voicing model.
     """
-    hist: list[tuple[float, float]] = []
-    results: dict[float, Any] = {}
-    fails = _Failures(target_pa, opts.fail_gap_pa)
-
-    def ev(p):
-        """p_rms at p (Pa); a failed run moves p halfway back to the last good p_sub
-        (or raises once the gap is closed)."""
-        while True:
-            prms, res = evaluate(p)
-            if math.isfinite(prms):
-                hist.append((p, prms))
-                results[p] = res
-                log.info("compensation: p_sub %.6g Pa -> p_rms %.6g Pa (target %.6g)", p, prms, target_pa)
-                return p, prms
-            fails.add(p, res)
-            good = [h[0] for h in hist if h[0] < p]
-            if not good or p - max(good) < opts.fail_gap_pa or fails.n_runs(hist) >= opts.max_iter:
-                raise fails.error(hist)
-            p = 0.5 * (p + max(good))
-
-    p, prms = ev(float(psub0_pa))
-    g = prms - target_pa
-    # a missing or unusable slope (none yet, or the last solve converged at once) is
-    # re-measured by a finite difference
-    slope = slope0 if slope0 is not None and math.isfinite(slope0) and slope0 > 0 else None
-    while abs(g) > opts.tol_pa:
-        if fails.n_runs(hist) >= opts.max_iter:
-            raise CompensationError(
-                f"compensation did not converge in {fails.n_runs(hist)} voicing runs: p_sub = {p:.6g} Pa gives "
-                f"p_rms {g + target_pa:.6g} Pa vs target {target_pa:.6g} Pa (|error| {abs(g):.3g} > {opts.tol_pa} Pa); "
-                f"history {hist}"
-            )
-        if slope is None:
-            p_fd, prms_fd = ev(p + opts.dp_fd_pa)
-            g_fd = prms_fd - target_pa
-            slope = (g_fd - g) / (p_fd - p)
-            if abs(g_fd) <= opts.tol_pa:
-                p, g = p_fd, g_fd
-                break
-            if abs(g_fd) < abs(g):
-                p, g = p_fd, g_fd
-        if not slope > 0:
-            raise CompensationError(
-                f"compensation: SPL does not increase with p_sub near {p:.6g} Pa (slope {slope:.3g}); history {hist}"
-            )
-        p_new = min(max(p - g / slope, opts.psub_min_pa), opts.psub_max_pa)
-        if p_new >= fails.lowest():
-            p_new = 0.5 * (p + fails.lowest()) if fails.lowest() - p >= opts.fail_gap_pa else p
-            if p_new == p:
-                raise fails.error(hist)
-        if p_new == p:
-            raise CompensationError(f"compensation: p_sub stuck at the bound {p:.6g} Pa; history {hist}")
-        p_new, prms_new = ev(p_new)
-        g_new = prms_new - target_pa
-        slope = (g_new - g) / (p_new - p) if p_new != p else slope
-        p, g = p_new, g_new
-    return CompensationResult(p, results[p], g + target_pa, slope if slope is not None else math.nan, fails.n_runs(hist), hist)
+    return compensate_parallel(lambda ps: [evaluate(p) for p in ps], target_pa, psub0_pa, opts, slope0, width=1)
 
 
 def _rising_bracket(below, above):
@@ -203,11 +150,13 @@ def compensate_parallel(
     spread_pa: float | None = None,
     width: int = 2,
 ) -> CompensationResult:
-    """:func:`compensate` with ``width`` voicing runs per round, run side by side.
+    """Find p_sub (Pa) with |p_rms(p_sub) - target| <= tol, ``width`` voicing runs per
+    round, run side by side.
 
     Round 1 evaluates the guess and the guess + ``spread_pa`` (the expected error of
     the guess, e.g. the correction the last tissue step needed; the finite-difference
-    step ``dp_fd`` if unknown). Once runs bracket the target on the rising branch (the
+    step ``dp_fd`` if unknown); with ``width`` 1, the guess alone if ``slope0`` is
+    usable, else the guess and the guess + ``dp_fd``. Once runs bracket the target on the rising branch (the
     lower p_sub below it), each round evaluates the regula-falsi root of the tightest
     such bracket plus points between it and the wider end of the bracket. Before that:
     the vertex of the parabola through the best run and its neighbours if p_rms turns
@@ -243,11 +192,14 @@ def compensate_parallel(
     if abs(spread) < 1e-3 * opts.dp_fd_pa:
         spread = math.copysign(1e-3 * opts.dp_fd_pa, spread)
     p0 = clamp(psub0_pa)
-    first = [p0 + spread * k / max(width - 1, 1) for k in range(width)] if width > 1 else [p0]
+    slope = slope0 if slope0 is not None and math.isfinite(slope0) and slope0 > 0 else None
+    if width > 1:
+        first = [p0 + spread * k / (width - 1) for k in range(width)]
+    else:  # one run per round: a finite-difference run for the first slope if none is given
+        first = [p0] if slope is not None else [p0, p0 + opts.dp_fd_pa]
     ev(first)
     if not hist:
         raise fails.error(hist, " from the first guesses")
-    slope = slope0 if slope0 is not None and math.isfinite(slope0) and slope0 > 0 else None
     while abs(best()[1] - target_pa) > opts.tol_pa:
         if fails.n_runs(hist) >= opts.max_iter:
             if fails.runs:
