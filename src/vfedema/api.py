@@ -195,8 +195,9 @@ def progress_case(config="paper-vd-fast", out_dir="runs/progress", *, overrides=
 def sweep_case(
     config="paper", vary=(), out_dir="runs/sweep", *, overrides=(), analysis="voicing", workers=None, progress=False
 ) -> dict:
-    """Voicing runs (or growth-rate analyses, ``analysis="growth-rate"``) over a grid
-    of configuration values; see :mod:`vfedema.sweep`.
+    """Voicing runs (or growth-rate analyses, ``analysis="growth-rate"``, or tissue
+    runs, ``analysis="progress"``) over a grid of configuration values; see
+    :mod:`vfedema.sweep`.
 
     ``vary``: ``"section.key=v1,v2,..."`` or ``"section.key=start:stop:step"`` strings
     (or :class:`~vfedema.sweep.Axis`), e.g. ``("voicing.psub_pa=300:700:50",

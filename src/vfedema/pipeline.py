@@ -21,6 +21,7 @@ from . import enable_x64
 from .build import mesh_from_config, swelling_from_config
 from .compensation import CompensationError, compensate, compensate_parallel
 from .config import Config, config_from_dict, to_toml, voicing_settings
+from .damage import MEASURES
 from .growth import TABLE_II, GrowthRate, apriori_swelling, growth_rate_terms
 from .tissue import K_FROM, euler_step_size, euler_update, swelling_rate
 
@@ -125,18 +126,29 @@ def _exit_with_parent(ppid: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
+def threads_per_worker(workers: int) -> int:
+    """numba threads for each of ``workers`` processes sharing the machine's cores."""
+    return max(1, (os.cpu_count() or 1) // workers)
+
+
+def worker_setup(threads: int, ppid: int | None = None) -> None:
+    """Start of a voicing worker process: its numba threads, float64 JAX, and an exit
+    when the parent ``ppid`` is gone."""
+    import numba
+
+    if ppid is not None:
+        _exit_with_parent(ppid)
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    enable_x64()
+
+
 def _pool_init(cfg_toml: str, threads: int, ppid: int | None = None) -> None:
     """Worker initializer of :class:`VoicingPool`: one evaluator (mesh, discretization,
     static-state cache) per worker process, kept for all its runs."""
     import tomllib
 
-    import numba
-
     global _POOL_EVALUATOR
-    if ppid is not None:
-        _exit_with_parent(ppid)
-    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
-    enable_x64()
+    worker_setup(threads, ppid)
     _POOL_EVALUATOR = VoicingEvaluator(config_from_dict(tomllib.loads(cfg_toml)))
 
 
@@ -178,7 +190,7 @@ class VoicingPool:
 
     def __init__(self, cfg: Config, workers: int):
         self.workers = int(workers)
-        threads = max(1, (os.cpu_count() or 1) // self.workers)
+        threads = threads_per_worker(self.workers)
         self._pool = ProcessPoolExecutor(
             max_workers=self.workers,
             mp_context=mp.get_context("spawn"),
@@ -233,7 +245,7 @@ def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[di
     out: dict[str, GrowthRate] = {}
     runs = {"base": base.summary, "psub_plus": plus.summary}
     outcomes = {"base": (mu1, base), "psub_plus": (mu1, plus)}
-    measures = ("viscous_dissipation", "strain_energy_rate")
+    measures = MEASURES
     central = cfg.growth.difference == "central"
     dmus = {m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, cfg.growth.cover_volume_increase) for m in measures}
     jobs = [(mu1 + dmus[m], p0) for m in measures] + ([(mu1 - dmus[m], p0) for m in measures] if central else [])

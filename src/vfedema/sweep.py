@@ -36,6 +36,7 @@ from .config import (
     parse_override,
     to_toml,
 )
+from .damage import MEASURES
 
 # Columns of the table for each analysis a sweep can run per point, with their units.
 # "voicing": one voicing run's measures (latter half of the run).
@@ -63,7 +64,7 @@ _GROWTH_TERMS = {
     "d_ddbar_dmu_d": "erg cm^-3 s^-1 (swelling term d . dd/dmu . d)",
     "dpsub_dmu_d_pa": "Pa (compensation: dp_sub/dmu . d)",
 }
-_SHORT = {"vd": "viscous_dissipation", "ser": "strain_energy_rate"}
+_SHORT = dict(zip(("vd", "ser"), MEASURES))
 GROWTH_COLUMNS = {
     "f0_hz": "Hz (unswollen base run)",
     "spl_db": "dB SPL (unswollen base run)",
@@ -167,17 +168,6 @@ def sweep_points(config, axes: list[Axis], overrides: tuple[str, ...] = ()) -> l
 
 
 # ------------------------------------------------------------------ running points
-def _worker_init(threads: int, ppid: int) -> None:
-    import numba
-
-    from . import enable_x64
-    from .pipeline import _exit_with_parent
-
-    _exit_with_parent(ppid)
-    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
-    enable_x64()
-
-
 def _growth_summary(report: dict) -> dict:
     base = report["runs"]["base"]
     out = {"f0_hz": base.get("f0_hz"), "spl_db": base.get("spl_db")}
@@ -330,10 +320,11 @@ def run_sweep(
                 if bar:
                     bar.update(1)
         else:
-            threads = max(1, (os.cpu_count() or 1) // workers)
+            from .pipeline import threads_per_worker, worker_setup
+
             pool = ProcessPoolExecutor(
-                max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_worker_init,
-                initargs=(threads, os.getpid()),
+                max_workers=workers, mp_context=mp.get_context("spawn"), initializer=worker_setup,
+                initargs=(threads_per_worker(workers), os.getpid()),
             )
             try:
                 futs = [
