@@ -43,21 +43,26 @@ def test_elastic_and_pressure_forces_match_jax(swollen_block):
     assert np.allclose(out - 1.0, model.elastic_residual(x), rtol=0, atol=1e-12 * np.abs(out).max())
 
 
-def test_damage_and_det_match_reference(swollen_block):
+@pytest.mark.parametrize("ser_form", ["paper", "reference-code"])
+def test_damage_and_det_match_reference(swollen_block, ser_form):
     from vfedema import damage
     from vfedema.solid import kernels
     from vfedema.solid.materials import lame
 
     mesh, disc, model, rng = swollen_block
+    if ser_form == "reference-code" and model.law != "svk":
+        pytest.skip("the research code's strain-energy-rate form is defined for SVK only")
     x = 0.02 * rng.standard_normal(model.n)
     v = 5.0 * rng.standard_normal(model.n)
     f = model.fields
     vd = np.zeros(mesh.n_cells)
     ser = np.zeros(mesh.n_cells)
-    kernels.damage_rates(x, v, model.edof, disc.dN, model.lam, model.g, *model.swell, model.eta, vd, ser, 2)
+    code = damage.SER_FORMS[ser_form]
+    kernels.damage_rates(x, v, model.edof, disc.dN, model.lam, model.g, *model.swell, model.eta, code, vd, ser, 2)
     lam, g = lame(f.e, f.nu)
     rvd, rser = damage.damage_rates(
-        disc.dofmap.expand(x), disc.dofmap.expand(v), mesh.tets, disc.dN, lam, g, f.mu, f.m, f.eta, law=model.law
+        disc.dofmap.expand(x), disc.dofmap.expand(v), mesh.tets, disc.dN, lam, g, f.mu, f.m, f.eta,
+        law=model.law, ser_form=ser_form,
     )
     assert np.allclose(vd, np.asarray(rvd), rtol=1e-12, atol=0)
     assert np.allclose(ser, np.asarray(rser), rtol=1e-12, atol=1e-12 * np.max(rser))

@@ -19,6 +19,7 @@ import scipy.sparse as sp
 from . import acoustics
 from .acoustics import AcousticParameters
 from .contact import ContactParameters, contact_force_y, contact_pressure, contact_stiffness_y, surface_mass
+from .damage import SER_FORMS, DamageParameters
 from .fluid import FluidParameters, bernoulli, channel_area, total_flow
 from .linsolve import ContactUpdatedLU, ReusedLU
 from .newmark import (
@@ -56,6 +57,7 @@ class VoicingSettings:
     newmark: NewmarkParameters = NewmarkParameters()
     solver: SolverOptions = SolverOptions()
     output: OutputOptions = OutputOptions()
+    damage: DamageParameters = DamageParameters()
     psub: float = 4000.0  # dyn/cm^2 (400 Pa)
     psub_ramp_s: float = 0.0  # s: p_sub ramps linearly from 0 over this time (0: a step at t = 0)
     n_steps: int = 8191
@@ -228,7 +230,8 @@ class VoicingModel:
         s = self.solid
         kernels.damage_rates(
             np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(v, dtype=float),
-            s.edof, self.disc.dN, s.lam, s.g, *s.swell, s.eta, vd, ser, kernels.threads(),
+            s.edof, self.disc.dN, s.lam, s.g, *s.swell, s.eta, SER_FORMS[self.settings.damage.ser_form],
+            vd, ser, kernels.threads(),
         )
         return vd, ser
 

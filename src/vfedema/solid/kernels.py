@@ -177,12 +177,14 @@ def pressure_force(x, edof, tris, X, p, out):
 
 
 @njit(cache=True, inline="always")
-def _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, lo, hi, vd, ser):
+def _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, ser_form, lo, hi, vd, ser):
     ue = np.empty((4, 3))
     ve = np.empty((4, 3))
     F = np.empty((3, 3))
     Gv = np.empty((3, 3))
+    Fv = np.empty((3, 3))
     S = np.empty((3, 3))
+    Sv = np.empty((3, 3))
     for e in range(lo, hi):
         _deformation(x, edof, dN, e, ue, F)
         _gather(v, edof, e, 4, ve)
@@ -194,26 +196,42 @@ def _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, lo, hi, vd, ser)
             for j in range(3):
                 eps = 0.5 * (Gv[i, j] + Gv[j, i])
                 d += eps * eps
-                # E_dot_ij = sym(F^T Gv)_ij
-                ed = 0.5 * (
-                    F[0, i] * Gv[0, j] + F[1, i] * Gv[1, j] + F[2, i] * Gv[2, j]
-                    + Gv[0, i] * F[0, j] + Gv[1, i] * F[1, j] + Gv[2, i] * F[2, j]
-                )
-                w += S[i, j] * ed
+        if ser_form == 1:
+            # the research code's form: S(E(u)) : E(v) + S(E(v)) : E(u), E(v) the
+            # Green-Lagrange strain of I + grad v (see vfedema.damage)
+            for i in range(3):
+                for j in range(3):
+                    Fv[i, j] = Gv[i, j] + (1.0 if i == j else 0.0)
+            _stress(Fv, lam[e], g[e], sa[e], sb[e], sc[e], law, Sv)
+            for i in range(3):
+                for j in range(3):
+                    ev = 0.5 * (Fv[0, i] * Fv[0, j] + Fv[1, i] * Fv[1, j] + Fv[2, i] * Fv[2, j] - (1.0 if i == j else 0.0))
+                    eu = 0.5 * (F[0, i] * F[0, j] + F[1, i] * F[1, j] + F[2, i] * F[2, j] - (1.0 if i == j else 0.0))
+                    w += S[i, j] * ev + Sv[i, j] * eu
+        else:
+            for i in range(3):
+                for j in range(3):
+                    # E_dot_ij = sym(F^T Gv)_ij, eq. (8)
+                    ed = 0.5 * (
+                        F[0, i] * Gv[0, j] + F[1, i] * Gv[1, j] + F[2, i] * Gv[2, j]
+                        + Gv[0, i] * F[0, j] + Gv[1, i] * F[1, j] + Gv[2, i] * F[2, j]
+                    )
+                    w += S[i, j] * ed
         vd[e] += eta[e] * d
         if w > 0.0:
             ser[e] += w
 
 
 @njit(cache=True, parallel=True)
-def damage_rates(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, vd, ser, n_chunks=1):
+def damage_rates(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, ser_form, vd, ser, n_chunks=1):
     """Add each tet's viscous dissipation eta eps(v):eps(v) (eq. 7) to ``vd`` and its
-    positive strain energy rate [S : E_dot]_+ (eq. 8) to ``ser`` (erg cm^-3 s^-1),
-    as :func:`vfedema.damage.damage_rates`; on ``n_chunks`` threads (disjoint cells)."""
+    positive strain energy rate [S : E_dot]_+ (eq. 8; ``ser_form`` 1: the research
+    code's form, see :mod:`vfedema.damage`) to ``ser`` (erg cm^-3 s^-1), as
+    :func:`vfedema.damage.damage_rates`; on ``n_chunks`` threads (disjoint cells)."""
     n_el = edof.shape[0]
     for c in prange(n_chunks):
         lo, hi = c * n_el // n_chunks, (c + 1) * n_el // n_chunks
-        _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, lo, hi, vd, ser)
+        _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, ser_form, lo, hi, vd, ser)
 
 
 @njit(cache=True)
