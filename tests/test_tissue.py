@@ -379,7 +379,7 @@ def test_K_from_growth_rate_analysis_and_resume(tmp_path, monkeypatch):
 
     cfg = load_config(
         "coarse",
-        ["time.n_steps=400", "output.field_every=0", "tissue.K_from=fast", "tissue.dmu_max=0.003",
+        ["time.n_steps=400", "output.field_every=0", "tissue.K_from=fast", "tissue.dmu_max=0.003", "solid.nu=0.4",
          "tissue.t_final_h=0.0", "compensation.workers=1"],
     )
     store = ProgressStore(run_progress(cfg, tmp_path / "a"))

@@ -175,7 +175,10 @@ def test_psub_ramp():
 
 def test_every_shipped_preset_loads():
     """All presets parse and validate; the reference-* tissue cases carry the reference
-    switches and Table II's K of their paper-* twins."""
+    switches and Table II's K of their paper-* twins (which, for the strain energy rate,
+    take K from their own growth-rate analysis instead: tissue.K_from)."""
+    import dataclasses
+
     from vfedema.config import load_config, preset_names
 
     names = preset_names()
@@ -184,5 +187,5 @@ def test_every_shipped_preset_loads():
         load_config(name, ())
     for case in ("vd-fast", "vd-slow", "ser-fast", "ser-slow"):
         p, r = load_config(f"paper-{case}", ()), load_config(f"reference-{case}", ())
-        assert r.tissue == p.tissue
+        assert r.tissue == dataclasses.replace(p.tissue, K_from="")
         assert (r.solid.nu, r.solid.m_cover, r.solid.density_swelling, r.acoustics.window) == (0.45, 0.0, False, "tukey")

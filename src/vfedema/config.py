@@ -19,6 +19,7 @@ from pathlib import Path
 from .acoustics import AcousticParameters
 from .compensation import CompensationOptions
 from .contact import ContactParameters
+from .damage import DamageParameters
 from .fluid import FluidParameters
 from .growth import GrowthParameters
 from .newmark import NewmarkParameters, SolverOptions
@@ -86,6 +87,7 @@ class Config:
     time: TimeConfig = TimeConfig()
     solver: SolverOptions = SolverOptions()
     output: OutputOptions = OutputOptions()
+    damage: DamageParameters = DamageParameters()
     voicing: VoicingConfig = VoicingConfig()
     tissue: TissueParameters = TissueParameters()
     compensation: CompensationOptions = CompensationOptions()
@@ -206,7 +208,12 @@ def config_from_dict(data: dict, base: Config | None = None) -> Config:
             new[section] = replace(getattr(base, section), **kw)
         except ValueError as exc:
             raise ConfigError(f"[{section}]: {exc}") from exc
-    return replace(base, **new)
+    cfg = replace(base, **new)
+    if cfg.damage.ser_form == "reference-code" and cfg.solid.law != "svk":
+        raise ConfigError(
+            f"damage.ser_form = 'reference-code' is defined for solid.law = 'svk' only (got {cfg.solid.law!r})"
+        )
+    return cfg
 
 
 def preset_names() -> list[str]:
@@ -246,6 +253,33 @@ def load_config(source: str | Path = "paper", overrides: list[str] | tuple[str, 
     extends = data.pop("extends", None)
     base = load_config(extends) if extends else Config()
     return apply_overrides(config_from_dict(data, base), overrides)
+
+
+def _header(text: str) -> list[str]:
+    """The leading comment lines of a TOML text (a preset's explanation)."""
+    out = []
+    for line in text.splitlines():
+        if not line.startswith("#"):
+            break
+        out.append(line)
+    return out
+
+
+def show_config(source: str | Path = "paper", overrides: list[str] | tuple[str, ...] = ()) -> str:
+    """The fully resolved configuration as TOML text (after ``extends`` and
+    ``overrides``), headed by the explanations of the files it was built from. The text
+    loads back (:func:`load_config`) to the same configuration."""
+    cfg = load_config(source, overrides)
+    lines = [f"# vfedema configuration resolved from {str(source)!r}" + (f" with --set {' '.join(overrides)}" if overrides else "")]
+    src: str | Path | None = source
+    while src:
+        data, text = _read_toml(src)
+        head = _header(text)
+        if head:
+            lines += ["#", f"# from {src}:", *head]
+        src = data.get("extends")
+    lines.append("")
+    return "\n".join(lines) + "\n" + to_toml(cfg)
 
 
 def apply_overrides(cfg: Config, overrides: list[str] | tuple[str, ...]) -> Config:
@@ -295,6 +329,7 @@ def voicing_settings(cfg: Config) -> VoicingSettings:
         newmark=NewmarkParameters(dt=cfg.time.dt, gamma=cfg.time.gamma, beta=cfg.time.beta),
         solver=cfg.solver,
         output=cfg.output,
+        damage=cfg.damage,
         psub=cfg.voicing.psub_pa * 10.0,
         psub_ramp_s=cfg.voicing.psub_ramp_s,
         n_steps=cfg.time.n_steps,
