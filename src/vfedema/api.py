@@ -28,6 +28,7 @@ __all__ = [
     "medial_node",
     "mesh_from_config",
     "progress_case",
+    "reproduce",
     "run_voicing_case",
     "static_swollen",
     "sweep_case",
@@ -238,3 +239,37 @@ def demo(out_dir: str | Path = "runs/demo", *, progress: bool = True) -> str:
         f"figures: {out_dir / 'progress'}/fig*.png ({len(files)} files)",
     ]
     return "\n".join(lines)
+
+
+def reproduce(
+    out_dir: str | Path = "runs/reproduce", *, only=(), workers: int | None = None, progress: bool = False
+) -> tuple[Path, Path]:
+    """The paper's analyses (Table II, Figs. 3-9; :mod:`vfedema.reproduce`) in
+    ``out_dir``, their figures, and ``out_dir/report.md`` / ``report.html``, rebuilt after
+    every case. Resumes whatever an earlier call left. Returns the two report files."""
+    enable_x64()
+    from .io import provenance
+    from .plot import plot_run
+    from .reproduce import build_report, run_cases
+
+    out_dir = Path(out_dir)
+    prov = provenance()
+    t0 = time.perf_counter()
+
+    def on_start(case):
+        if progress:
+            print(f"reproduce: {case.name} ({case.analysis} of preset {case.preset}) ...", flush=True)
+
+    def on_case(case, rec):
+        if case.analysis == "tissue" and (out_dir / case.name / "progress.h5").exists():
+            plot_run(out_dir / case.name)
+        build_report(out_dir, prov)
+        if progress:
+            msg = f": {rec['message'][:200]}" if rec.get("message") else ""
+            print(f"reproduce: {case.name} {rec['status']}{msg} ({time.perf_counter() - t0:.0f} s so far)", flush=True)
+
+    try:
+        run_cases(out_dir, only, workers=workers, on_start=on_start, on_case=on_case)
+    finally:
+        files = build_report(out_dir, prov) if out_dir.exists() else (None, None)
+    return files

@@ -135,6 +135,22 @@ def _cmd_sweep(args) -> int:
     return 0
 
 
+def _cmd_reproduce(args) -> int:
+    from .api import reproduce
+
+    only = tuple(x for item in (args.only or ()) for x in item.split(","))
+    md, page = reproduce(args.out, only=only, workers=args.workers, progress=not args.no_progress)
+    print(f"wrote {md} and {page}")
+    return 0
+
+
+def _cmd_config_show(args) -> int:
+    from .config import show_config
+
+    print(show_config(args.config, tuple(args.set or ())), end="")
+    return 0
+
+
 def _cmd_plot(args) -> int:
     from .plot import plot_run
 
@@ -218,6 +234,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help="runs side by side (default: cores); for progress use --set compensation.workers=N")
     w.add_argument("--no-progress", action="store_true")
     w.set_defaults(func=_cmd_sweep)
+
+    rp = sub.add_parser(
+        "reproduce",
+        help="the paper's analyses (Table II, Figs. 3-9) and a report of the paper's numbers against ours",
+    )
+    rp.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="output directory; a re-run resumes there")
+    rp.add_argument("--only", action="append", metavar="CASE,...",
+                    help="run only these cases (table2-paper, table2-reference, paper-vd-fast, reference-vd-fast, "
+                         "paper-ser-fast, reference-ser-fast, paper-vd-slow, reference-vd-slow, paper-ser-slow, "
+                         "reference-ser-slow)")
+    rp.add_argument("--workers", type=int, default=None, help="parallel voicing runs of a growth-rate analysis")
+    rp.add_argument("--no-progress", action="store_true")
+    rp.set_defaults(func=_cmd_reproduce)
+
+    c = sub.add_parser("config", help="inspect configurations")
+    csub = c.add_subparsers(dest="config_command", required=True)
+    cs = csub.add_parser("show", help="print the fully resolved TOML of a preset or file (after extends and --set)")
+    cs.add_argument("config", help="a TOML config or a preset name")
+    cs.add_argument("--set", action="append", metavar="KEY=VALUE")
+    cs.set_defaults(func=_cmd_config_show)
 
     pl = sub.add_parser("plot", help="PNG figures like the paper's from a progress run directory (or sweep.png of a sweep)")
     pl.add_argument("dir", type=Path)

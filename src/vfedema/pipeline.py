@@ -277,11 +277,31 @@ def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[di
     return out, meta
 
 
+def growth_analysis_key(cfg: Config) -> str:
+    """A hash of what a growth-rate analysis depends on: the configuration less the
+    tissue run's own keys (but for the healing rate ``tissue.H``), the output options
+    and the compensation search. Two configurations with the same key have the same
+    analysis (e.g. ``paper`` and ``paper-ser-fast``), so one's result serves the other."""
+    import dataclasses
+    import hashlib
+
+    from .compensation import CompensationOptions
+    from .tissue import TissueParameters
+    from .voicing import OutputOptions
+
+    core = dataclasses.replace(
+        cfg, tissue=TissueParameters(H=cfg.tissue.H), output=OutputOptions(), compensation=CompensationOptions()
+    )
+    return hashlib.sha256(to_toml(core).encode()).hexdigest()[:16]
+
+
 def growth_rate_report(cfg: Config, rates: dict[str, GrowthRate], meta: dict) -> dict:
     """The JSON-ready result of :func:`growth_rate_analysis`: the terms of both measures,
-    D, K_c, K_fast, K_slow (cm^3/erg) of ``tissue.measure``, Table II's K, the runs."""
+    D, K_c, K_fast, K_slow (cm^3/erg) of ``tissue.measure``, Table II's K, the runs, and
+    the :func:`growth_analysis_key` of the configuration."""
     chosen = rates[cfg.tissue.measure]
     return {
+        "analysis_key": growth_analysis_key(cfg),
         "chosen_measure": cfg.tissue.measure,
         "measures": {m: g.as_dict() for m, g in rates.items()},
         "table_ii_K": {f"{m}_{s}": v for (m, s), v in TABLE_II.items()},
@@ -293,10 +313,11 @@ def growth_rate_report(cfg: Config, rates: dict[str, GrowthRate], meta: dict) ->
     }
 
 
-def damage_sensitivity(cfg: Config, out_dir: Path, *, resume: bool, workers: int | None = None) -> float:
+def damage_sensitivity(cfg: Config, out_dir: Path, *, workers: int | None = None) -> float:
     """K (cm^3/erg) for a new tissue run: ``tissue.K``, or with ``tissue.K_from`` set the
-    K of this configuration's growth-rate analysis, which is written to (and on resume
-    read back from) ``out_dir/growth_rate.json``."""
+    K of this configuration's growth-rate analysis. The analysis is written to
+    ``out_dir/growth_rate.json``; one already there is used if it was computed for the
+    same analysis (:func:`growth_analysis_key`), and recomputed otherwise."""
     import json
 
     from .io import write_json
@@ -306,10 +327,19 @@ def damage_sensitivity(cfg: Config, out_dir: Path, *, resume: bool, workers: int
     if field is None:
         return tp.K
     path = out_dir / "growth_rate.json"
-    if resume and path.exists():
-        report = json.loads(path.read_text())
-        log.info("K from %s (%s)", path, tp.K_from)
-    else:
+    key = growth_analysis_key(cfg)
+    report = None
+    if path.exists():
+        try:
+            report = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            log.warning("%s cannot be read (%s): the growth-rate analysis runs again", path, exc)
+        if report is not None and report.get("analysis_key") != key:
+            log.warning("%s was computed for another configuration: the growth-rate analysis runs again", path)
+            report = None
+        elif report is not None:
+            log.info("K from %s (%s)", path, tp.K_from)
+    if report is None:
         log.info("tissue.K_from = %r: growth-rate analysis first (4 voicing runs)", tp.K_from)
         rates, meta = growth_rate_analysis(cfg, workers=workers)
         report = growth_rate_report(cfg, rates, meta)
@@ -432,7 +462,7 @@ def run_progress(
         guess_last = last.summary.get("compensation_guess_pa") if isinstance(last.summary, dict) else None
         correction = psub - guess_last if guess_last is not None else None
     else:
-        K = damage_sensitivity(cfg, out_dir, resume=resume, workers=cfg.compensation.workers or None)
+        K = damage_sensitivity(cfg, out_dir, workers=cfg.compensation.workers or None)
         # step 0: the unswollen fold at the nominal p_sub sets the SPL target
         mu0 = ev.unswollen_mu()
         psub = cfg.voicing.psub_pa

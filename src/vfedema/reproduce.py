@@ -1,0 +1,527 @@
+"""``vfedema reproduce``: the paper's analyses in one command, and a report that puts the
+paper's numbers and ours side by side.
+
+The cases (:data:`CASES`) are the growth-rate analyses behind Table II (both damage
+measures; one analysis per preset family) and the tissue runs behind Figs. 3-9: the four
+Table II cases with the ``paper-*`` presets (Table I's constants, bulk nu = 0.45, eq. 8)
+and with the ``reference-*`` presets (the research code's switches). Each case runs in
+``DIR/<case>/`` as one sweep point (:func:`vfedema.sweep.run_point`), one case at a time,
+each with its voicing runs side by side on the cores. A case is done once its
+``point.json`` exists; running the same command again continues the unfinished cases (a
+tissue run from its last step) and rebuilds the report. A case whose tissue run stops
+(no p_sub restores the SPL) or whose runs fail is a result, reported with its message.
+
+The paper's numbers come from ``paper_values.toml`` shipped with the package (each with
+its source, the precision it can be read to, and a note); the report
+(:func:`build_report`: ``DIR/report.md``, ``DIR/report.html``) computes for each value
+the same measure from our results (:data:`MEASURES`) and gives the relative difference,
+or for a value the paper states in words, whether the claim holds.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+import shutil
+import time
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .config import ConfigError, load_config, to_toml
+from .damage import MEASURES as DAMAGE_MEASURES
+from .pipeline import growth_analysis_key
+
+
+@dataclass(frozen=True)
+class Case:
+    """One analysis of the reproduction: a preset run as ``analysis`` ("growth-rate" or
+    "tissue"), and the figures it gives with the paper figure each corresponds to
+    (``(file, paper figure)``). ``growth_from``: the growth-rate case whose analysis
+    gives this tissue run's K (``tissue.K_from``), reused when it is the same analysis."""
+
+    name: str
+    preset: str
+    analysis: str
+    figures: tuple[tuple[str, str], ...] = ()
+    growth_from: str = ""
+
+
+_FAST_FIGS = (
+    ("fig3_swelling_maps.png", "Fig. 3"),
+    ("fig4_psub.png", "Fig. 4"),
+    ("fig5_swelling.png", "Fig. 5"),
+    ("fig6_medial_surface.png", "Fig. 6"),
+    ("fig7_flow_cq.png", "Fig. 7"),
+)
+_SLOW_FIGS = (
+    ("fig4_psub.png", "Fig. 8(a)"),
+    ("fig5_swelling.png", "Fig. 8(b)"),
+    ("fig3_swelling_maps.png", "not shown in the paper (Fig. 3 style)"),
+)
+_SER_FAST_FIGS = (
+    ("fig3_swelling_maps.png", "Fig. 9"),
+    ("fig4_psub.png", "not shown in the paper (Fig. 4 style)"),
+    ("fig5_swelling.png", "not shown in the paper ('only slight differences in volume growth')"),
+)
+_SER_SLOW_FIGS = (
+    ("fig4_psub.png", "not shown in the paper (Fig. 8(a) style)"),
+    ("fig5_swelling.png", "not shown in the paper (Fig. 8(b) style)"),
+)
+
+CASES: tuple[Case, ...] = (
+    Case("table2-paper", "paper", "growth-rate"),
+    Case("table2-reference", "reference", "growth-rate"),
+    Case("paper-vd-fast", "paper-vd-fast", "tissue", _FAST_FIGS),
+    Case("reference-vd-fast", "reference-vd-fast", "tissue", _FAST_FIGS),
+    Case("paper-ser-fast", "paper-ser-fast", "tissue", _SER_FAST_FIGS, growth_from="table2-paper"),
+    Case("reference-ser-fast", "reference-ser-fast", "tissue", _SER_FAST_FIGS),
+    Case("paper-vd-slow", "paper-vd-slow", "tissue", _SLOW_FIGS),
+    Case("reference-vd-slow", "reference-vd-slow", "tissue", _SLOW_FIGS),
+    Case("paper-ser-slow", "paper-ser-slow", "tissue", _SER_SLOW_FIGS, growth_from="table2-paper"),
+    Case("reference-ser-slow", "reference-ser-slow", "tissue", _SER_SLOW_FIGS),
+)
+
+
+def case_names() -> list[str]:
+    return [c.name for c in CASES]
+
+
+def select_cases(only: tuple[str, ...] | list[str] = (), cases: tuple[Case, ...] = CASES) -> list[Case]:
+    """The cases named in ``only`` (all if empty), in the order of ``cases``."""
+    only = [o.strip() for o in only if o.strip()]
+    names = [c.name for c in cases]
+    bad = [o for o in only if o not in names]
+    if bad:
+        raise ConfigError(f"reproduce --only: unknown case(s) {bad}; the cases are {names}")
+    return [c for c in cases if not only or c.name in only]
+
+
+# ------------------------------------------------------------------ paper values
+def load_paper_values(text: str | None = None) -> list[dict]:
+    """The entries of ``paper_values.toml`` (or of ``text``), checked: every entry has an
+    id, a source, a note, the cases and measure it is compared by, and either a
+    ``value`` with its ``precision`` or a ``claim``."""
+    if text is None:
+        text = resources.files("vfedema").joinpath("paper_values.toml").read_text()
+    entries = tomllib.loads(text).get("values", [])
+    seen = set()
+    for e in entries:
+        where = f"paper value {e.get('id', '?')!r}"
+        for key in ("id", "figure", "cases", "measure", "source", "note", "unit"):
+            if key not in e:
+                raise ValueError(f"{where} has no {key!r}")
+        if not str(e["source"]).strip():
+            raise ValueError(f"{where} has an empty source")
+        if ("value" in e) == ("claim" in e):
+            raise ValueError(f"{where} needs exactly one of 'value' and 'claim'")
+        if "value" in e and not (isinstance(e.get("precision"), (int, float)) and e["precision"] > 0):
+            raise ValueError(f"{where} has a value but no positive 'precision'")
+        if e["id"] in seen:
+            raise ValueError(f"{where} appears twice")
+        seen.add(e["id"])
+        bad = [c for c in e["cases"] if c not in case_names()]
+        if bad:
+            raise ValueError(f"{where} names unknown case(s) {bad}")
+        m = e["measure"]
+        if "." in m:
+            measure, field = m.split(".", 1)
+            if measure not in DAMAGE_MEASURES or field not in GROWTH_FIELDS:
+                raise ValueError(f"{where}: measure {m!r} is not <damage measure>.<{'|'.join(GROWTH_FIELDS)}>")
+        elif m not in MEASURES:
+            raise ValueError(f"{where} has an unknown measure {m!r}; known: {sorted(MEASURES)}")
+    return entries
+
+
+# ------------------------------------------------------------- running the cases
+def _wall_file(d: Path) -> Path:
+    return d / "wall.json"
+
+
+def _add_wall(d: Path, seconds: float) -> float:
+    """Accumulate a case's wall time over the invocations that worked on it."""
+    f = _wall_file(d)
+    total = json.loads(f.read_text())["wall_s"] if f.exists() else 0.0
+    total += seconds
+    f.write_text(json.dumps({"wall_s": total}))
+    return total
+
+
+def run_case(case: Case, out_dir: Path, index: int, *, workers: int | None = None) -> dict:
+    """Run (or continue) one case in ``out_dir/<case>``; its ``point.json`` record.
+    A case already done with the same configuration is not run again."""
+    from .sweep import _done, run_point
+
+    d = out_dir / case.name
+    cfg = load_config(case.preset)
+    toml = to_toml(cfg)
+    analysis = "growth-rate" if case.analysis == "growth-rate" else "progress"
+    rec = _done(d, toml, analysis)
+    if rec is not None:
+        return rec
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "config.toml").write_text(f"# resolved configuration of preset {case.preset!r}\n{toml}")
+    if case.growth_from:  # the same growth-rate analysis as a case run before: use its result
+        src = out_dir / case.growth_from / "growth_rate.json"
+        dst = d / "growth_rate.json"
+        if src.exists() and not dst.exists():
+            rep = json.loads(src.read_text())
+            if rep.get("analysis_key") == growth_analysis_key(cfg):
+                shutil.copyfile(src, dst)
+    t0 = time.perf_counter()
+    try:
+        rec = run_point(toml, str(d), {"case": case.name}, index, analysis, workers)
+    finally:
+        _add_wall(d, time.perf_counter() - t0)
+    return rec
+
+
+def run_cases(
+    out_dir: str | Path, only=(), *, workers: int | None = None, on_start=None, on_case=None,
+    cases: tuple[Case, ...] = CASES,
+) -> dict[str, dict]:
+    """Run every selected case not yet done in ``out_dir``, one at a time (each with its
+    voicing runs side by side on the cores); ``on_start(case)`` before and
+    ``on_case(case, record)`` after each. Returns the records by case name."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    chosen = select_cases(only, cases)
+    records = {}
+    for i, case in enumerate(cases):
+        if case not in chosen:
+            continue
+        if on_start is not None:
+            on_start(case)
+        records[case.name] = run_case(case, out_dir, i, workers=workers)
+        if on_case is not None:
+            on_case(case, records[case.name])
+    return records
+
+
+# -------------------------------------------------------------- our measures
+def _interp(t: np.ndarray, a, t_h: float):
+    """``a`` (one entry per tissue step) at time ``t_h``, linear between the steps
+    around it; None if the run did not get there."""
+    a = np.asarray(a, dtype=float)
+    if len(t) == 0 or t[-1] < t_h * (1 - 1e-9):
+        return None
+    if len(t) == 1:
+        return a[0]
+    i = min(max(int(np.searchsorted(t, t_h)), 1), len(t) - 1)
+    w = (t_h - t[i - 1]) / (t[i] - t[i - 1])
+    return (1 - w) * a[i - 1] + w * a[i]
+
+
+def _stat(name):
+    def f(ctx, t_h):
+        from .plot import statistics_at
+
+        s = statistics_at(ctx["d"], t_h)
+        return None if s is None else s[name]
+
+    return f
+
+
+def _body_minus_cover(ctx, t_h):
+    from .plot import statistics_at
+
+    s = statistics_at(ctx["d"], t_h)
+    return None if s is None else s["mean_dmu_body_pct"] - s["mean_dmu_cover_pct"]
+
+
+def _medial_outward(ctx, t_h):
+    """Largest medial (+y) static displacement of the mid plane's airway-surface nodes
+    over the unswollen state (cm)."""
+    d = ctx["d"]
+    sn = d["surface_nodes"]
+    nodes = sn[sn.shape[0] // 2]
+    uy = np.asarray(d["u_static"])[:, nodes, 1]
+    now = _interp(d["t_h"], uy, t_h)
+    return None if now is None else float(np.max(now - uy[0]))
+
+
+def _summary_series(d, key):
+    return np.array([s.get(key, np.nan) for s in d["summary"]], dtype=float)
+
+
+def _change(key, since_h=0.0, relative=True):
+    def f(ctx, t_h):
+        d = ctx["d"]
+        a = _summary_series(d, key)
+        now, then = _interp(d["t_h"], a, t_h), _interp(d["t_h"], a, since_h)
+        if now is None or then is None:
+            return None
+        return float(100 * (now / then - 1)) if relative else float(now - then)
+
+    return f
+
+
+def _late_over_early(ctx, t_h, span_h=2.0):
+    """Growth of the mean swelling over the last ``span_h`` hours to ``t_h`` over that
+    of the first ``span_h`` hours."""
+    from .plot import swelling_statistics
+
+    d = ctx["d"]
+    m = swelling_statistics(d)["total"]
+    a, b = _interp(d["t_h"], m, span_h), _interp(d["t_h"], m, t_h)
+    c = _interp(d["t_h"], m, t_h - span_h)
+    if a is None or b is None or c is None or a == m[0]:
+        return None
+    return float((b - c) / (a - m[0]))
+
+
+def _peak_region(ctx, t_h):
+    d = ctx["d"]
+    mu = _interp(d["t_h"], d["mu"], t_h)
+    if mu is None:
+        return None
+    names = list(json.loads(d["region_names"]))
+    return names[int(d["cell_region"][int(np.argmax(mu))])]
+
+
+GROWTH_FIELDS = ("K_c", "K_fast", "K_slow", "D")
+
+
+def _growth(path: str):
+    measure, field = path.split(".")
+
+    def f(ctx, t_h=None):
+        return float(ctx["growth"]["measures"][measure][field])
+
+    return f
+
+
+# measure name -> f(context, t_h): the value from our results, None where the run did
+# not get there. Context: {"d": progress store contents} or {"growth": growth_rate.json}.
+MEASURES = {
+    "psub_increase_pct": _stat("psub_increase_pct"),
+    "peak_dmu_pct": _stat("peak_dmu_pct"),
+    "mean_dmu_pct": _stat("mean_dmu_pct"),
+    "mean_dmu_cover_pct": _stat("mean_dmu_cover_pct"),
+    "mean_dmu_body_pct": _stat("mean_dmu_body_pct"),
+    "volume_above_5_pct": _stat("volume_above_5_pct"),
+    "body_minus_cover_pct": _body_minus_cover,
+    "medial_outward_cm": _medial_outward,
+    "cq_change": _change("closed_quotient", relative=False),
+    "q_mid_change_pct": _change("mean_q_mid_cm2s"),
+    "q_ap_change_after_008_pct": _change("mean_flow_cm3s", since_h=0.08),
+    "mean_dmu_late_over_early": _late_over_early,
+    "peak_region": _peak_region,
+}
+
+
+def measure_value(entry: dict, ctx: dict):
+    m = entry["measure"]
+    fn = _growth(m) if "." in m else MEASURES[m]
+    try:
+        return fn(ctx, entry.get("t_h"))
+    except (KeyError, IndexError, TypeError):
+        return None
+
+
+def claim_holds(claim: str, value) -> bool | None:
+    """Whether ``value`` satisfies a claim of the form "> x", "< x", or equals a word;
+    None for a claim in words only."""
+    c = claim.strip()
+    if value is None:
+        return None
+    for op in (">", "<"):
+        if c.startswith(op):
+            try:
+                x = float(c[1:])
+            except ValueError:
+                return None
+            return value > x if op == ">" else value < x
+    if " " not in c:
+        return str(value) == c
+    return None
+
+
+# ------------------------------------------------------------------ the report
+def _fmt(v, unit="") -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, str):
+        return v
+    if not math.isfinite(v):
+        return "n/a"
+    s = f"{v:.3g}" if (abs(v) >= 1e4 or (0 < abs(v) < 1e-2)) else f"{v:.4g}"
+    return f"{s} {unit}".strip() if unit and unit not in ("%", "1") else (s + ("%" if unit == "%" else ""))
+
+
+def _contexts(out_dir: Path, cases: tuple[Case, ...]) -> dict[str, dict]:
+    """Per case: its record, wall time, and what its measures are computed from."""
+    from .io import ProgressStore
+
+    ctxs = {}
+    for case in cases:
+        d = out_dir / case.name
+        ctx: dict = {"case": case, "dir": d}
+        if (d / "point.json").exists():
+            ctx["record"] = json.loads((d / "point.json").read_text())
+        if _wall_file(d).exists():
+            ctx["wall_s"] = json.loads(_wall_file(d).read_text())["wall_s"]
+        if (d / "growth_rate.json").exists():
+            ctx["growth"] = json.loads((d / "growth_rate.json").read_text())
+        store = ProgressStore(d / "progress.h5")
+        if store.exists() and store.n_steps():
+            ctx["d"] = store.read_all()
+        if ctx.keys() - {"case", "dir"}:
+            ctxs[case.name] = ctx
+    return ctxs
+
+
+def _has_data(ctx: dict, entry: dict) -> bool:
+    return ("growth" in ctx) if "." in entry["measure"] else ("d" in ctx)
+
+
+def _status(ctx: dict) -> str:
+    rec = ctx.get("record")
+    if rec is None:
+        return "unfinished"
+    return rec["status"] + (f": {rec['message']}" if rec.get("message") else "")
+
+
+def report_blocks(
+    out_dir: str | Path, provenance: dict | None = None, cases: tuple[Case, ...] = CASES
+) -> list[tuple]:
+    """The report as blocks (heading, paragraph, table, image, details), rendered to
+    Markdown and HTML by :func:`render_markdown` and :func:`render_html`."""
+    out_dir = Path(out_dir)
+    values = load_paper_values()
+    ctxs = _contexts(out_dir, cases)
+    B: list[tuple] = [("h1", "vfedema: the paper reproduced")]
+    total = sum(c.get("wall_s", 0.0) for c in ctxs.values())
+    B.append(("p", f"Cases run in `{out_dir}`; total wall time {total / 60:.1f} min over the cases run so far "
+                   "(summed over the invocations that worked on each). Paper values: `vfedema/paper_values.toml` "
+                   "(each with its source and the precision it can be read to). Δ is (here − paper)/paper."))
+    rows = []
+    for case in cases:
+        ctx = ctxs.get(case.name, {})
+        d = ctx.get("d")
+        reached = f"{float(d['t_h'][-1]):.4g} h, {len(d['t_h']) - 1} steps" if d is not None else "—"
+        rows.append([case.name, case.preset, case.analysis, _status(ctx)[:300], reached,
+                     f"{ctx['wall_s'] / 60:.1f}" if "wall_s" in ctx else "—"])
+    B.append(("h2", "Cases"))
+    B.append(("table", ["case", "preset", "analysis", "status", "tissue time reached", "wall (min)"], rows))
+
+    sections = (
+        ("Table II: damage sensitivity K and the growth-rate terms", ("Table II",)),
+        ("Figs. 3–7: viscous dissipation, fast growth", ("Fig. 3", "Fig. 4", "Fig. 5", "Fig. 6", "Fig. 7")),
+        ("Fig. 8: viscous dissipation, slow growth", ("Fig. 8",)),
+        ("Fig. 9: strain energy rate, fast growth", ("Fig. 9",)),
+    )
+    for title, prefixes in sections:
+        entries = [e for e in values if e["figure"].startswith(prefixes)]
+        if not entries:
+            continue
+        n_cols = max(len(e["cases"]) for e in entries)
+        head = ["paper figure", "quantity", "t (h)", "paper"]
+        for k in range(n_cols):
+            head += [f"here ({('paper-*', 'reference-*')[k] if k < 2 else k})", "Δ"]
+        head += ["source"]
+        rows = []
+        for e in entries:
+            t = "" if e.get("t_h") is None else f"{e['t_h']:g}"
+            paper = _fmt(e["value"], e["unit"]) + f" ± {_fmt(e['precision'], e['unit'])}" if "value" in e else e["claim"]
+            row = [e["figure"], f"{e['measure']} ({e['unit'] or '-'})", t, paper]
+            for name in e["cases"]:
+                ctx = ctxs.get(name, {})
+                v = measure_value(e, ctx) if _has_data(ctx, e) else None
+                cell = _fmt(v, e["unit"]) + f" [{name}]"
+                if v is None and _has_data(ctx, e):
+                    cell = f"not reached [{name}]"
+                if "value" in e and isinstance(v, (int, float)) and e["value"]:
+                    delta = f"{100 * (v / e['value'] - 1):+.1f}%"
+                elif "claim" in e:
+                    ok = claim_holds(e["claim"], v)
+                    delta = {True: "holds", False: "does not hold", None: "see text"}[ok]
+                else:
+                    delta = "—"
+                row += [cell, delta]
+            row += ["", ""] * (n_cols - len(e["cases"]))
+            row.append(f"{e['source']}. {e['note']}")
+            rows.append(row)
+        B.append(("h2", title))
+        B.append(("table", head, rows))
+
+    B.append(("h2", "Figures"))
+    for case in cases:
+        for fname, paper_fig in case.figures:
+            f = out_dir / case.name / fname
+            if f.exists():
+                B.append(("img", f"{case.name}/{fname}", f"{case.name}: {fname} — paper {paper_fig}"))
+    B.append(("h2", "Configurations"))
+    for case in cases:
+        f = out_dir / case.name / "config.toml"
+        if f.exists():
+            B.append(("details", f"{case.name} (preset {case.preset}): {case.name}/config.toml", f.read_text()))
+    if provenance:
+        B.append(("h2", "Versions"))
+        B.append(("table", ["what", "value"], [[k, str(v)] for k, v in provenance.items()]))
+    return B
+
+
+def _md_cell(s: str) -> str:
+    return str(s).replace("|", "\\|").replace("\n", " ")
+
+
+def render_markdown(blocks: list[tuple]) -> str:
+    out = []
+    for b in blocks:
+        kind = b[0]
+        if kind in ("h1", "h2"):
+            out.append(("# " if kind == "h1" else "## ") + b[1])
+        elif kind == "p":
+            out.append(b[1])
+        elif kind == "table":
+            out.append("| " + " | ".join(_md_cell(h) for h in b[1]) + " |")
+            out.append("|" + "---|" * len(b[1]))
+            out += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in b[2]]
+        elif kind == "img":
+            out.append(f"![{b[2]}]({b[1]})\n\n*{b[2]}*")
+        elif kind == "details":
+            out.append(f"<details><summary>{b[1]}</summary>\n\n```toml\n{b[2]}```\n</details>")
+        out.append("")
+    return "\n".join(out)
+
+
+def render_html(blocks: list[tuple]) -> str:
+    e = html.escape
+    out = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>vfedema: the paper reproduced</title>",
+           "<style>body{font-family:sans-serif;max-width:1400px;margin:auto;padding:1em}"
+           "table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #bbb;padding:3px 6px;"
+           "vertical-align:top}th{background:#eee}img{max-width:100%}figure{margin:1em 0}"
+           "pre{background:#f6f6f6;padding:0.5em;overflow:auto}</style></head><body>"]
+    for b in blocks:
+        kind = b[0]
+        if kind in ("h1", "h2"):
+            out.append(f"<{kind}>{e(b[1])}</{kind}>")
+        elif kind == "p":
+            out.append(f"<p>{e(b[1])}</p>")
+        elif kind == "table":
+            out.append("<table><tr>" + "".join(f"<th>{e(str(h))}</th>" for h in b[1]) + "</tr>")
+            out += ["<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in row) + "</tr>" for row in b[2]]
+            out.append("</table>")
+        elif kind == "img":
+            out.append(f"<figure><img src='{e(b[1])}' alt='{e(b[2])}'><figcaption>{e(b[2])}</figcaption></figure>")
+        elif kind == "details":
+            out.append(f"<details><summary>{e(b[1])}</summary><pre>{e(b[2])}</pre></details>")
+    out.append("</body></html>")
+    return "\n".join(out)
+
+
+def build_report(
+    out_dir: str | Path, provenance: dict | None = None, cases: tuple[Case, ...] = CASES
+) -> tuple[Path, Path]:
+    """Write ``out_dir/report.md`` and ``out_dir/report.html`` from what is there now."""
+    out_dir = Path(out_dir)
+    blocks = report_blocks(out_dir, provenance, cases)
+    md, page = out_dir / "report.md", out_dir / "report.html"
+    md.write_text(render_markdown(blocks))
+    page.write_text(render_html(blocks))
+    return md, page

@@ -1,0 +1,146 @@
+"""`vfedema reproduce`: the paper-values file, the measures and claims of the report,
+and the report built from real (coarse, short) runs; `vfedema config show`."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from vfedema import reproduce as rp
+from vfedema.config import ConfigError, load_config, show_config
+
+
+def test_paper_values_load_and_every_value_has_a_source():
+    values = rp.load_paper_values()
+    assert len(values) >= 20
+    for e in values:
+        assert e["source"].strip() and e["note"].strip(), e["id"]
+        assert ("value" in e) != ("claim" in e), e["id"]
+        if "value" in e:
+            assert e["precision"] > 0, e["id"]
+    ids = {e["id"] for e in values}
+    # the paper's headline numbers are all there
+    assert {"table2_vd_K_fast", "table2_ser_K_fast", "fig4_psub_015", "fig5c_volume_above_5_015", "fig9_peak_037"} <= ids
+    by_id = {e["id"]: e for e in values}
+    assert by_id["table2_vd_K_fast"]["value"] == 1.2e-5 and by_id["table2_ser_K_slow"]["value"] == 5.2e-10
+
+
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        ('id = "x"\nfigure = "Fig. 4"\ncases = ["paper-vd-fast"]\nmeasure = "peak_dmu_pct"\nvalue = 1.0\n'
+         'precision = 0.1\nunit = "%"\nnote = "n"', "no 'source'"),
+        ('id = "x"\nfigure = "Fig. 4"\ncases = ["paper-vd-fast"]\nmeasure = "peak_dmu_pct"\nvalue = 1.0\n'
+         'unit = "%"\nsource = "s"\nnote = "n"', "precision"),
+        ('id = "x"\nfigure = "Fig. 4"\ncases = ["nope"]\nmeasure = "peak_dmu_pct"\nclaim = "> 0"\n'
+         'unit = "%"\nsource = "s"\nnote = "n"', "unknown case"),
+        ('id = "x"\nfigure = "Fig. 4"\ncases = ["paper-vd-fast"]\nmeasure = "wobble"\nclaim = "> 0"\n'
+         'unit = "%"\nsource = "s"\nnote = "n"', "unknown measure"),
+        ('id = "x"\nfigure = "T"\ncases = ["table2-paper"]\nmeasure = "viscous_dissipation.K_median"\nclaim = "> 0"\n'
+         'unit = "%"\nsource = "s"\nnote = "n"', "is not"),
+    ],
+)
+def test_paper_values_checked(bad, match):
+    with pytest.raises(ValueError, match=match):
+        rp.load_paper_values("[[values]]\n" + bad)
+
+
+def test_claims_and_interpolation():
+    assert rp.claim_holds("> 0", 0.3) is True and rp.claim_holds("> 0", -1) is False
+    assert rp.claim_holds("< 1", 0.5) is True and rp.claim_holds("body", "body") is True
+    assert rp.claim_holds("body", "cover") is False and rp.claim_holds("grows slowly", 3.0) is None
+    assert rp.claim_holds("> 0", None) is None
+    t = np.array([0.0, 0.1, 0.2])
+    assert rp._interp(t, [0.0, 1.0, 3.0], 0.15) == pytest.approx(2.0)
+    assert rp._interp(t, [0.0, 1.0, 3.0], 0.2) == pytest.approx(3.0)
+    assert rp._interp(t, [0.0, 1.0, 3.0], 0.25) is None  # the run did not get there
+    with pytest.raises(ConfigError, match="unknown case"):
+        rp.select_cases(["paper-vd-fastest"])
+    chosen = rp.select_cases(["reference-ser-fast", "table2-paper"])
+    assert [c.name for c in chosen] == ["table2-paper", "reference-ser-fast"]  # in the cases' order
+
+
+def test_render_markdown_and_html():
+    blocks = [("h1", "T"), ("p", "a < b"), ("table", ["x", "y|z"], [["1", "2"]]), ("details", "cfg", "[a]\nb = 1\n")]
+    md = rp.render_markdown(blocks)
+    assert "# T" in md and "| x | y\\|z |" in md and "```toml" in md
+    page = rp.render_html(blocks)
+    assert "<table>" in page and "a &lt; b" in page and "<details>" in page
+
+
+def test_config_show_round_trips(tmp_path):
+    text = show_config("paper-vd-fast")
+    assert "nu = 0.45" in text and "Table I's printed 0.4" in text  # the value and why
+    f = tmp_path / "resolved.toml"
+    f.write_text(text)
+    assert load_config(f) == load_config("paper-vd-fast")
+    text = show_config("reference-ser-fast", ["tissue.K=3e-6"])
+    f.write_text(text)
+    cfg = load_config(f)
+    assert cfg == load_config("reference-ser-fast", ["tissue.K=3e-6"]) and cfg.damage.ser_form == "reference-code"
+
+
+def test_presets_follow_the_decisions():
+    """paper-* run bulk nu = 0.45 with eq. (8) and the paper's other constants; the
+    strain-energy-rate paper cases take K from their own analysis; reference-* keep the
+    research code's switches and Table II's K."""
+    for name in ("paper", "paper-vd-fast", "paper-vd-slow", "paper-ser-fast", "paper-ser-slow"):
+        c = load_config(name)
+        assert (c.solid.nu, c.solid.m_cover, c.solid.density_swelling, c.damage.ser_form) == (0.45, -0.8, True, "paper")
+    assert load_config("paper-ser-fast").tissue.K_from == "fast"
+    assert load_config("paper-ser-slow").tissue.K_from == "slow"
+    assert load_config("paper-vd-fast").tissue.K_from == "" and load_config("paper-vd-fast").tissue.K == 1.2e-5
+    for name, K in (("reference-ser-fast", 1.5e-8), ("reference-ser-slow", 5.2e-10)):
+        c = load_config(name)
+        assert (c.damage.ser_form, c.tissue.K, c.tissue.K_from, c.solid.nu) == ("reference-code", K, "", 0.45)
+
+
+@pytest.mark.slow
+def test_report_from_coarse_runs(tmp_path):
+    """Two cases of the reproduction on the coarse mesh (short runs): the growth-rate
+    analysis and a tissue run that reuses it (tissue.K_from); the report's numbers are
+    the runs' own, re-running runs nothing, and every figure is referenced."""
+    from vfedema.plot import plot_run
+
+    base = tmp_path / "base.toml"
+    base.write_text('extends = "coarse"\n[time]\nn_steps = 1200\n[output]\nfield_every = 0\n[solid]\nnu = 0.4\n')
+    tissue = tmp_path / "tissue.toml"
+    tissue.write_text(
+        f'extends = "{base}"\n[tissue]\nmeasure = "viscous_dissipation"\nK_from = "critical"\n'
+        "dt_max_h = 0.08\nt_final_h = 0.16\n[compensation]\nworkers = 1\n"
+    )
+    by_name = {c.name: c for c in rp.CASES}
+    cases = (
+        dataclasses.replace(by_name["table2-paper"], preset=str(base)),
+        dataclasses.replace(by_name["paper-vd-fast"], preset=str(tissue), growth_from="table2-paper"),
+    )
+    out = tmp_path / "rep"
+    started = []
+    recs = rp.run_cases(out, cases=cases, workers=1, on_start=started.append)
+    assert [c.name for c in started] == ["table2-paper", "paper-vd-fast"]
+    assert recs["table2-paper"]["status"] == "complete"
+    assert recs["paper-vd-fast"]["status"] == "complete", recs["paper-vd-fast"]["message"]
+    g = json.loads((out / "table2-paper" / "growth_rate.json").read_text())
+    g2 = json.loads((out / "paper-vd-fast" / "growth_rate.json").read_text())
+    assert g2 == g  # the tissue run reused the family's analysis (same analysis key)
+    plot_run(out / "paper-vd-fast")
+    md, page = rp.build_report(out, {"vfedema_version": "test"}, cases)
+    text = md.read_text()
+    K = g["measures"]["viscous_dissipation"]["K_fast"]
+    row = next(line for line in text.splitlines() if line.startswith("| Table II | viscous_dissipation.K_fast"))
+    assert rp._fmt(K, "cm^3/erg") in row and f"{100 * (K / 1.2e-5 - 1):+.1f}%" in row
+    row = next(line for line in text.splitlines() if line.startswith("| Fig. 4 | psub_increase_pct"))
+    from vfedema.io import ProgressStore
+    from vfedema.plot import statistics_at
+
+    s = statistics_at(ProgressStore(out / "paper-vd-fast" / "progress.h5").read_all(), 0.15)
+    assert rp._fmt(s["psub_increase_pct"], "%") in row
+    for fname, _ in by_name["paper-vd-fast"].figures:
+        assert f"paper-vd-fast/{fname}" in text and (out / "paper-vd-fast" / fname).exists()
+    assert "<img src='paper-vd-fast/fig4_psub.png'" in page.read_text()
+    wall = json.loads((out / "paper-vd-fast" / "wall.json").read_text())["wall_s"]
+    # a second call finds both cases done: nothing runs, the wall times stay
+    again = rp.run_cases(out, cases=cases, workers=1)
+    assert again == recs
+    assert json.loads((out / "paper-vd-fast" / "wall.json").read_text())["wall_s"] == wall
