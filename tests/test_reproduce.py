@@ -129,13 +129,13 @@ def test_report_from_coarse_runs(tmp_path):
     text = md.read_text()
     K = g["measures"]["viscous_dissipation"]["K_fast"]
     row = next(line for line in text.splitlines() if line.startswith("| Table II | viscous_dissipation.K_fast"))
-    assert rp._fmt(K, "cm^3/erg") in row and f"{100 * (K / 1.2e-5 - 1):+.1f}%" in row
+    assert f"| {rp._fmt(K)} |" in row and f"{100 * (K / 1.2e-5 - 1):+.1f}%" in row
     row = next(line for line in text.splitlines() if line.startswith("| Fig. 4 | psub_increase_pct"))
     from vfedema.io import ProgressStore
     from vfedema.plot import statistics_at
 
     s = statistics_at(ProgressStore(out / "paper-vd-fast" / "progress.h5").read_all(), 0.15)
-    assert rp._fmt(s["psub_increase_pct"], "%") in row
+    assert f"| {rp._fmt(s['psub_increase_pct'])} |" in row
     for fname, _ in by_name["paper-vd-fast"].figures:
         assert f"paper-vd-fast/{fname}" in text and (out / "paper-vd-fast" / fname).exists()
     assert "<img src='paper-vd-fast/fig4_psub.png'" in page.read_text()

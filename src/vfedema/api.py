@@ -102,14 +102,24 @@ def run_voicing_case(
     from .solid import Discretization, cell_fields
     from .voicing import VoicingFailed, VoicingModel, run_voicing
 
+    from .config import ConfigError, apply_overrides
+    from .io.checked import prepare_out_dir
+
     t0 = time.perf_counter()
     cfg = config if isinstance(config, Config) else load_config(config, overrides)
-    if n_steps is not None:
-        cfg = dataclasses_replace(cfg, "time", n_steps=int(n_steps))
-    if psub_pa is not None:
-        cfg = dataclasses_replace(cfg, "voicing", psub_pa=float(psub_pa))
+    # the command line's own values go through the configuration's checks (units: Pa)
+    extra = ([f"time.n_steps={int(n_steps)}"] if n_steps is not None else []) + (
+        [f"voicing.psub_pa={float(psub_pa)!r}"] if psub_pa is not None else []
+    )
+    cfg = apply_overrides(cfg, extra)
+    if out_dir is not None:
+        out_dir = prepare_out_dir(out_dir)  # an unusable --out fails now, not after the run
     mesh = mesh_from_config(cfg.mesh)
     settings = voicing_settings(cfg)
+    bad = [i for i in settings.output.probes if not 0 <= i < mesh.n_nodes]
+    if bad:
+        raise ConfigError(f"output.probes = {list(settings.output.probes)}: node(s) {bad} are not in the mesh "
+                          f"(0 ... {mesh.n_nodes - 1})")
     if not settings.output.probes:  # default probe: the medial-most node of the mid plane
         mid = medial_node(mesh, 0.5 * (mesh.planes.z[0] + mesh.planes.z[-1]))
         settings = dataclasses_replace(settings, "output", probes=(mid,))
@@ -156,6 +166,10 @@ def growth_rate_case(config="paper", out_dir=None, *, overrides=(), workers=None
     from .pipeline import growth_rate_analysis, growth_rate_report
 
     cfg = config if isinstance(config, Config) else load_config(config, overrides)
+    if out_dir is not None:
+        from .io.checked import prepare_out_dir
+
+        out_dir = prepare_out_dir(out_dir)
     rates, meta = growth_rate_analysis(cfg, workers=workers)
     out = growth_rate_report(cfg, rates, meta)
     if out_dir is not None:
@@ -189,8 +203,10 @@ def progress_case(config="paper-vd-fast", out_dir="runs/progress", *, overrides=
     from .config import Config, load_config
     from .pipeline import run_progress
 
+    from .io.checked import prepare_out_dir
+
     cfg = config if isinstance(config, Config) else load_config(config, overrides)
-    return run_progress(cfg, out_dir, resume=resume, progress=progress)
+    return run_progress(cfg, prepare_out_dir(out_dir), resume=resume, progress=progress)
 
 
 def sweep_case(
@@ -206,7 +222,10 @@ def sweep_case(
     enable_x64()
     from .sweep import Axis, parse_axis, run_sweep
 
+    from .io.checked import prepare_out_dir
+
     axes = [a if isinstance(a, Axis) else parse_axis(a) for a in vary]
+    out_dir = prepare_out_dir(out_dir)
     return run_sweep(
         config, axes, out_dir, overrides=tuple(overrides), analysis=analysis, workers=workers, progress=progress
     )
@@ -252,7 +271,9 @@ def reproduce(
     from .plot import plot_run
     from .reproduce import build_report, run_cases
 
-    out_dir = Path(out_dir)
+    from .io.checked import prepare_out_dir
+
+    out_dir = prepare_out_dir(out_dir)
     prov = provenance()
     t0 = time.perf_counter()
 

@@ -29,6 +29,11 @@ def generate_mesh(path: str | Path | None = None, **m5_params) -> Path:
     from . import __version__
     from .mesh.m5 import generate_m5
 
+    if path is not None and Path(path).suffix != ".msh":
+        from .errors import OutputPathError
+
+        raise OutputPathError(f"mesh output {str(path)!r}: unknown format {Path(path).suffix or '(none)'!r}; "
+                              "vfedema writes gmsh .msh files (name the output FILE.msh)")
     if path is None:  # cache key: parameters, generator and gmsh versions
         ident = repr((sorted(m5_params.items()), __version__, gmsh.__version__))
         key = hashlib.sha1(ident.encode()).hexdigest()[:12]
@@ -72,19 +77,18 @@ def swelling_from_config(sc, mesh: Mesh) -> np.ndarray:
     """Per-cell swelling volume ratio (n_cells,) from a :class:`~vfedema.config.SwellingConfig`."""
     if not sc.file:
         return np.where(mesh.region_mask("cover"), sc.mu_cover, sc.mu_body)
-    p = Path(sc.file)
-    if not p.exists():
-        raise FileNotFoundError(f"swelling.file {sc.file!r} does not exist")
-    if p.suffix == ".npy":
-        mu = np.load(p)
-    else:
-        import h5py
+    from .errors import InputFileError
+    from .io.checked import load_npy, open_h5
 
-        with h5py.File(p, "r") as f:
-            if "steps" in f:  # a tissue run's progress.h5: one group per completed step
+    what = "swelling.file"
+    if sc.file.endswith(".npy"):
+        mu = load_npy(sc.file, what)
+    else:
+        with open_h5(sc.file, what) as f:
+            if "steps" in f:  # a tissue run's store: one group per completed step
                 names = sorted(f["steps"])
                 if not -len(names) <= sc.step < len(names):
-                    raise ValueError(
+                    raise InputFileError(
                         f"swelling.step = {sc.step}: {sc.file!r} holds {len(names)} tissue steps "
                         f"(0 ... {len(names) - 1}, or -1 for the last)"
                     )
@@ -92,10 +96,10 @@ def swelling_from_config(sc, mesh: Mesh) -> np.ndarray:
             elif "mu" in f:
                 mu = f["mu"][()]
             else:
-                raise ValueError(f"swelling.file {sc.file!r} has neither a dataset 'mu' nor tissue steps")
+                raise InputFileError(f"swelling.file {sc.file!r} has neither a dataset 'mu' nor tissue steps")
     mu = np.asarray(mu, dtype=float).ravel()
     if mu.size != mesh.n_cells:
-        raise ValueError(f"swelling.file {sc.file!r} has {mu.size} values for a mesh of {mesh.n_cells} cells")
+        raise InputFileError(f"swelling.file {sc.file!r} has {mu.size} values for a mesh of {mesh.n_cells} cells")
     if not np.all(np.isfinite(mu) & (mu > 0)):
-        raise ValueError(f"swelling.file {sc.file!r}: the volume ratio mu must be finite and > 0 in every cell")
+        raise InputFileError(f"swelling.file {sc.file!r}: the volume ratio mu must be finite and > 0 in every cell")
     return mu

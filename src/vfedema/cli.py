@@ -5,8 +5,28 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
+import traceback
 from pathlib import Path
+
+
+def _workers(text: str) -> int:
+    """--workers N: a whole number >= 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--workers {text!r} is not a whole number") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--workers {n} must be at least 1")
+    return n
+
+
+def _out_dir(text: str) -> Path:
+    """--out DIR: refused when empty (an unset shell variable must not mean '.')."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("--out is empty (an unset shell variable?): name an output directory")
+    return Path(text)
 
 
 def _print_json(obj) -> None:
@@ -81,7 +101,12 @@ def _cmd_voicing(args) -> int:
     for k, label, unit in keys:
         if k in s:
             v = s[k]
-            print(f"{label:24s} {v:.6g} {unit}" if isinstance(v, float) else f"{label:24s} {v} {unit}")
+            if v is None:
+                print(f"{label:24s} undefined ({s.get('voice', '')})")
+            else:
+                print(f"{label:24s} {v:.6g} {unit}" if isinstance(v, float) else f"{label:24s} {v} {unit}")
+    if s.get("voice", "oscillating") != "oscillating":
+        print(f"voice                    {s['voice']}: {s['undefined']['f0_hz']}")
     print(f"wrote {args.out}/voicing.h5 and {args.out}/summary.json")
     return 0
 
@@ -98,6 +123,9 @@ def _cmd_growth_rate(args) -> int:
 
 def _cmd_progress(args) -> int:
     from .api import progress_case
+
+    if args.resume and not (Path(args.out) / "progress.h5").exists():
+        print(f"vfedema: --resume: no tissue run in {args.out} yet; starting a new one", file=sys.stderr)
 
     path = progress_case(args.config, args.out, overrides=tuple(args.set or ()), resume=args.resume, progress=not args.no_progress)
     print(f"wrote {path} and {path.with_suffix('.xdmf')}")
@@ -126,7 +154,8 @@ def _cmd_sweep(args) -> int:
     for r in out["points"]:
         vals = [f"{r['values'][k]!s:>14s}" for k in keys]
         if r["status"] in ("complete", "stopped"):
-            vals += [f"{r['summary'][m]:>11{fmt}}" for m, _, fmt in cols] + ["ok" if r["status"] == "complete" else r["message"][:160]]
+            vals += [f"{'-':>11s}" if r["summary"].get(m) is None else f"{r['summary'][m]:>11{fmt}}"
+                     for m, _, fmt in cols] + ["ok" if r["status"] == "complete" else r["message"][:160]]
         else:
             vals += [f"{'':>11s}"] * len(cols) + [r["message"]]
         print("  ".join(vals))
@@ -171,6 +200,7 @@ def _cmd_demo(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="vfedema", description="Vocal fold edema progression model (CGS units).")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    p.add_argument("--debug", action="store_true", help="show the traceback of any error (also VFEDEMA_DEBUG=1)")
     sub = p.add_subparsers(dest="command", required=True)
 
     pm = sub.add_parser("mesh", help="generate or inspect meshes")
@@ -197,7 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_static)
     v = sub.add_parser("voicing", help="one voicing run: flow, voice measures, phonotrauma")
     v.add_argument("config", help="a TOML config or a preset name (paper, reference, coarse, ...)")
-    v.add_argument("--out", required=True, type=Path, help="output directory (voicing.h5, summary.json)")
+    v.add_argument("--out", required=True, type=_out_dir, help="output directory (voicing.h5, summary.json)")
     v.add_argument("--steps", type=int, default=None, help="number of time steps (overrides time.n_steps)")
     v.add_argument("--psub", type=float, default=None, help="subglottal pressure in Pa (overrides voicing.psub_pa)")
     v.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key, e.g. solid.nu=0.45")
@@ -206,14 +236,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     g = sub.add_parser("growth-rate", help="growth-rate analysis (eqs. 13-17): K_c, K_fast, K_slow")
     g.add_argument("config", help="a TOML config or a preset name")
-    g.add_argument("--out", required=True, type=Path)
+    g.add_argument("--out", required=True, type=_out_dir)
     g.add_argument("--set", action="append", metavar="KEY=VALUE")
-    g.add_argument("--workers", type=int, default=None, help="parallel voicing runs (default: cores)")
+    g.add_argument("--workers", type=_workers, default=None, help="parallel voicing runs (default: cores)")
     g.set_defaults(func=_cmd_growth_rate)
 
     r = sub.add_parser("progress", help="the tissue loop: compensated voicing -> damage -> swelling")
     r.add_argument("config", help="a TOML config or a preset (paper-vd-fast, paper-vd-slow, paper-ser-fast, paper-ser-slow, demo)")
-    r.add_argument("--out", required=True, type=Path)
+    r.add_argument("--out", required=True, type=_out_dir)
     r.add_argument("--resume", action="store_true", help="continue from the last completed tissue step")
     r.add_argument("--set", action="append", metavar="KEY=VALUE")
     r.add_argument("--no-progress", action="store_true")
@@ -224,13 +254,13 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--vary", action="append", required=True, metavar="KEY=V1,V2,...",
                    help="a swept key: comma-separated values or start:stop:step, e.g. voicing.psub_pa=300:700:100 "
                         "(repeat for a grid)")
-    w.add_argument("--out", required=True, type=Path, help="output directory; a re-run there runs only the missing points")
+    w.add_argument("--out", required=True, type=_out_dir, help="output directory; a re-run there runs only the missing points")
     w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key for every point")
     w.add_argument("--analysis", choices=["voicing", "growth-rate", "progress"], default="voicing",
                    help="what each point runs: one voicing run; the growth-rate analysis (K_c, K_fast, K_slow "
                         "in cm^3/erg for both damage measures; 4 runs per point); or a tissue run to "
                         "tissue.t_final_h (its measures at the last step; resumes part-way)")
-    w.add_argument("--workers", type=int, default=None,
+    w.add_argument("--workers", type=_workers, default=None,
                    help="runs side by side (default: cores); for progress use --set compensation.workers=N")
     w.add_argument("--no-progress", action="store_true")
     w.set_defaults(func=_cmd_sweep)
@@ -239,12 +269,12 @@ def build_parser() -> argparse.ArgumentParser:
         "reproduce",
         help="the paper's analyses (Table II, Figs. 3-9) and a report of the paper's numbers against ours",
     )
-    rp.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="output directory; a re-run resumes there")
+    rp.add_argument("--out", type=_out_dir, default=Path("runs/reproduce"), help="output directory; a re-run resumes there")
     rp.add_argument("--only", action="append", metavar="CASE,...",
                     help="run only these cases (table2-paper, table2-reference, paper-vd-fast, reference-vd-fast, "
                          "paper-ser-fast, reference-ser-fast, paper-vd-slow, reference-vd-slow, paper-ser-slow, "
                          "reference-ser-slow)")
-    rp.add_argument("--workers", type=int, default=None, help="parallel voicing runs of a growth-rate analysis")
+    rp.add_argument("--workers", type=_workers, default=None, help="parallel voicing runs of a growth-rate analysis")
     rp.add_argument("--no-progress", action="store_true")
     rp.set_defaults(func=_cmd_reproduce)
 
@@ -260,13 +290,23 @@ def build_parser() -> argparse.ArgumentParser:
     pl.set_defaults(func=_cmd_plot)
 
     d = sub.add_parser("demo", help="the whole pipeline on a small case: mesh, growth rate, tissue loop, plots")
-    d.add_argument("--out", type=Path, default=Path("runs/demo"))
+    d.add_argument("--out", type=_out_dir, default=Path("runs/demo"))
     d.add_argument("--no-progress", action="store_true")
     d.set_defaults(func=_cmd_demo)
     return p
 
 
+def _debug(args) -> bool:
+    return bool(getattr(args, "debug", False)) or os.environ.get("VFEDEMA_DEBUG", "").lower() in ("1", "true", "yes")
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run a command. A user's error (:class:`vfedema.errors.UserError`: a bad value,
+    file or output place, a run that cannot go on) ends in one line on stderr and exit
+    status 2; any other exception is a bug in vfedema: its traceback, and status 1.
+    ``--debug`` (or ``VFEDEMA_DEBUG=1``) shows the traceback of a user's error too."""
+    from .errors import UserError
+
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     from . import enable_x64
@@ -274,9 +314,19 @@ def main(argv: list[str] | None = None) -> int:
     enable_x64()
     try:
         return int(args.func(args) or 0)
-    except (ValueError, RuntimeError, FileNotFoundError, KeyError) as exc:
+    except (UserError, ValueError, RuntimeError, FileNotFoundError) as exc:  # TODO(issue 15): UserError only
+        if _debug(args):
+            raise
         print(f"vfedema: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("vfedema: interrupted; what was finished is kept (run the same command again to resume)", file=sys.stderr)
+        return 130
+    except Exception:
+        traceback.print_exc()
+        print("vfedema: internal error: this is a bug in vfedema, not in your input; please report it "
+              "with the command line and the traceback above", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -27,10 +27,12 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+from .errors import UserError
+
 log = logging.getLogger(__name__)
 
 
-class CompensationError(RuntimeError):
+class CompensationError(UserError, RuntimeError):
     """Newton on p_sub did not converge; the message says how far it got."""
 
 

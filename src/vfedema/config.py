@@ -20,6 +20,7 @@ from .acoustics import AcousticParameters
 from .compensation import CompensationOptions
 from .contact import ContactParameters
 from .damage import DamageParameters
+from .errors import UserError
 from .fluid import FluidParameters
 from .growth import GrowthParameters
 from .newmark import NewmarkParameters, SolverOptions
@@ -28,7 +29,7 @@ from .tissue import TissueParameters
 from .voicing import OutputOptions, VoicingSettings
 
 
-class ConfigError(ValueError):
+class ConfigError(UserError, ValueError):
     """A configuration that cannot be used; the message names the key."""
 
 
@@ -124,7 +125,7 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "acoustics.r": (1.0, 1e5),
     "acoustics.tukey_alpha": (0.0, 1.0),
     "time.dt": (1e-7, 1e-3),
-    "time.n_steps": (1, 10_000_000),
+    "time.n_steps": (1, 1_000_000),  # 50 s of voicing at the paper's dt
     "time.gamma": (0.5, 1.0),
     "time.beta": (0.25, 0.5),
     "solver.abs_tol": (1e-14, 1.0),
@@ -220,18 +221,55 @@ def preset_names() -> list[str]:
     return sorted(p.name[:-5] for p in resources.files("vfedema.presets").iterdir() if p.name.endswith(".toml"))
 
 
+def _resolve_source(source: str | Path, relative_to: Path | None = None) -> str | Path:
+    """A preset name (str) or the path of a TOML file; a relative path in a file's
+    ``extends`` is taken from that file's directory (``relative_to``)."""
+    s = str(source)
+    if s in preset_names() and not (relative_to is not None and (relative_to / s).is_file()):
+        return s
+    p = Path(s)
+    if relative_to is not None and not p.is_absolute():
+        p = relative_to / p
+    return p
+
+
 def _read_toml(source: str | Path) -> tuple[dict, str]:
-    p = Path(source)
-    if p.suffix == ".toml" and p.exists():
-        text = p.read_text()
-    elif str(source) in preset_names():
+    from .io.checked import read_text
+
+    if isinstance(source, str) and source in preset_names():
         text = resources.files("vfedema.presets").joinpath(f"{source}.toml").read_text()
     else:
-        raise ConfigError(f"configuration {str(source)!r} is neither a .toml file nor a preset ({preset_names()})")
+        p = Path(source)
+        if p.suffix != ".toml" and not p.exists():
+            raise ConfigError(f"configuration {str(source)!r} is neither a .toml file nor a preset ({preset_names()})")
+        if not p.exists():
+            raise ConfigError(f"configuration file {str(p)!r} does not exist")
+        text = read_text(p, "configuration file")
     try:
         return tomllib.loads(text), text
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: invalid TOML: {exc}") from exc
+
+
+def _source_chain(source: str | Path) -> list[tuple[str | Path, dict, str]]:
+    """``source`` and the files it ``extends``, nearest first: (source, data, text)
+    each, with ``extends`` checked (a string, no loop)."""
+    chain = []
+    seen: list[str] = []
+    src: str | Path | None = _resolve_source(source)
+    while src is not None:
+        key = f"preset {src}" if isinstance(src, str) else str(Path(src).resolve())
+        if key in seen:
+            loop = " -> ".join([*seen, key])
+            raise ConfigError(f"configuration 'extends' loop: {loop} (a file extends itself through this chain)")
+        seen.append(key)
+        data, text = _read_toml(src)
+        extends = data.pop("extends", None)
+        if extends is not None and (not isinstance(extends, str) or not extends.strip()):
+            raise ConfigError(f"{src}: extends = {extends!r} must be a string (a preset name or a .toml path)")
+        chain.append((src, data, text))
+        src = _resolve_source(extends, Path(src).parent if isinstance(src, Path) else None) if extends else None
+    return chain
 
 
 def parse_override(item: str) -> tuple[str, str, object]:
@@ -249,10 +287,10 @@ def parse_override(item: str) -> tuple[str, str, object]:
 
 def load_config(source: str | Path = "paper", overrides: list[str] | tuple[str, ...] = ()) -> Config:
     """A preset name or TOML path, with ``section.key=value`` overrides applied on top."""
-    data, _ = _read_toml(source)
-    extends = data.pop("extends", None)
-    base = load_config(extends) if extends else Config()
-    return apply_overrides(config_from_dict(data, base), overrides)
+    cfg = Config()
+    for _, data, _ in reversed(_source_chain(source)):
+        cfg = config_from_dict(data, cfg)
+    return apply_overrides(cfg, overrides)
 
 
 def _header(text: str) -> list[str]:
@@ -271,13 +309,10 @@ def show_config(source: str | Path = "paper", overrides: list[str] | tuple[str, 
     loads back (:func:`load_config`) to the same configuration."""
     cfg = load_config(source, overrides)
     lines = [f"# vfedema configuration resolved from {str(source)!r}" + (f" with --set {' '.join(overrides)}" if overrides else "")]
-    src: str | Path | None = source
-    while src:
-        data, text = _read_toml(src)
+    for src, _, text in _source_chain(source):
         head = _header(text)
         if head:
             lines += ["#", f"# from {src}:", *head]
-        src = data.get("extends")
     lines.append("")
     return "\n".join(lines) + "\n" + to_toml(cfg)
 
@@ -289,6 +324,32 @@ def apply_overrides(cfg: Config, overrides: list[str] | tuple[str, ...]) -> Conf
         section, key, value = parse_override(item)
         extra.setdefault(section, {})[key] = value
     return config_from_dict(extra, cfg) if extra else cfg
+
+
+# Keys a stored tissue run may be resumed with changed: they change how far it runs or
+# what else it writes, never the numbers of the steps it has (or will) compute.
+RESUME_SAFE_KEYS = ("tissue.t_final_h", "output.field_every", "output.probes", "compensation.workers")
+
+
+def config_differences(old: Config, new: Config) -> list[tuple[str, object, object]]:
+    """``(section.key, old value, new value)`` for every key in which two
+    configurations differ."""
+    a, b = config_to_dict(old), config_to_dict(new)
+    out = []
+    for section in a:
+        for key in a[section]:
+            if a[section][key] != b[section][key]:
+                out.append((f"{section}.{key}", a[section][key], b[section][key]))
+    return out
+
+
+def config_from_toml(text: str, what: str = "stored configuration") -> Config:
+    """A :class:`Config` from a TOML text written by :func:`to_toml`."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{what}: invalid TOML: {exc}") from exc
+    return config_from_dict(data)
 
 
 def config_to_dict(cfg) -> dict:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import ResumeError
 from . import enable_x64
 from .build import mesh_from_config, swelling_from_config
 from .compensation import CompensationError, compensate, compensate_parallel
@@ -355,8 +356,33 @@ def damage_sensitivity(cfg: Config, out_dir: Path, *, workers: int | None = None
 
 
 # ------------------------------------------------------------------------ tissue loop
-class ProgressError(RuntimeError):
+class ProgressError(ResumeError):
     """A tissue run that cannot start or resume (the message says why)."""
+
+
+def _check_resume(store, attrs: dict, cfg: Config) -> None:
+    """A stored tissue run resumes only with its own configuration, but for the keys
+    :data:`~vfedema.config.RESUME_SAFE_KEYS`; those changes are recorded in the store."""
+    from .config import RESUME_SAFE_KEYS, config_differences, config_from_toml
+
+    if "config" not in attrs:
+        raise ProgressError(f"{store.path} records no configuration; it cannot be resumed")
+    try:
+        stored = config_from_toml(attrs["config"], f"{store.path}: its configuration")
+    except ValueError as exc:
+        raise ProgressError(f"{store.path} holds a configuration this version cannot read ({exc}); "
+                            "use a new --out") from exc
+    diffs = config_differences(stored, cfg)
+    bad = [d for d in diffs if d[0] not in RESUME_SAFE_KEYS]
+    if bad:
+        lines = "; ".join(f"{k}: stored {old!r}, now {new!r}" for k, old, new in bad)
+        raise ProgressError(
+            f"{store.path} was run with another configuration ({lines}); resume it with the stored one, "
+            f"or use a new --out (keys that may change on resume: {', '.join(RESUME_SAFE_KEYS)})"
+        )
+    if diffs:
+        log.info("resuming %s with %s", store.path, ", ".join(f"{k} = {new!r}" for k, _, new in diffs))
+        store.set_attrs(config=to_toml(cfg))
 
 
 def _record(t_h, out: VoicingOutcome, comp_runs, slope, rate, dt_h, mu):
@@ -433,8 +459,7 @@ def run_progress(
         if not resume:
             raise ProgressError(f"{store.path} exists: pass --resume to continue it, or choose another --out")
         attrs = store.attrs()
-        if attrs.get("measure") != tp.measure:
-            raise ProgressError(f"{store.path} was run with measure {attrs.get('measure')!r}, config has {tp.measure!r}")
+        _check_resume(store, attrs, cfg)
         if store.n_steps() == 0:
             raise ProgressError(f"{store.path} has no completed step; delete it and start again")
         last = store.read_step(-1)

@@ -223,12 +223,16 @@ def fig_flow_cq(d, path):
 def plot_run(run_dir: str | Path) -> list[Path]:
     """All figures for ``run_dir/progress.h5`` (or a path to it), or the sweep figure
     of a sweep directory (``sweep.json``); returns the files."""
+    from .errors import InputFileError, MissingFileError
+
     run_dir = Path(run_dir)
+    if not run_dir.exists():
+        raise MissingFileError(f"plot: {str(run_dir)!r} does not exist")
     if (run_dir / "sweep.json").exists() or run_dir.name == "sweep.json":
         return plot_sweep(run_dir if run_dir.is_dir() else run_dir.parent)
     h5 = run_dir if run_dir.suffix == ".h5" else run_dir / "progress.h5"
     if not h5.exists():
-        raise FileNotFoundError(f"no progress.h5 (tissue run) or sweep.json (sweep) in {run_dir}")
+        raise InputFileError(f"plot: nothing to plot in {str(run_dir)!r}: no progress.h5 (tissue run) or sweep.json (sweep)")
     d = ProgressStore(h5).read_all()
     out = h5.parent
     files = []
@@ -293,7 +297,7 @@ def plot_sweep(sweep_dir: str | Path) -> list[Path]:
         ok = [r for r in recs if r["status"] in ("complete", "stopped")]
         bad = [r for r in recs if r["status"] == "failed"]
         for ax, (m, ylabel) in zip(axes.ravel(), panels):
-            (line,) = ax.plot([r["values"][x_key] for r in ok], [r["summary"][m] for r in ok], "o-", ms=4, label=label)
+            (line,) = ax.plot([r["values"][x_key] for r in ok], [np.nan if r["summary"].get(m) is None else r["summary"][m] for r in ok], "o-", ms=4, label=label)
             if bad:
                 ax.plot([r["values"][x_key] for r in bad], [0.0] * len(bad), "x", color=line.get_color(), ms=8,
                         clip_on=False, transform=ax.get_xaxis_transform())

@@ -342,31 +342,32 @@ def claim_holds(claim: str, value) -> bool | None:
 
 
 # ------------------------------------------------------------------ the report
-def _fmt(v, unit="") -> str:
+def _fmt(v) -> str:
+    """A report cell: 3-4 significant digits (the unit is in the quantity column)."""
     if v is None:
         return "—"
     if isinstance(v, str):
         return v
     if not math.isfinite(v):
         return "n/a"
-    s = f"{v:.3g}" if (abs(v) >= 1e4 or (0 < abs(v) < 1e-2)) else f"{v:.4g}"
-    return f"{s} {unit}".strip() if unit and unit not in ("%", "1") else (s + ("%" if unit == "%" else ""))
+    return f"{v:.3g}" if (abs(v) >= 1e4 or (0 < abs(v) < 1e-2)) else f"{v:.4g}"
 
 
 def _contexts(out_dir: Path, cases: tuple[Case, ...]) -> dict[str, dict]:
     """Per case: its record, wall time, and what its measures are computed from."""
     from .io import ProgressStore
+    from .io.checked import read_json
 
     ctxs = {}
     for case in cases:
         d = out_dir / case.name
         ctx: dict = {"case": case, "dir": d}
         if (d / "point.json").exists():
-            ctx["record"] = json.loads((d / "point.json").read_text())
+            ctx["record"] = read_json(d / "point.json", "case record")
         if _wall_file(d).exists():
             ctx["wall_s"] = json.loads(_wall_file(d).read_text())["wall_s"]
         if (d / "growth_rate.json").exists():
-            ctx["growth"] = json.loads((d / "growth_rate.json").read_text())
+            ctx["growth"] = read_json(d / "growth_rate.json", "growth-rate analysis")
         store = ProgressStore(d / "progress.h5")
         if store.exists() and store.n_steps():
             ctx["d"] = store.read_all()
@@ -422,19 +423,19 @@ def report_blocks(
         n_cols = max(len(e["cases"]) for e in entries)
         head = ["paper figure", "quantity", "t (h)", "paper"]
         for k in range(n_cols):
-            head += [f"here ({('paper-*', 'reference-*')[k] if k < 2 else k})", "Δ"]
+            head += [f"here: {entries[0]['cases'][k] if k < len(entries[0]['cases']) else k}", "Δ"]
         head += ["source"]
         rows = []
         for e in entries:
             t = "" if e.get("t_h") is None else f"{e['t_h']:g}"
-            paper = _fmt(e["value"], e["unit"]) + f" ± {_fmt(e['precision'], e['unit'])}" if "value" in e else e["claim"]
+            paper = f"{_fmt(e['value'])} ± {_fmt(e['precision'])}" if "value" in e else e["claim"]
             row = [e["figure"], f"{e['measure']} ({e['unit'] or '-'})", t, paper]
             for name in e["cases"]:
                 ctx = ctxs.get(name, {})
                 v = measure_value(e, ctx) if _has_data(ctx, e) else None
-                cell = _fmt(v, e["unit"]) + f" [{name}]"
+                cell = _fmt(v)
                 if v is None and _has_data(ctx, e):
-                    cell = f"not reached [{name}]"
+                    cell = "not reached"
                 if "value" in e and isinstance(v, (int, float)) and e["value"]:
                     delta = f"{100 * (v / e['value'] - 1):+.1f}%"
                 elif "claim" in e:

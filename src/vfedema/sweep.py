@@ -256,7 +256,9 @@ def _done(point_dir: Path, cfg_toml: str, analysis: str) -> dict | None:
     f = point_dir / "point.json"
     if not f.exists():
         return None
-    rec = json.loads(f.read_text())
+    from .io.checked import read_json
+
+    rec = read_json(f, "sweep point record")
     if rec.get("config_toml") != cfg_toml or rec.get("analysis") != analysis:
         raise ConfigError(
             f"{point_dir} holds a point of a different sweep (its configuration or analysis differs); "
@@ -376,4 +378,6 @@ def read_sweep(path: str | Path) -> dict:
     f = path if path.suffix == ".json" else path / "sweep.json"
     if not f.exists():
         raise FileNotFoundError(f"no sweep.json in {path}")
-    return json.loads(f.read_text())
+    from .io.checked import read_json
+
+    return read_json(f, "sweep table")

@@ -16,6 +16,7 @@ from typing import Callable
 import numpy as np
 import scipy.sparse as sp
 
+from .errors import UserError
 from . import acoustics
 from .acoustics import AcousticParameters
 from .contact import ContactParameters, contact_force_y, contact_pressure, contact_stiffness_y, surface_mass
@@ -63,7 +64,7 @@ class VoicingSettings:
     n_steps: int = 8191
 
 
-class VoicingFailed(RuntimeError):
+class VoicingFailed(UserError, RuntimeError):
     """A voicing run that stopped early; ``partial`` holds what was computed."""
 
     def __init__(self, message: str, partial: "VoicingResult"):
@@ -288,6 +289,25 @@ def latter_half_start(n_samples: int) -> int:
     return n_samples // 2
 
 
+# below this AC/DC ratio of the latter half's total flow the fold does not oscillate
+NO_OSCILLATION_AC_RATIO = 1e-3
+
+
+def voice_status(Q: np.ndarray) -> dict:
+    """Whether the latter half's total flow ``Q`` (cm^3/s) is a voice: ``voice`` is
+    "oscillating", "no flow" (no mean flow: p_sub = 0, or a closed glottis) or "no
+    oscillation" (steady flow); for the last two F0 and SPL are undefined (None) and
+    ``undefined`` says why."""
+    mean, ac = float(np.mean(Q)), float(np.ptp(Q))
+    if not mean > 1e-9:
+        why = "no flow through the glottis (mean flow <= 0): F0 and SPL are undefined"
+        return {"voice": "no flow", "f0_hz": None, "spl_db": None, "undefined": {"f0_hz": why, "spl_db": why}}
+    if ac <= NO_OSCILLATION_AC_RATIO * mean:
+        why = f"the fold does not oscillate (flow AC/DC = {ac / mean:.2g}): F0 and SPL are undefined"
+        return {"voice": "no oscillation", "f0_hz": None, "spl_db": None, "undefined": {"f0_hz": why, "spl_db": why}}
+    return {"voice": "oscillating"}
+
+
 def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
     """Voice outputs over the latter half of the run (paper Sec. II A 2)."""
     n = res.t.size
@@ -315,6 +335,7 @@ def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
             vd_max=float(np.max(res.viscous_dissipation)),
             ser_volume_mean=float(np.sum(res.strain_energy_rate * model.disc.vol) / model.disc.vol.sum()),
         )
+        out.update(voice_status(Q))
     st = res.stats
     out.update(
         steps=int(n - 1),

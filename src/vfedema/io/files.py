@@ -27,9 +27,36 @@ def atomic_path(path: str | Path):
             tmp.unlink()
 
 
+def json_safe(obj):
+    """``obj`` with every non-finite float (NaN, +-Infinity, which JSON does not have)
+    replaced by None (JSON null), numpy scalars and arrays made plain, recursively."""
+    import math
+
+    import numpy as np
+
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def dumps_json(obj, **kw) -> str:
+    """Strict JSON text of ``obj`` (non-finite numbers become null, see :func:`json_safe`)."""
+    return json.dumps(json_safe(obj), allow_nan=False, default=_json_default, **kw)
+
+
 def write_json(path: str | Path, obj) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(obj, indent=2, default=_json_default) + "\n")
+    from .checked import writing
+
+    with writing(path, "JSON file"), atomic_path(path) as tmp:
+        tmp.write_text(dumps_json(obj, indent=2) + "\n")
 
 
 def _json_default(o):

@@ -21,7 +21,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .files import atomic_path, provenance
+from .checked import open_h5, writing
+from .files import atomic_path, dumps_json, provenance
 
 STEP_ARRAYS = (
     "mu",
@@ -67,7 +68,7 @@ class ProgressStore:
     ) -> None:
         """A new store: mesh, config, SPL target (Pa), damage measure and the K it runs
         with (cm^3/erg; from the growth-rate analysis when ``tissue.K_from`` is set)."""
-        with atomic_path(self.path) as tmp:
+        with writing(self.path, "tissue run store"), atomic_path(self.path) as tmp:
             with h5py.File(tmp, "w") as f:
                 f["mesh/points"] = mesh.points
                 f["mesh/tets"] = mesh.tets
@@ -87,7 +88,7 @@ class ProgressStore:
 
     def append(self, rec: StepRecord, *, status: str = "running") -> int:
         """Add one step atomically; returns its index."""
-        with atomic_path(self.path) as tmp:
+        with writing(self.path, "tissue run store"), atomic_path(self.path) as tmp:
             shutil.copyfile(self.path, tmp)
             with h5py.File(tmp, "a") as f:
                 k = len(f["steps"])
@@ -96,26 +97,31 @@ class ProgressStore:
                     g.create_dataset(name, data=np.asarray(getattr(rec, name)), compression="gzip")
                 for name in STEP_SCALARS:
                     g.attrs[name] = getattr(rec, name)
-                g.attrs["summary"] = json.dumps(rec.summary)
+                g.attrs["summary"] = dumps_json(rec.summary)
                 f.attrs["status"] = status
         return k
 
     def set_status(self, status: str) -> None:
-        with atomic_path(self.path) as tmp:
+        self.set_attrs(status=status)
+
+    def set_attrs(self, **attrs) -> None:
+        """Change file attributes (e.g. ``status``, ``config``) atomically."""
+        with writing(self.path, "tissue run store"), atomic_path(self.path) as tmp:
             shutil.copyfile(self.path, tmp)
             with h5py.File(tmp, "a") as f:
-                f.attrs["status"] = status
+                for k, v in attrs.items():
+                    f.attrs[k] = v
 
     def attrs(self) -> dict:
-        with h5py.File(self.path, "r") as f:
+        with open_h5(self.path, "tissue run store") as f:
             return {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
 
     def n_steps(self) -> int:
-        with h5py.File(self.path, "r") as f:
+        with open_h5(self.path, "tissue run store") as f:
             return len(f["steps"])
 
     def read_step(self, k: int) -> StepRecord:
-        with h5py.File(self.path, "r") as f:
+        with open_h5(self.path, "tissue run store") as f:
             name = f"{k:05d}" if k >= 0 else sorted(f["steps"])[k]
             g = f[f"steps/{name}"]
             kw = {name: g[name][()] for name in STEP_ARRAYS}
@@ -127,7 +133,7 @@ class ProgressStore:
     def read_all(self) -> dict:
         """Stacked arrays over steps plus the mesh and attributes (for plots, analysis)."""
         out: dict = {}
-        with h5py.File(self.path, "r") as f:
+        with open_h5(self.path, "tissue run store") as f:
             for name in ("points", "tets", "cell_region", "surface_nodes", "plane_z", "volumes"):
                 out[name] = f[f"mesh/{name}"][()]
             keys = sorted(f["steps"])

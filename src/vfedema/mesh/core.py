@@ -22,11 +22,13 @@ from typing import Mapping
 
 import numpy as np
 
+from ..errors import UserError
+
 REQUIRED_REGIONS = ("body", "cover")
 REQUIRED_SURFACES = ("pressure", "fixed")
 
 
-class MeshError(ValueError):
+class MeshError(UserError, ValueError):
     """A mesh that lacks what the model needs (a region, a surface, a plane structure)."""
 
 

@@ -23,6 +23,8 @@ def read_msh(path: str | Path) -> Mesh:
     path = Path(path)
     if not path.exists():
         raise MeshError(f"mesh file {str(path)!r} does not exist")
+    if path.is_dir():
+        raise MeshError(f"mesh file {str(path)!r} is a directory, not a .msh file")
     try:
         m = meshio.read(path, file_format="gmsh")
     except (Exception, SystemExit) as exc:  # meshio raises various errors (even SystemExit) on bad files

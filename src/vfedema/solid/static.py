@@ -9,13 +9,14 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse.linalg as spl
 
+from ..errors import UserError
 from .model import Discretization, SolidModel
 from .properties import CellFields, SolidParameters
 
 log = logging.getLogger(__name__)
 
 
-class NewtonError(RuntimeError):
+class NewtonError(UserError, RuntimeError):
     """A Newton solve that did not converge; the message says how far it got."""
 
 
