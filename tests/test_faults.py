@@ -34,8 +34,12 @@ workers = 1
 def _cli(args, **kw):
     env = dict(os.environ, NUMBA_NUM_THREADS="1")
     return subprocess.Popen(
-        [sys.executable, "-m", "vfedema.cli", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env=env, **kw,
+        [sys.executable, "-m", "vfedema.cli", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        **kw,
     )
 
 
@@ -132,8 +136,19 @@ def _table(path):
 
 @pytest.mark.slow
 def test_sweep_killed_at_random_moments_resumes_exactly(tmp_path):
-    args = ["sweep", "coarse", "--vary", "voicing.psub_pa=350,400,450", "--workers", "1", "--no-progress",
-            "--set", "time.n_steps=400", "--set", "output.field_every=0"]
+    args = [
+        "sweep",
+        "coarse",
+        "--vary",
+        "voicing.psub_pa=350,400,450",
+        "--workers",
+        "1",
+        "--no-progress",
+        "--set",
+        "time.n_steps=400",
+        "--set",
+        "output.field_every=0",
+    ]
     p = _cli([*args, "--out", str(tmp_path / "full")])
     _, err = p.communicate(timeout=1200)
     assert p.returncode == 0, err

@@ -118,8 +118,10 @@ def run_voicing_case(
     settings = voicing_settings(cfg)
     bad = [i for i in settings.output.probes if not 0 <= i < mesh.n_nodes]
     if bad:
-        raise ConfigError(f"output.probes = {list(settings.output.probes)}: node(s) {bad} are not in the mesh "
-                          f"(0 ... {mesh.n_nodes - 1})")
+        raise ConfigError(
+            f"output.probes = {list(settings.output.probes)}: node(s) {bad} are not in the mesh "
+            f"(0 ... {mesh.n_nodes - 1})"
+        )
     if not settings.output.probes:  # default probe: the medial-most node of the mid plane
         mid = medial_node(mesh, 0.5 * (mesh.planes.z[0] + mesh.planes.z[-1]))
         settings = dataclasses_replace(settings, "output", probes=(mid,))
@@ -197,7 +199,9 @@ def write_growth_h5(path: Path, outcomes: dict) -> None:
                 g.attrs["p_rms_pa"] = o.p_rms_pa
 
 
-def progress_case(config="paper-vd-fast", out_dir="runs/progress", *, overrides=(), resume=False, progress=False) -> Path:
+def progress_case(
+    config="paper-vd-fast", out_dir="runs/progress", *, overrides=(), resume=False, progress=False
+) -> Path:
     """The tissue loop for a config; see :func:`vfedema.pipeline.run_progress`."""
     enable_x64()
     from .config import Config, load_config
@@ -244,8 +248,11 @@ def demo(out_dir: str | Path = "runs/demo", *, progress: bool = True) -> str:
     t0 = time.perf_counter()
     cfg = load_config("demo")
     if progress:
-        print("demo: growth-rate analysis (4 voicing runs, 2 at a time), then the tissue loop "
-              f"with its K_fast to {cfg.tissue.t_final_h} h ...", flush=True)
+        print(
+            "demo: growth-rate analysis (4 voicing runs, 2 at a time), then the tissue loop "
+            f"with its K_fast to {cfg.tissue.t_final_h} h ...",
+            flush=True,
+        )
     from .pipeline import run_progress
 
     run_progress(cfg, out_dir / "progress", resume=True, progress=progress)

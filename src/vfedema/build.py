@@ -32,8 +32,10 @@ def generate_mesh(path: str | Path | None = None, **m5_params) -> Path:
     if path is not None and Path(path).suffix != ".msh":
         from .errors import OutputPathError
 
-        raise OutputPathError(f"mesh output {str(path)!r}: unknown format {Path(path).suffix or '(none)'!r}; "
-                              "vfedema writes gmsh .msh files (name the output FILE.msh)")
+        raise OutputPathError(
+            f"mesh output {str(path)!r}: unknown format {Path(path).suffix or '(none)'!r}; "
+            "vfedema writes gmsh .msh files (name the output FILE.msh)"
+        )
     if path is None:  # cache key: parameters, generator and gmsh versions
         ident = repr((sorted(m5_params.items()), __version__, gmsh.__version__))
         key = hashlib.sha1(ident.encode()).hexdigest()[:12]

@@ -74,7 +74,11 @@ def fig_swelling_maps(d, path, n_rows=4, n_cols=4):
     dmu = 100 * (d["mu"] - 1)
     vmax = max(float(np.max(dmu)), 1e-6)
     fig, axes = plt.subplots(
-        len(rows), len(cols), figsize=(2.8 * len(cols) + 1.2, 2.3 * len(rows) + 0.6), squeeze=False, layout="constrained"
+        len(rows),
+        len(cols),
+        figsize=(2.8 * len(cols) + 1.2, 2.3 * len(rows) + 0.6),
+        squeeze=False,
+        layout="constrained",
     )
     for i, k in enumerate(rows):
         for j, L in enumerate(cols):
@@ -232,7 +236,9 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         return plot_sweep(run_dir if run_dir.is_dir() else run_dir.parent)
     h5 = run_dir if run_dir.suffix == ".h5" else run_dir / "progress.h5"
     if not h5.exists():
-        raise InputFileError(f"plot: nothing to plot in {str(run_dir)!r}: no progress.h5 (tissue run) or sweep.json (sweep)")
+        raise InputFileError(
+            f"plot: nothing to plot in {str(run_dir)!r}: no progress.h5 (tissue run) or sweep.json (sweep)"
+        )
     d = ProgressStore(h5).read_all()
     out = h5.parent
     files = []
@@ -297,10 +303,23 @@ def plot_sweep(sweep_dir: str | Path) -> list[Path]:
         ok = [r for r in recs if r["status"] in ("complete", "stopped")]
         bad = [r for r in recs if r["status"] == "failed"]
         for ax, (m, ylabel) in zip(axes.ravel(), panels):
-            (line,) = ax.plot([r["values"][x_key] for r in ok], [np.nan if r["summary"].get(m) is None else r["summary"][m] for r in ok], "o-", ms=4, label=label)
+            (line,) = ax.plot(
+                [r["values"][x_key] for r in ok],
+                [np.nan if r["summary"].get(m) is None else r["summary"][m] for r in ok],
+                "o-",
+                ms=4,
+                label=label,
+            )
             if bad:
-                ax.plot([r["values"][x_key] for r in bad], [0.0] * len(bad), "x", color=line.get_color(), ms=8,
-                        clip_on=False, transform=ax.get_xaxis_transform())
+                ax.plot(
+                    [r["values"][x_key] for r in bad],
+                    [0.0] * len(bad),
+                    "x",
+                    color=line.get_color(),
+                    ms=8,
+                    clip_on=False,
+                    transform=ax.get_xaxis_transform(),
+                )
             ax.set_ylabel(ylabel)
     if others:
         axes[0, 0].legend(fontsize=8)

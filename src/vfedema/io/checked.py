@@ -55,7 +55,9 @@ def open_h5(path: str | Path, what: str = "HDF5 file", mode: str = "r"):
     try:
         return h5py.File(p, mode)
     except OSError as exc:
-        raise InputFileError(f"{what} {str(p)!r} is not a readable HDF5 file (truncated or another format): {exc}") from None
+        raise InputFileError(
+            f"{what} {str(p)!r} is not a readable HDF5 file (truncated or another format): {exc}"
+        ) from None
 
 
 def load_npy(path: str | Path, what: str = ".npy file"):
