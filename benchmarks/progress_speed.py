@@ -18,7 +18,7 @@ import numpy as np
 
 import vfedema
 from vfedema.api import progress_case
-from vfedema.compensation import CompensationError
+from vfedema.tissue.compensation import CompensationError
 from vfedema.io import ProgressStore
 from vfedema.plot import statistics_at, swelling_statistics
 

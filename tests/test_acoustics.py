@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from vfedema.acoustics import (
+from vfedema.voicing.acoustics import (
     AcousticParameters,
     closed_quotient,
     fundamental_frequency,

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from vfedema.contact import contact_force_y, contact_stiffness_y
-from vfedema.fluid import FluidParameters, bernoulli, channel_area, total_flow
+from vfedema.voicing.contact import contact_force_y, contact_stiffness_y
+from vfedema.voicing.fluid import FluidParameters, bernoulli, channel_area, total_flow
 
 FP = FluidParameters()
 PSUB = 4000.0  # dyn/cm^2
@@ -89,7 +89,7 @@ def test_contact_force_and_tangent():
 def test_consistent_surface_mass():
     """The P1 surface mass integrates constants and linear fields exactly: its row sums
     are the lumped node areas, and 1^T B y = integral y dA."""
-    from vfedema.contact import surface_mass
+    from vfedema.voicing.contact import surface_mass
     from vfedema.solid.kinematics import lumped_node_areas, tri_geometry
 
     pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 0.2]], float)
@@ -113,7 +113,7 @@ def test_contact_woodbury_update_is_exact(coupled):
     a coupled (surface-mass-like) B, while the active set changes between solves."""
     import scipy.sparse as sp
 
-    from vfedema.linsolve import ContactUpdatedLU
+    from vfedema.linalg.factorize import ContactUpdatedLU
 
     rng = np.random.default_rng(4)
     n, m = 80, 12

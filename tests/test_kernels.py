@@ -4,9 +4,9 @@ residual equals the Newmark residual M a + C v + f(u) it replaces."""
 import numpy as np
 import pytest
 
-from vfedema.linsolve import SparseLU, nested_dissection
+from vfedema.linalg.factorize import SparseLU, nested_dissection
 from vfedema.mesh import box_mesh
-from vfedema.newmark import NewmarkParameters, NewmarkState
+from vfedema.voicing.newmark import NewmarkParameters, NewmarkState
 from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
 
 
@@ -44,7 +44,7 @@ def test_elastic_and_pressure_forces_match_jax(swollen_block):
 
 
 def test_damage_and_det_match_reference(swollen_block):
-    from vfedema import damage
+    from vfedema.voicing import damage
     from vfedema.solid import kernels
     from vfedema.solid.materials import lame
 
@@ -70,9 +70,9 @@ def test_damage_and_det_match_reference(swollen_block):
 def test_step_residual_equals_newmark_residual():
     """K_lin x + (M a0 + C v0) + f(x) is M a + C v + f(x) at the Newmark v, a of x."""
     from vfedema.config import load_config, voicing_settings
-    from vfedema.voicing import VoicingModel
+    from vfedema.voicing.run import VoicingModel
 
-    from vfedema.build import mesh_from_config
+    from vfedema.mesh.from_config import mesh_from_config
 
     cfg = load_config("coarse")
     mesh = mesh_from_config(cfg.mesh)
@@ -112,7 +112,7 @@ def test_supernodal_ldl_solves_step_matrix(swollen_block):
     """The packed LDL^T factor solves the (symmetric) step matrix: to rounding in
     float64, to float32 accuracy in float32; several right-hand sides at once; the
     supernodes partition the columns, and some are at least a node (3 dofs) wide."""
-    from vfedema.supernodal import SupernodalLDL
+    from vfedema.linalg.ldl import SupernodalLDL
 
     mesh, disc, model, rng = swollen_block
     J = disc.pattern.csr(model.M_data * 1e8 + model.elastic_tangent_data(0.01 * rng.standard_normal(model.n)))
@@ -138,8 +138,8 @@ def test_supernodal_ldl_indefinite_and_breakdown():
     zero pivot is an error, which :func:`factorize` turns into an LU fallback."""
     import scipy.sparse as sp
 
-    from vfedema.linsolve import factorize
-    from vfedema.supernodal import SupernodalLDL
+    from vfedema.linalg.factorize import factorize
+    from vfedema.linalg.ldl import SupernodalLDL
 
     rng = np.random.default_rng(0)
     n = 60

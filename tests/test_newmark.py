@@ -5,8 +5,8 @@ import pytest
 import scipy.sparse.linalg as spl
 
 from vfedema.mesh import box_mesh
-from vfedema.linsolve import ReusedLU
-from vfedema.newmark import NewmarkParameters, NewmarkState, SolverOptions, SolverStats, newmark_newton_step
+from vfedema.linalg.factorize import ReusedLU
+from vfedema.voicing.newmark import NewmarkParameters, NewmarkState, SolverOptions, SolverStats, newmark_newton_step
 from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
 
 

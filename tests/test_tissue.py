@@ -5,13 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from vfedema.compensation import CompensationError, CompensationOptions, compensate
+from vfedema.tissue.compensation import CompensationError, CompensationOptions, compensate
 from vfedema.config import Config, ConfigError, config_from_dict
-from vfedema.growth import apriori_swelling, growth_rate_terms
+from vfedema.tissue.growth import apriori_swelling, growth_rate_terms
 from vfedema.io import ProgressStore
 from vfedema.mesh import box_mesh
-from vfedema.pipeline import ProgressError, VoicingOutcome, run_progress
-from vfedema.tissue import TissueParameters, constant_damage_solution, euler_step_size, euler_update, swelling_rate
+from vfedema.tissue.evaluator import ProgressError, VoicingOutcome, run_progress
+from vfedema.tissue.ode import TissueParameters, constant_damage_solution, euler_step_size, euler_update, swelling_rate
 
 H = math.log(2) / 5
 
@@ -164,9 +164,9 @@ def test_progress_runs_and_resume_equals_uninterrupted(tmp_path):
 @pytest.mark.slow
 def test_compensation_on_coarse_mesh_returns_to_target():
     """After a cover swelling of 3% the compensated p_sub restores the unswollen SPL."""
-    from vfedema.compensation import compensate
+    from vfedema.tissue.compensation import compensate
     from vfedema.config import load_config
-    from vfedema.pipeline import VoicingEvaluator
+    from vfedema.tissue.evaluator import VoicingEvaluator
 
     cfg = load_config("coarse", ["time.n_steps=1200", "output.field_every=0"])
     ev = VoicingEvaluator(cfg)
@@ -184,7 +184,7 @@ def test_resume_with_the_real_model_is_bitwise_identical(tmp_path):
     """A real (coarse, short) tissue run killed mid-way and resumed ends exactly where
     the uninterrupted run ends."""
     from vfedema.config import load_config
-    from vfedema.pipeline import VoicingEvaluator
+    from vfedema.tissue.evaluator import VoicingEvaluator
 
     cfg = load_config(
         "coarse",
@@ -217,7 +217,7 @@ def test_resume_with_the_real_model_is_bitwise_identical(tmp_path):
 def test_parallel_compensation_recovers_known_psub():
     """Two runs per round on the synthetic curve: the guess and the guess + spread, then
     hedged secant roots; every accepted p_rms was evaluated at the returned p_sub."""
-    from vfedema.compensation import compensate_parallel
+    from vfedema.tissue.compensation import compensate_parallel
 
     a = 0.024 / 400**1.5
     rounds = []
@@ -246,7 +246,7 @@ def test_parallel_compensation_after_an_overshoot():
     """The case met on the paper run: two first runs 7.6 Pa apart on a locally flat
     stretch give a small slope, the Newton step overshoots far past the root; the
     bracket's regula-falsi root then converges (it used to repeat the same step)."""
-    from vfedema.compensation import compensate_parallel
+    from vfedema.tissue.compensation import compensate_parallel
 
     def prms(p):  # flat (1.6e-5 Pa/Pa) on [500, 508], 5e-5 Pa/Pa beyond
         return 0.026077 + 1.6e-5 * (min(p, 508.0) - 500.0) + 5e-5 * max(p - 508.0, 0.0) - 5e-5 * max(500.0 - p, 0.0)
@@ -260,7 +260,7 @@ def test_parallel_compensation_after_an_overshoot():
 def test_parallel_compensation_reports_an_unreachable_target():
     """Seen on the paper run with Table II's K at 0.086 h: p_rms peaks below the target
     (the closed quotient falls as p_sub rises), so no p_sub restores the SPL."""
-    from vfedema.compensation import compensate_parallel
+    from vfedema.tissue.compensation import compensate_parallel
 
     def prms(p):  # peak 0.0262 Pa at 510 Pa
         return 0.0262 - 4e-7 * (p - 510.0) ** 2
@@ -279,7 +279,7 @@ def test_parallel_compensation_from_past_the_loudest_psub(guess):
     of the loudest voice, where p_rms falls as p_sub rises. The search turns down to the
     rising branch: it finds a root there, or reports the maximum below the target
     (before, it kept stepping up with the last step's slope until the runs failed)."""
-    from vfedema.compensation import compensate_parallel
+    from vfedema.tissue.compensation import compensate_parallel
 
     target = 0.02709
 
@@ -296,7 +296,7 @@ def test_parallel_compensation_from_past_the_loudest_psub(guess):
 
 
 def test_parallel_compensation_on_a_falling_curve_stops_at_the_bound():
-    from vfedema.compensation import compensate_parallel
+    from vfedema.tissue.compensation import compensate_parallel
 
     with pytest.raises(CompensationError, match="falls as p_sub rises down to the lower bound 50 Pa"):
         compensate_parallel(lambda ps: [(0.03 - 1e-5 * p, p) for p in ps], 0.04, 400.0, CompensationOptions(), 4.9e-5, 20.0)
@@ -336,7 +336,7 @@ def test_compensation_with_failing_voicing_runs(parallel):
     an inverted element at 0.01 s of a trial at high p_sub) report NaN: trials move back
     below the failure, a target below it is still found, and one above it is reported
     as not reachable, naming the failing p_sub, instead of aborting the tissue loop."""
-    from vfedema.compensation import compensate_parallel
+    from vfedema.tissue.compensation import compensate_parallel
 
     a = 0.024 / 400**1.5
     p_fail = 530.0
@@ -362,7 +362,7 @@ def test_failed_voicing_run_pickles_with_its_history():
     break the process pool: the exception could not be unpickled)."""
     import pickle
 
-    from vfedema.voicing import VoicingFailed
+    from vfedema.voicing.run import VoicingFailed
 
     exc = VoicingFailed("inverted element (det F = -0.077) at t = 0.01 s (p_sub = 540 Pa)", {"t": [0.0, 5e-5]})
     back = pickle.loads(pickle.dumps(exc))
@@ -374,7 +374,7 @@ def test_K_from_growth_rate_analysis_and_resume(tmp_path, monkeypatch):
     eq. (12) and records it; a resumed run reads the analysis back instead of redoing it."""
     import json
 
-    import vfedema.pipeline as pl
+    import vfedema.tissue.evaluator as pl
     from vfedema.config import load_config
 
     cfg = load_config(

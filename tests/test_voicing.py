@@ -7,8 +7,8 @@ import pytest
 
 from vfedema.api import run_voicing_case
 from vfedema.io import read_voicing_h5
-from vfedema.newmark import NewmarkState
-from vfedema.voicing import VoicingFailed
+from vfedema.voicing.newmark import NewmarkState
+from vfedema.voicing.run import VoicingFailed
 
 
 @pytest.fixture(scope="module")
@@ -129,7 +129,7 @@ def test_contact_in_step_jacobian_and_solver(distribution):
     from vfedema.api import mesh_from_config
     from vfedema.config import load_config, voicing_settings
     from vfedema.solid import Discretization, cell_fields
-    from vfedema.voicing import VoicingModel
+    from vfedema.voicing.run import VoicingModel
 
     cfg = load_config("coarse", (f"contact.distribution={distribution}", "solver.linear_solver=lu", "solver.precision=double"))
     mesh = mesh_from_config(cfg.mesh)

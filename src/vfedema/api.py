@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from . import enable_x64
-from .build import generate_mesh, load_mesh, medial_node, mesh_from_config, swelling_from_config
+from .mesh.from_config import generate_mesh, load_mesh, medial_node, mesh_from_config, swelling_from_config
 from .mesh import Mesh
 
 log = logging.getLogger(__name__)
@@ -99,7 +99,7 @@ def run_voicing_case(
     from .config import Config, load_config, to_toml, voicing_settings
     from .io import write_json, write_voicing_h5
     from .solid import Discretization, cell_fields
-    from .voicing import VoicingFailed, VoicingModel, run_voicing
+    from .voicing.run import VoicingFailed, VoicingModel, run_voicing
 
     t0 = time.perf_counter()
     cfg = config if isinstance(config, Config) else load_config(config, overrides)
@@ -152,7 +152,7 @@ def growth_rate_case(config="paper", out_dir=None, *, overrides=(), workers=None
     enable_x64()
     from .config import Config, load_config
     from .io import write_json
-    from .pipeline import growth_rate_analysis, growth_rate_report
+    from .tissue.evaluator import growth_rate_analysis, growth_rate_report
 
     cfg = config if isinstance(config, Config) else load_config(config, overrides)
     rates, meta = growth_rate_analysis(cfg, workers=workers)
@@ -186,7 +186,7 @@ def progress_case(config="paper-vd-fast", out_dir="runs/progress", *, overrides=
     """The tissue loop for a config; see :func:`vfedema.pipeline.run_progress`."""
     enable_x64()
     from .config import Config, load_config
-    from .pipeline import run_progress
+    from .tissue.evaluator import run_progress
 
     cfg = config if isinstance(config, Config) else load_config(config, overrides)
     return run_progress(cfg, out_dir, resume=resume, progress=progress)
@@ -226,7 +226,7 @@ def demo(out_dir: str | Path = "runs/demo", *, progress: bool = True) -> str:
     if progress:
         print("demo: growth-rate analysis (4 voicing runs, 2 at a time), then the tissue loop "
               f"with its K_fast to {cfg.tissue.t_final_h} h ...", flush=True)
-    from .pipeline import run_progress
+    from .tissue.evaluator import run_progress
 
     run_progress(cfg, out_dir / "progress", resume=True, progress=progress)
     g = json.loads((out_dir / "progress" / "growth_rate.json").read_text())

@@ -16,15 +16,15 @@ from dataclasses import dataclass, fields, is_dataclass, replace
 from importlib import resources
 from pathlib import Path
 
-from .acoustics import AcousticParameters
-from .compensation import CompensationOptions
-from .contact import ContactParameters
-from .fluid import FluidParameters
-from .growth import GrowthParameters
-from .newmark import NewmarkParameters, SolverOptions
+from .voicing.acoustics import AcousticParameters
+from .tissue.compensation import CompensationOptions
+from .voicing.contact import ContactParameters
+from .voicing.fluid import FluidParameters
+from .tissue.growth import GrowthParameters
+from .voicing.newmark import NewmarkParameters, SolverOptions
 from .solid import SolidParameters
-from .tissue import TissueParameters
-from .voicing import OutputOptions, VoicingSettings
+from .tissue.ode import TissueParameters
+from .voicing.run import OutputOptions, VoicingSettings
 
 
 class ConfigError(ValueError):

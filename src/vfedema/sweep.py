@@ -36,7 +36,7 @@ from .config import (
     parse_override,
     to_toml,
 )
-from .damage import MEASURES
+from .voicing.damage import MEASURES
 
 # Columns of the table for each analysis a sweep can run per point, with their units.
 # "voicing": one voicing run's measures (latter half of the run).
@@ -194,7 +194,7 @@ def _progress_summary(path: Path) -> dict:
 def _start_progress(cfg, out_dir: Path):
     """Run the tissue loop, or resume it if this point's earlier run was killed."""
     from .io import ProgressStore
-    from .pipeline import run_progress
+    from .tissue.evaluator import run_progress
 
     store = ProgressStore(out_dir / "progress.h5")
     resume = store.exists()
@@ -215,10 +215,10 @@ def run_point(
     import tomllib
 
     from .api import growth_rate_case, run_voicing_case
-    from .compensation import CompensationError
+    from .tissue.compensation import CompensationError
     from .io import write_json
     from .solid.static import NewtonError
-    from .voicing import VoicingFailed
+    from .voicing.run import VoicingFailed
 
     cfg = config_from_dict(tomllib.loads(cfg_toml))
     t0 = time.perf_counter()
@@ -281,7 +281,7 @@ def run_sweep(
     ``"growth-rate"`` or ``"progress"`` (one analysis or tissue run per point, one point
     at a time: each runs its own voicing runs side by side). Returns the ``sweep.json`` content (axes,
     units, one record per point)."""
-    from .build import mesh_from_config, swelling_from_config
+    from .mesh.from_config import mesh_from_config, swelling_from_config
     from .io import provenance, write_json
 
     if not axes:
@@ -320,7 +320,7 @@ def run_sweep(
                 if bar:
                     bar.update(1)
         else:
-            from .pipeline import threads_per_worker, worker_setup
+            from .tissue.evaluator import threads_per_worker, worker_setup
 
             pool = ProcessPoolExecutor(
                 max_workers=workers, mp_context=mp.get_context("spawn"), initializer=worker_setup,

@@ -1,7 +1,7 @@
 """Output files: HDF5 results with provenance, JSON summaries, XDMF, atomic writes."""
 
 from .files import atomic_path, provenance, write_json
-from .progress_h5 import ProgressStore, StepRecord
+from .tissue_h5 import ProgressStore, StepRecord
 from .voicing_h5 import read_voicing_h5, write_voicing_h5
 from .xdmf import write_progress_xdmf
 

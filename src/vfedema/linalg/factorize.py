@@ -148,7 +148,7 @@ def factorize(J: sp.spmatrix, *, method: str = "cholesky", perm: np.ndarray | No
     If an LDL^T or Cholesky factorization breaks down, or cholespy is missing, it falls
     back to LU with a warning."""
     if method == "ldl":
-        from .supernodal import SupernodalLDL
+        from .ldl import SupernodalLDL
 
         if perm is not None:
             try:

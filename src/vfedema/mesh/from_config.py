@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .mesh import Mesh, read_msh
+from .core import Mesh
+from .io import read_msh
 
 
 def mesh_cache_dir() -> Path:
@@ -26,8 +27,8 @@ def generate_mesh(path: str | Path | None = None, **m5_params) -> Path:
     it is cached by its parameters in the temp directory."""
     import gmsh
 
-    from . import __version__
-    from .mesh.m5 import generate_m5
+    from .. import __version__
+    from .m5 import generate_m5
 
     if path is None:  # cache key: parameters, generator and gmsh versions
         ident = repr((sorted(m5_params.items()), __version__, gmsh.__version__))

@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
 
-from .io import ProgressStore  # noqa: E402
+from ..io import ProgressStore  # noqa: E402
 
 
 def layer_sections(points, tets, plane_z):
@@ -248,7 +248,7 @@ def plot_sweep(sweep_dir: str | Path) -> list[Path]:
     """``sweep.png``: the voice measures (or growth-rate results) of a sweep against
     its first swept key, one line per combination of the other keys; failed points are
     marked on the x axis."""
-    from .sweep import read_sweep
+    from ..sweep import read_sweep
 
     sweep_dir = Path(sweep_dir)
     s = read_sweep(sweep_dir)

@@ -17,13 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import enable_x64
-from .build import mesh_from_config, swelling_from_config
+from .. import enable_x64
+from ..mesh.from_config import mesh_from_config, swelling_from_config
 from .compensation import CompensationError, compensate, compensate_parallel
-from .config import Config, config_from_dict, to_toml, voicing_settings
-from .damage import MEASURES
+from ..config import Config, config_from_dict, to_toml, voicing_settings
+from ..voicing.damage import MEASURES
 from .growth import TABLE_II, GrowthRate, apriori_swelling, growth_rate_terms
-from .tissue import K_FROM, euler_step_size, euler_update, swelling_rate
+from .ode import K_FROM, euler_step_size, euler_update, swelling_rate
 
 log = logging.getLogger(__name__)
 
@@ -51,7 +51,7 @@ class VoicingEvaluator:
 
     def __init__(self, cfg: Config, *, progress: bool = False):
         enable_x64()
-        from .solid import Discretization
+        from ..solid import Discretization
 
         self.cfg = cfg
         self.settings = voicing_settings(cfg)
@@ -74,8 +74,8 @@ class VoicingEvaluator:
         return swelling_from_config(self.cfg.swelling, self.mesh)
 
     def run(self, mu: np.ndarray, psub_pa: float) -> VoicingOutcome:
-        from .solid import cell_fields
-        from .voicing import VoicingModel, run_voicing
+        from ..solid import cell_fields
+        from ..voicing.run import VoicingModel, run_voicing
 
         t0 = time.perf_counter()
         mu = np.asarray(mu, dtype=float)
@@ -166,7 +166,7 @@ class RunFailure:
 
 
 def _run_or_failure(ev: "VoicingEvaluator", mu: np.ndarray, psub_pa: float) -> "VoicingOutcome | RunFailure":
-    from .voicing import VoicingFailed
+    from ..voicing.run import VoicingFailed
 
     try:
         return ev.run(mu, psub_pa)
@@ -299,7 +299,7 @@ def damage_sensitivity(cfg: Config, out_dir: Path, *, resume: bool, workers: int
     read back from) ``out_dir/growth_rate.json``."""
     import json
 
-    from .io import write_json
+    from ..io import write_json
 
     tp = cfg.tissue
     field = K_FROM[tp.K_from]
@@ -330,7 +330,7 @@ class ProgressError(RuntimeError):
 
 
 def _record(t_h, out: VoicingOutcome, comp_runs, slope, rate, dt_h, mu):
-    from .io import StepRecord
+    from ..io import StepRecord
 
     return StepRecord(
         t_h=float(t_h),
@@ -373,7 +373,7 @@ def run_progress(
     ``out_dir/progress.xdmf`` are rewritten atomically; ``resume=True`` continues from
     the last completed step and ends with the same results as an uninterrupted run.
     """
-    from .io import ProgressStore, write_progress_xdmf
+    from ..io import ProgressStore, write_progress_xdmf
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .damage import MEASURES
+from ..voicing.damage import MEASURES
 
 
 # tissue.K_from -> the GrowthRate field it reads ("" = use tissue.K as given)

@@ -14,8 +14,8 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 
-from .solid.forms import deformation_gradient, green_lagrange, small_strain
-from .solid.materials import LAWS
+from ..solid.forms import deformation_gradient, green_lagrange, small_strain
+from ..solid.materials import LAWS
 
 MEASURES = ("viscous_dissipation", "strain_energy_rate")
 

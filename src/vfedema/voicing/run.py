@@ -20,7 +20,7 @@ from . import acoustics
 from .acoustics import AcousticParameters
 from .contact import ContactParameters, contact_force_y, contact_pressure, contact_stiffness_y, surface_mass
 from .fluid import FluidParameters, bernoulli, channel_area, total_flow
-from .linsolve import ContactUpdatedLU, ReusedLU
+from ..linalg.factorize import ContactUpdatedLU, ReusedLU
 from .newmark import (
     DivergenceError,
     NewmarkParameters,
@@ -29,9 +29,9 @@ from .newmark import (
     SolverStats,
     newmark_newton_step,
 )
-from .solid import Discretization, SolidModel, SolidParameters, kernels
-from .solid.properties import CellFields
-from .solid.static import NewtonOptions, solve_static
+from ..solid import Discretization, SolidModel, SolidParameters, kernels
+from ..solid.properties import CellFields
+from ..solid.static import NewtonOptions, solve_static
 
 log = logging.getLogger(__name__)
 
