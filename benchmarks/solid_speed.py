@@ -16,8 +16,8 @@ import scipy.sparse.linalg as spl
 
 import vfedema
 from vfedema.api import load_mesh
-from vfedema.linalg.factorize import CholeskyFactor, SparseLU, nested_dissection
-from vfedema.linalg.ldl import SupernodalLDL
+from vfedema.linalg import CholeskyFactor, SparseLU, nested_dissection
+from vfedema.linalg import SupernodalLDL
 from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
 
 

@@ -113,7 +113,7 @@ def test_contact_woodbury_update_is_exact(coupled):
     a coupled (surface-mass-like) B, while the active set changes between solves."""
     import scipy.sparse as sp
 
-    from vfedema.linalg.factorize import ContactUpdatedLU
+    from vfedema.linalg import ContactUpdatedLU
 
     rng = np.random.default_rng(4)
     n, m = 80, 12

@@ -4,7 +4,7 @@ residual equals the Newmark residual M a + C v + f(u) it replaces."""
 import numpy as np
 import pytest
 
-from vfedema.linalg.factorize import SparseLU, nested_dissection
+from vfedema.linalg import SparseLU, nested_dissection
 from vfedema.mesh import box_mesh
 from vfedema.voicing.newmark import NewmarkParameters, NewmarkState
 from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
@@ -112,7 +112,7 @@ def test_supernodal_ldl_solves_step_matrix(swollen_block):
     """The packed LDL^T factor solves the (symmetric) step matrix: to rounding in
     float64, to float32 accuracy in float32; several right-hand sides at once; the
     supernodes partition the columns, and some are at least a node (3 dofs) wide."""
-    from vfedema.linalg.ldl import SupernodalLDL
+    from vfedema.linalg import SupernodalLDL
 
     mesh, disc, model, rng = swollen_block
     J = disc.pattern.csr(model.M_data * 1e8 + model.elastic_tangent_data(0.01 * rng.standard_normal(model.n)))
@@ -138,8 +138,8 @@ def test_supernodal_ldl_indefinite_and_breakdown():
     zero pivot is an error, which :func:`factorize` turns into an LU fallback."""
     import scipy.sparse as sp
 
-    from vfedema.linalg.factorize import factorize
-    from vfedema.linalg.ldl import SupernodalLDL
+    from vfedema.linalg import factorize
+    from vfedema.linalg import SupernodalLDL
 
     rng = np.random.default_rng(0)
     n = 60

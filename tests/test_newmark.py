@@ -5,7 +5,7 @@ import pytest
 import scipy.sparse.linalg as spl
 
 from vfedema.mesh import box_mesh
-from vfedema.linalg.factorize import ReusedLU
+from vfedema.linalg import ReusedLU
 from vfedema.voicing.newmark import NewmarkParameters, NewmarkState, SolverOptions, SolverStats, newmark_newton_step
 from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
 

@@ -1,2 +1,26 @@
-"""Sparse linear algebra for the Newton iterations: factorizations (SuperLU, CHOLMOD, the
-supernodal LDL^T) and the reused factor with its exact low-rank contact update."""
+"""Sparse linear algebra for the Newton iterations, with no vocal-fold physics in it.
+
+* :mod:`.superlu`: the METIS ordering, SuperLU's diagonal-pivot LU, :class:`SparseLU`;
+* :mod:`.cholmod`: CHOLMOD Cholesky factors (``cholespy``);
+* :mod:`.ldl`: the supernodal single-precision LDL^T solves;
+* :mod:`.factorize`: one entry point choosing among them;
+* :mod:`.reuse`: factors kept across steps and the exact low-rank contact update.
+"""
+
+from .cholmod import CholeskyFactor, cholesky_available
+from .factorize import factorize
+from .ldl import SupernodalLDL
+from .reuse import ContactUpdatedLU, ReusedLU
+from .superlu import SparseLU, diagonal_pivot_lu, nested_dissection
+
+__all__ = [
+    "CholeskyFactor",
+    "ContactUpdatedLU",
+    "ReusedLU",
+    "SparseLU",
+    "SupernodalLDL",
+    "cholesky_available",
+    "diagonal_pivot_lu",
+    "factorize",
+    "nested_dissection",
+]

@@ -31,7 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 
-from .factorize import diagonal_pivot_lu
+from .superlu import diagonal_pivot_lu
 
 MAX_WIDTH = 256  # widest supernode packed as one block (columns)
 

@@ -107,13 +107,13 @@ class SolverOptions:
     low-rank update, slow iterations come from contact switching, which refactoring
     does not cure: 0.9 instead of 0.5 cut a paper run's factorizations from 153 to 37.)
     ``contact_update``: keep contact out of the factorization and add it exactly by a
-    low-rank update (see :mod:`vfedema.linsolve`), so contact switching needs no
+    low-rank update (see :mod:`vfedema.linalg`), so contact switching needs no
     refactorization.
     ``linear_solver``: "ldl" (default) and "cholesky" factor the symmetric part of the
     step Jacobian (everything but the follower-pressure tangent, which is
     non-symmetric and, left out, did not change the iterations: 2.312 vs 2.312 per
     step over 3,000 paper steps): "ldl" as a supernodal LDL^T kept in float32 blocks
-    (:mod:`vfedema.supernodal`; 3x faster solves than CHOLMOD's), "cholesky" by
+    (:mod:`vfedema.linalg.ldl`; 3x faster solves than CHOLMOD's), "cholesky" by
     CHOLMOD (cholespy; its factor is float64 whatever ``precision`` says). "lu"
     factors the full Jacobian by SuperLU.
     ``precision``: "single" factors in float32 (the factor is only an approximate
@@ -162,7 +162,7 @@ def newmark_newton_step(
     kinematics: bool = True,
 ) -> NewmarkState:
     """One Newmark step. ``residual(u, v, a)`` is M a + C v + f(u); ``lin`` a linear
-    solver of the step Jacobian (:mod:`vfedema.linsolve`) with ``ready``,
+    solver of the step Jacobian (:mod:`vfedema.linalg`) with ``ready``,
     ``factor(x)`` and ``solve(b, x)``. With ``kinematics=False`` the residual gets
     v = a = None (it has the Newmark kinematics built in, see
     :meth:`NewmarkParameters.affine`) and v, a are computed once, at convergence.

@@ -20,7 +20,7 @@ from . import acoustics
 from .acoustics import AcousticParameters
 from .contact import ContactParameters, contact_force_y, contact_pressure, contact_stiffness_y, surface_mass
 from .fluid import FluidParameters, bernoulli, channel_area, total_flow
-from ..linalg.factorize import ContactUpdatedLU, ReusedLU
+from ..linalg.reuse import ContactUpdatedLU, ReusedLU
 from .newmark import (
     DivergenceError,
     NewmarkParameters,

@@ -1,0 +1,138 @@
+"""Factors kept across Newton iterations and time steps.
+
+* :class:`ReusedLU`: a factor of the full Jacobian, refactored on demand.
+* :class:`ContactUpdatedLU`: a factor of the Jacobian *without* contact, plus an
+  exact low-rank (Woodbury) correction for the contact stiffness P B diag(s) P^T on
+  the y dofs of the contact-candidate nodes (B = I for lumped contact forces, the
+  surface mass for consistent ones). Contact switching on and off then never forces
+  a refactorization; see the class for the formula.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+import scipy.sparse as sp
+
+from .factorize import factorize
+from .superlu import nested_dissection
+
+
+class _Ordering:
+    """A fill-reducing ordering computed once, on the first matrix seen."""
+
+    def __init__(self, enabled: bool = True, groups: np.ndarray | None = None):
+        self.enabled = enabled
+        self.groups = groups
+        self.perm = None
+        self.done = False
+
+    def __call__(self, J: sp.spmatrix):
+        if not self.done:
+            self.perm = nested_dissection(J, self.groups) if self.enabled else None
+            self.done = True
+        return self.perm
+
+
+class ReusedLU:
+    """A factor of ``jacobian(x)`` (:func:`factorize`), kept until :meth:`factor` is
+    called again."""
+
+    def __init__(
+        self,
+        jacobian: Callable[[np.ndarray], sp.spmatrix],
+        *,
+        nested_dissection: bool = True,
+        groups: np.ndarray | None = None,
+        dtype=np.float64,
+        method: str = "lu",
+    ):
+        self.jacobian = jacobian
+        self.lu = None
+        self.factorizations = 0
+        self.dtype = dtype
+        self.method = method
+        self._ordering = _Ordering(nested_dissection and method in ("lu", "ldl"), groups)
+
+    @property
+    def ready(self) -> bool:
+        return self.lu is not None
+
+    def factor(self, x: np.ndarray) -> None:
+        J = self.jacobian(x)
+        self.lu = factorize(J, method=self.method, perm=self._ordering(J), dtype=self.dtype)
+        self.factorizations += 1
+
+    def solve(self, b: np.ndarray, x: np.ndarray) -> np.ndarray:
+        return self.lu.solve(b)
+
+    def contact_changed(self, x: np.ndarray) -> bool:
+        """Whether the contact set at ``x`` differs from the one the solves use: never
+        here, where contact (if any) is in the factor itself."""
+        return False
+
+
+class ContactUpdatedLU(ReusedLU):
+    """A factor (:func:`factorize`) of the contact-free Jacobian with an exact
+    Woodbury update for contact.
+
+    ``jacobian0(x)``: Jacobian without the contact term; ``dofs``: the m free dofs that
+    may carry contact stiffness; ``stiffness(x)``: their current stiffness s (>= 0,
+    zero where not in contact); ``coupling``: the m x m sparse B of the contact
+    Jacobian P B diag(s) P^T (P the columns ``dofs`` of the identity; B = I for a
+    diagonal contact stiffness).
+
+    For the active set A: with the update columns U = J0^-1 P B[:, A] (one solve per
+    candidate when it first comes into contact, kept until the next factorization),
+
+        (J0 + P B_A S_A P_A^T)^-1 b = y - U (S_A^-1 + P_A^T U)^-1 P_A^T y,  y = J0^-1 b.
+    """
+
+    def __init__(
+        self,
+        jacobian0: Callable[[np.ndarray], sp.spmatrix],
+        dofs: np.ndarray,
+        stiffness: Callable[[np.ndarray], np.ndarray],
+        coupling: sp.spmatrix,
+        **factor_options,
+    ):
+        super().__init__(jacobian0, **factor_options)
+        self.dofs = np.asarray(dofs)
+        self.stiffness = stiffness
+        self.B = sp.csc_matrix(coupling)
+        self._last_act: np.ndarray | None = None  # contact set of the last solve
+
+    def factor(self, x: np.ndarray) -> None:
+        super().factor(x)
+        n, m = self.lu.shape[0], self.dofs.size
+        self.Ut = np.zeros((m, n))  # row k: J0^-1 P B e_k, filled on demand
+        self.have = np.zeros(m, dtype=bool)
+
+    def contact_changed(self, x: np.ndarray) -> bool:
+        """Whether the contact set at ``x`` differs from that of the last solve (a slow
+        Newton iteration is then contact switching, which refactoring does not cure)."""
+        last = self._last_act
+        return last is not None and not np.array_equal(np.flatnonzero(self.stiffness(x) > 0), last)
+
+    def _rows(self, act: np.ndarray) -> None:
+        new = act[~self.have[act]]
+        if new.size:
+            E = np.zeros((self.Ut.shape[1], new.size))
+            Bn = self.B[:, new]
+            E[self.dofs[Bn.indices], np.repeat(np.arange(new.size), np.diff(Bn.indptr))] = Bn.data
+            self.Ut[new] = self.lu.solve(E).T
+            self.have[new] = True
+
+    def solve(self, b: np.ndarray, x: np.ndarray) -> np.ndarray:
+        y = self.lu.solve(b)
+        d = self.stiffness(x)
+        act = np.flatnonzero(d > 0)
+        self._last_act = act
+        if act.size == 0:
+            return y
+        self._rows(act)
+        Ut = self.Ut[act]  # (|A|, n)
+        cap = Ut[:, self.dofs[act]].T + np.diag(1.0 / d[act])
+        w = np.linalg.solve(cap, y[self.dofs[act]])
+        return y - Ut.T @ w
