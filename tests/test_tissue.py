@@ -11,7 +11,8 @@ from vfedema.tissue.growth import apriori_swelling, growth_rate_terms
 from vfedema.io import ProgressStore
 from vfedema.mesh import box_mesh
 from vfedema.tissue.evaluator import ProgressError, VoicingOutcome, run_progress
-from vfedema.tissue.ode import TissueParameters, constant_damage_solution, euler_step_size, euler_update, swelling_rate
+from vfedema.tissue.settings import TissueParameters
+from vfedema.tissue.ode import constant_damage_solution, euler_step_size, euler_update, swelling_rate
 
 H = math.log(2) / 5
 

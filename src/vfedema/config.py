@@ -16,15 +16,22 @@ from dataclasses import dataclass, fields, is_dataclass, replace
 from importlib import resources
 from pathlib import Path
 
-from .voicing.acoustics import AcousticParameters
-from .tissue.compensation import CompensationOptions
-from .voicing.contact import ContactParameters
-from .voicing.fluid import FluidParameters
-from .tissue.growth import GrowthParameters
-from .voicing.newmark import NewmarkParameters, SolverOptions
-from .solid import SolidParameters
-from .tissue.ode import TissueParameters
-from .voicing.run import OutputOptions, VoicingSettings
+from .solid.settings import NU_RANGE, SolidParameters
+from .tissue.settings import CompensationOptions, GrowthParameters, TissueParameters
+from .units import PA
+from .voicing.settings import (
+    BETA_RANGE,
+    GAMMA_RANGE,
+    N_STEPS,
+    PSUB_PA,
+    AcousticParameters,
+    ContactParameters,
+    FluidParameters,
+    NewmarkParameters,
+    OutputOptions,
+    SolverOptions,
+    VoicingSettings,
+)
 
 
 class ConfigError(ValueError):
@@ -59,10 +66,10 @@ class SwellingConfig:
 class TimeConfig:
     """Newmark time step (s), number of steps, and Newmark gamma, beta."""
 
-    dt: float = 5e-5
-    n_steps: int = 8191
-    gamma: float = 0.5
-    beta: float = 0.25
+    dt: float = NewmarkParameters.dt
+    n_steps: int = N_STEPS
+    gamma: float = NewmarkParameters.gamma
+    beta: float = NewmarkParameters.beta
 
 
 @dataclass(frozen=True)
@@ -71,7 +78,7 @@ class VoicingConfig:
     step at t = 0 (``psub_ramp_s = 0``, the paper's) or ramped linearly over
     ``psub_ramp_s`` seconds."""
 
-    psub_pa: float = 400.0
+    psub_pa: float = PSUB_PA
     psub_ramp_s: float = 0.0
 
 
@@ -102,13 +109,13 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "swelling.mu_body": (0.5, 3.0),
     "solid.e_body": (1.0, 1e9),
     "solid.e_cover": (1.0, 1e9),
-    "solid.nu": (0.0, 0.499),
+    "solid.nu": NU_RANGE,
     "solid.eta": (0.0, 1e4),
     "solid.rho": (1e-3, 100.0),
     "solid.m_body": (-5.0, 5.0),
     "solid.m_cover": (-5.0, 5.0),
     "solid.e_epi": (0.0, 1e10),
-    "solid.nu_epi": (0.0, 0.499),
+    "solid.nu_epi": NU_RANGE,
     "solid.d_epi": (0.0, 0.1),
     "fluid.rho_air": (1e-5, 1.0),
     "fluid.p_sup": (-1e5, 1e5),
@@ -123,8 +130,8 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "acoustics.tukey_alpha": (0.0, 1.0),
     "time.dt": (1e-7, 1e-3),
     "time.n_steps": (1, 10_000_000),
-    "time.gamma": (0.5, 1.0),
-    "time.beta": (0.25, 0.5),
+    "time.gamma": GAMMA_RANGE,
+    "time.beta": BETA_RANGE,
     "solver.abs_tol": (1e-14, 1.0),
     "solver.rel_tol": (0.0, 1e-2),
     "solver.max_iter": (1, 200),
@@ -295,7 +302,7 @@ def voicing_settings(cfg: Config) -> VoicingSettings:
         newmark=NewmarkParameters(dt=cfg.time.dt, gamma=cfg.time.gamma, beta=cfg.time.beta),
         solver=cfg.solver,
         output=cfg.output,
-        psub=cfg.voicing.psub_pa * 10.0,
+        psub=cfg.voicing.psub_pa * PA,
         psub_ramp_s=cfg.voicing.psub_ramp_s,
         n_steps=cfg.time.n_steps,
     )

@@ -36,7 +36,7 @@ from .config import (
     parse_override,
     to_toml,
 )
-from .voicing.damage import MEASURES
+from .tissue.ode import MEASURES
 
 # Columns of the table for each analysis a sweep can run per point, with their units.
 # "voicing": one voicing run's measures (latter half of the run).

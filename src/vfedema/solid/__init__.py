@@ -1,7 +1,26 @@
-"""The swelling hyperelastic solid of paper eq. (3)-(4): forms, assembly, static solve."""
+"""The swelling hyperelastic solid of paper eq. (3)-(4): forms, assembly, static solve.
 
-from .assembly import DofMap, SparsePattern
-from .model import Discretization, SolidModel
-from .properties import CellFields, SolidParameters, cell_fields
+The names below are loaded on first use (PEP 562): :mod:`.model` and :mod:`.forms` pull
+in JAX and numba, which ``import vfedema.solid.settings`` (the parameters, read by the
+configuration) must not pay for.
+"""
 
-__all__ = ["CellFields", "Discretization", "DofMap", "SolidModel", "SolidParameters", "SparsePattern", "cell_fields"]
+from importlib import import_module
+
+_HOME = {
+    "CellFields": "properties",
+    "Discretization": "model",
+    "DofMap": "assembly",
+    "SolidModel": "model",
+    "SolidParameters": "settings",
+    "SparsePattern": "assembly",
+    "cell_fields": "properties",
+}
+
+__all__ = sorted(_HOME)
+
+
+def __getattr__(name: str):
+    if name in _HOME:
+        return getattr(import_module(f".{_HOME[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -27,33 +27,13 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+from .settings import CompensationOptions
+
 log = logging.getLogger(__name__)
 
 
 class CompensationError(RuntimeError):
     """Newton on p_sub did not converge; the message says how far it got."""
-
-
-@dataclass(frozen=True)
-class CompensationOptions:
-    """dp_fd_pa: finite-difference step (Pa); tol_pa: tolerance on p_rms (Pa);
-    max_iter: voicing runs allowed; psub bounds (Pa)."""
-
-    dp_fd_pa: float = 10.0
-    tol_pa: float = 1e-4
-    max_iter: int = 10
-    psub_min_pa: float = 50.0
-    psub_max_pa: float = 3000.0
-    workers: int = 0  # voicing runs per round in the tissue loop: 0 = one per core, 1 = serial
-    fail_gap_pa: float = 5.0  # narrowest gap (Pa) searched below a p_sub whose voicing run fails
-
-    def __post_init__(self):
-        if not (self.dp_fd_pa > 0 and self.tol_pa > 0 and self.max_iter >= 1 and self.fail_gap_pa > 0):
-            raise ValueError("compensation.dp_fd_pa, tol_pa, fail_gap_pa must be > 0 and max_iter >= 1")
-        if not 0 < self.psub_min_pa < self.psub_max_pa:
-            raise ValueError("compensation: need 0 < psub_min_pa < psub_max_pa")
-        if self.workers < 0:
-            raise ValueError(f"compensation.workers = {self.workers} must be >= 0 (0 = one per core)")
 
 
 @dataclass

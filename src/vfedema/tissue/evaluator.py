@@ -18,12 +18,12 @@ from pathlib import Path
 import numpy as np
 
 from .. import enable_x64
+from ..units import PA
 from ..mesh.from_config import mesh_from_config, swelling_from_config
 from .compensation import CompensationError, compensate, compensate_parallel
 from ..config import Config, config_from_dict, to_toml, voicing_settings
-from ..voicing.damage import MEASURES
 from .growth import TABLE_II, GrowthRate, apriori_swelling, growth_rate_terms
-from .ode import K_FROM, euler_step_size, euler_update, swelling_rate
+from .ode import K_FROM, MEASURES, euler_step_size, euler_update, swelling_rate
 
 log = logging.getLogger(__name__)
 
@@ -89,7 +89,7 @@ class VoicingEvaluator:
 
             bar = tqdm(total=self.settings.n_steps, desc=f"voicing run {self.runs + 1} ({psub_pa:.1f} Pa)", unit="step", leave=False)
         try:
-            res = run_voicing(model, psub=psub_pa * 10.0, u0=self._static[key], progress=bar.update if bar else None)
+            res = run_voicing(model, psub=psub_pa * PA, u0=self._static[key], progress=bar.update if bar else None)
         finally:
             if bar:
                 bar.close()

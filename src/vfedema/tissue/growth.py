@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .settings import GrowthParameters
+
 
 # Table II of the paper: K (cm^3/erg) of its four cases, as printed
 TABLE_II = {
@@ -28,26 +30,6 @@ TABLE_II = {
     ("strain_energy_rate", "fast"): 1.5e-8,
     ("strain_energy_rate", "slow"): 5.2e-10,
 }
-
-
-@dataclass(frozen=True)
-class GrowthParameters:
-    """cover_volume_increase (fraction), dpsub_pa (FD step, Pa), lambda_fast/slow (1/h),
-    difference: "forward" (the paper's) or "central" for the derivatives in swelling."""
-
-    cover_volume_increase: float = 0.01
-    dpsub_pa: float = 10.0
-    lambda_fast: float = 1.0
-    lambda_slow: float = -0.1
-    difference: str = "forward"
-
-    def __post_init__(self):
-        if self.difference not in ("forward", "central"):
-            raise ValueError(f"growth.difference = {self.difference!r} must be 'forward' or 'central'")
-        if not 0 < self.cover_volume_increase < 0.5:
-            raise ValueError(f"growth.cover_volume_increase = {self.cover_volume_increase} must be in (0, 0.5)")
-        if not self.dpsub_pa > 0:
-            raise ValueError(f"growth.dpsub_pa = {self.dpsub_pa} must be > 0")
 
 
 def apriori_swelling(dbar0: np.ndarray, cover: np.ndarray, vol: np.ndarray, increase: float) -> np.ndarray:

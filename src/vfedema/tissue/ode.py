@@ -11,47 +11,17 @@ dt = min(dt_max, dmu_max / max|d mu/dt|).
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..voicing.damage import MEASURES
+if TYPE_CHECKING:
+    from .settings import TissueParameters
 
-
+# the damage measures dbar of eq. (12) can be (eqs. 7-8), by their field names
+MEASURES = ("viscous_dissipation", "strain_energy_rate")
 # tissue.K_from -> the GrowthRate field it reads ("" = use tissue.K as given)
 K_FROM = {"": None, "fast": "K_fast", "slow": "K_slow", "critical": "K_c"}
-
-
-@dataclass(frozen=True)
-class TissueParameters:
-    """K (cm^3/erg, Table II), H (1/h), measure, Euler step limits, final time (h).
-
-    ``K_from``: "" (use ``K``), or "fast", "slow", "critical": take K from the
-    growth-rate analysis of this very configuration (eq. 17; K_fast gives
-    lambda = growth.lambda_fast, K_slow lambda = growth.lambda_slow, K_c lambda = 0),
-    which is how the paper defines its cases. ``K`` is then ignored.
-    """
-
-    K: float = 1.2e-5
-    H: float = math.log(2.0) / 5.0
-    measure: str = "viscous_dissipation"
-    dt_max_h: float = 1.0
-    dmu_max: float = 0.05
-    t_final_h: float = 0.16
-    K_from: str = ""
-
-    def __post_init__(self):
-        if self.K_from not in K_FROM:
-            raise ValueError(f"tissue.K_from = {self.K_from!r} must be one of {list(K_FROM)}")
-        if self.measure not in MEASURES:
-            raise ValueError(f"tissue.measure = {self.measure!r} must be one of {list(MEASURES)}")
-        if not self.K >= 0:
-            raise ValueError(f"tissue.K = {self.K} must be >= 0 (cm^3/erg)")
-        if not self.H >= 0:
-            raise ValueError(f"tissue.H = {self.H} must be >= 0 (1/h)")
-        if not (self.dt_max_h > 0 and self.dmu_max > 0 and self.t_final_h >= 0):
-            raise ValueError("tissue.dt_max_h, tissue.dmu_max must be > 0 and tissue.t_final_h >= 0")
 
 
 def swelling_rate(mu: np.ndarray, dbar: np.ndarray, K: float, H: float) -> np.ndarray:

@@ -13,33 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .settings import AcousticParameters
+
 P_REF = 2e-4  # 20 uPa in dyn/cm^2
-
-
-@dataclass(frozen=True)
-class AcousticParameters:
-    """rho (g/cm^3), c (cm/s), r (cm) and the record eq. (9) is applied to:
-
-    * ``"periods"`` (default): the last whole number of F0 periods of the latter half,
-      so that the DFT's periodic extension has no jump (a jump in the flow would add a
-      spurious click to dQ/dt and make p_rms depend on where the record ends);
-    * ``"none"``: the latter half as it is;
-    * ``"tukey"``: the latter half with a Tukey window (``tukey_alpha``), as the
-      reference code does.
-    """
-
-    rho: float = 1.225e-3
-    c: float = 34300.0
-    r: float = 100.0
-    window: str = "periods"
-    tukey_alpha: float = 0.15
-
-    def __post_init__(self):
-        if self.window not in ("periods", "none", "tukey"):
-            raise ValueError(f"acoustics.window = {self.window!r} must be 'periods', 'none' or 'tukey'")
-        for name in ("rho", "c", "r"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"acoustics.{name} = {getattr(self, name)} must be > 0")
 
 
 def whole_periods(x: np.ndarray, dt: float, f0: float) -> np.ndarray:

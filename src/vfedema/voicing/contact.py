@@ -24,23 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-
-@dataclass(frozen=True)
-class ContactParameters:
-    """k (dyn/cm^5), the offset (cm) of the contact plane below y_mid, and how the
-    nodal contact pressure becomes nodal forces (``distribution``, see the module)."""
-
-    k: float = 1e15
-    offset: float = 0.003
-    distribution: str = "consistent"
-
-    def __post_init__(self):
-        if self.distribution not in ("lumped", "consistent"):
-            raise ValueError(f"contact.distribution = {self.distribution!r} must be 'lumped' or 'consistent'")
-        if not self.k >= 0:
-            raise ValueError(f"contact.k = {self.k} must be >= 0 (dyn/cm^5)")
-        if not self.offset >= 0:
-            raise ValueError(f"contact.offset = {self.offset} must be >= 0 (cm)")
+from .settings import ContactParameters
 
 
 def contact_pressure(y: np.ndarray, y_c: float, k: float) -> np.ndarray:

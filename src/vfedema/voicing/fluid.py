@@ -17,30 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
-@dataclass(frozen=True)
-class FluidParameters:
-    """rho_air (g/cm^3), p_sup (dyn/cm^2), r_sep (-), area_floor (cm), half_gap (cm).
-
-    ``half_gap`` places the symmetry plane y_mid = max y of the unswollen mesh + half_gap
-    (0.03 cm: a 0.6 mm glottal gap).
-    """
-
-    rho_air: float = 1.2e-3
-    p_sup: float = 0.0
-    r_sep: float = 1.2
-    area_floor: float = 0.006
-    half_gap: float = 0.03
-
-    def __post_init__(self):
-        if not self.rho_air > 0:
-            raise ValueError(f"fluid.rho_air = {self.rho_air} must be > 0 (g/cm^3)")
-        if not self.r_sep >= 1.0:
-            raise ValueError(f"fluid.r_sep = {self.r_sep} must be >= 1")
-        if not self.area_floor > 0:
-            raise ValueError(f"fluid.area_floor = {self.area_floor} must be > 0 (cm)")
-        if not self.half_gap > 0:
-            raise ValueError(f"fluid.half_gap = {self.half_gap} must be > 0 (cm)")
+from .settings import FluidParameters
 
 
 @dataclass(frozen=True)

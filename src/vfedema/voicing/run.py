@@ -17,48 +17,17 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import acoustics
-from .acoustics import AcousticParameters
-from .contact import ContactParameters, contact_force_y, contact_pressure, contact_stiffness_y, surface_mass
-from .fluid import FluidParameters, bernoulli, channel_area, total_flow
+from ..units import PA
+from .contact import contact_force_y, contact_pressure, contact_stiffness_y, surface_mass
+from .fluid import bernoulli, channel_area, total_flow
 from ..linalg.reuse import ContactUpdatedLU, ReusedLU
-from .newmark import (
-    DivergenceError,
-    NewmarkParameters,
-    NewmarkState,
-    SolverOptions,
-    SolverStats,
-    newmark_newton_step,
-)
-from ..solid import Discretization, SolidModel, SolidParameters, kernels
+from .newmark import DivergenceError, NewmarkState, SolverStats, newmark_newton_step
+from .settings import NewmarkParameters, VoicingSettings
+from ..solid import Discretization, SolidModel, kernels
 from ..solid.properties import CellFields
 from ..solid.static import NewtonOptions, solve_static
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class OutputOptions:
-    """field_every: store full u, v every N steps (0 = never); probes: node indices whose
-    displacement history is recorded."""
-
-    field_every: int = 100
-    probes: tuple[int, ...] = ()
-
-
-@dataclass(frozen=True)
-class VoicingSettings:
-    """Everything but the mesh and the swelling field that defines a voicing run."""
-
-    solid: SolidParameters = SolidParameters()
-    fluid: FluidParameters = FluidParameters()
-    contact: ContactParameters = ContactParameters()
-    acoustics: AcousticParameters = AcousticParameters()
-    newmark: NewmarkParameters = NewmarkParameters()
-    solver: SolverOptions = SolverOptions()
-    output: OutputOptions = OutputOptions()
-    psub: float = 4000.0  # dyn/cm^2 (400 Pa)
-    psub_ramp_s: float = 0.0  # s: p_sub ramps linearly from 0 over this time (0: a step at t = 0)
-    n_steps: int = 8191
 
 
 class VoicingFailed(RuntimeError):
@@ -291,7 +260,7 @@ def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
     i0 = latter_half_start(n)
     Q = res.flow[i0:]
     ap = model.settings.acoustics
-    out = {"psub_pa": res.psub / 10.0, "psub_dyn_cm2": res.psub}
+    out = {"psub_pa": res.psub / PA, "psub_dyn_cm2": res.psub}
     if Q.size >= 8:
         p_rad = acoustics.radiated_pressure(Q, res.dt, ap)
         p_rms = acoustics.rms(p_rad)
@@ -300,7 +269,7 @@ def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
             f0_hz=acoustics.fundamental_frequency(Q, res.dt),
             spl_db=acoustics.spl_db(p_rms),
             p_rms_dyn_cm2=p_rms,
-            p_rms_pa=p_rms / 10.0,
+            p_rms_pa=p_rms / PA,
             mean_flow_cm3s=float(np.mean(Q)),
             ac_flow_cm3s=float(np.ptp(Q)),
             mean_q_mid_cm2s=float(np.mean(res.q[i0:, mid])),
@@ -423,7 +392,7 @@ def run_voicing(
             if progress is not None:
                 progress(1)
     except DivergenceError as exc:
-        message = f"{exc} (p_sub = {psub / 10.0:.6g} Pa)"
+        message = f"{exc} (p_sub = {psub / PA:.6g} Pa)"
         status = f"failed: {message}"
     keep = done + 1
     nav = max(n_avg, 1)

@@ -1,0 +1,82 @@
+"""Parameters of the tissue time scale (tissue ODE, compensation, growth-rate analysis):
+plain data, no JAX or numba, so that :mod:`vfedema.config` can import it cheaply."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .ode import K_FROM, MEASURES
+
+
+@dataclass(frozen=True)
+class TissueParameters:
+    """K (cm^3/erg, Table II), H (1/h), measure, Euler step limits, final time (h).
+
+    ``K_from``: "" (use ``K``), or "fast", "slow", "critical": take K from the
+    growth-rate analysis of this very configuration (eq. 17; K_fast gives
+    lambda = growth.lambda_fast, K_slow lambda = growth.lambda_slow, K_c lambda = 0),
+    which is how the paper defines its cases. ``K`` is then ignored.
+    """
+
+    K: float = 1.2e-5
+    H: float = math.log(2.0) / 5.0
+    measure: str = "viscous_dissipation"
+    dt_max_h: float = 1.0
+    dmu_max: float = 0.05
+    t_final_h: float = 0.16
+    K_from: str = ""
+
+    def __post_init__(self):
+        if self.K_from not in K_FROM:
+            raise ValueError(f"tissue.K_from = {self.K_from!r} must be one of {list(K_FROM)}")
+        if self.measure not in MEASURES:
+            raise ValueError(f"tissue.measure = {self.measure!r} must be one of {list(MEASURES)}")
+        if not self.K >= 0:
+            raise ValueError(f"tissue.K = {self.K} must be >= 0 (cm^3/erg)")
+        if not self.H >= 0:
+            raise ValueError(f"tissue.H = {self.H} must be >= 0 (1/h)")
+        if not (self.dt_max_h > 0 and self.dmu_max > 0 and self.t_final_h >= 0):
+            raise ValueError("tissue.dt_max_h, tissue.dmu_max must be > 0 and tissue.t_final_h >= 0")
+
+
+@dataclass(frozen=True)
+class CompensationOptions:
+    """dp_fd_pa: finite-difference step (Pa); tol_pa: tolerance on p_rms (Pa);
+    max_iter: voicing runs allowed; psub bounds (Pa)."""
+
+    dp_fd_pa: float = 10.0
+    tol_pa: float = 1e-4
+    max_iter: int = 10
+    psub_min_pa: float = 50.0
+    psub_max_pa: float = 3000.0
+    workers: int = 0  # voicing runs per round in the tissue loop: 0 = one per core, 1 = serial
+    fail_gap_pa: float = 5.0  # narrowest gap (Pa) searched below a p_sub whose voicing run fails
+
+    def __post_init__(self):
+        if not (self.dp_fd_pa > 0 and self.tol_pa > 0 and self.max_iter >= 1 and self.fail_gap_pa > 0):
+            raise ValueError("compensation.dp_fd_pa, tol_pa, fail_gap_pa must be > 0 and max_iter >= 1")
+        if not 0 < self.psub_min_pa < self.psub_max_pa:
+            raise ValueError("compensation: need 0 < psub_min_pa < psub_max_pa")
+        if self.workers < 0:
+            raise ValueError(f"compensation.workers = {self.workers} must be >= 0 (0 = one per core)")
+
+
+@dataclass(frozen=True)
+class GrowthParameters:
+    """cover_volume_increase (fraction), dpsub_pa (FD step, Pa), lambda_fast/slow (1/h),
+    difference: "forward" (the paper's) or "central" for the derivatives in swelling."""
+
+    cover_volume_increase: float = 0.01
+    dpsub_pa: float = 10.0
+    lambda_fast: float = 1.0
+    lambda_slow: float = -0.1
+    difference: str = "forward"
+
+    def __post_init__(self):
+        if self.difference not in ("forward", "central"):
+            raise ValueError(f"growth.difference = {self.difference!r} must be 'forward' or 'central'")
+        if not 0 < self.cover_volume_increase < 0.5:
+            raise ValueError(f"growth.cover_volume_increase = {self.cover_volume_increase} must be in (0, 0.5)")
+        if not self.dpsub_pa > 0:
+            raise ValueError(f"growth.dpsub_pa = {self.dpsub_pa} must be > 0")
