@@ -17,10 +17,12 @@ from pathlib import Path
 import numpy as np
 
 import vfedema
-from vfedema.api import progress_case
+from vfedema.api import tissue_case
+from vfedema.cli import Bars
+from vfedema.io import tissue_file
 from vfedema.tissue.compensation import CompensationError
 from vfedema.io import ProgressStore
-from vfedema.plot import statistics_at, swelling_statistics
+from vfedema.tissue.statistics import statistics_at, swelling_statistics
 
 TARGET_S = {"paper-vd-fast": 15 * 60.0, "reference-vd-fast": 15 * 60.0}
 
@@ -37,11 +39,12 @@ def main() -> None:
     t0 = time.perf_counter()
     stopped = ""
     try:
-        progress_case(args.preset, out, overrides=tuple(args.set), resume=True, progress=True)
+        with Bars() as bars:
+            tissue_case(args.preset, out, overrides=tuple(args.set), resume=True, progress=bars)
     except CompensationError as exc:  # the steps so far are kept; report them
         stopped = str(exc)
     wall = time.perf_counter() - t0
-    d = ProgressStore(out / "progress.h5").read_all()
+    d = ProgressStore(tissue_file(out)).read_all()
     if stopped:
         print(f"STOPPED before the final time: {stopped[:400]}")
     s = swelling_statistics(d)

@@ -138,7 +138,7 @@ def test_progress_sweep_runs_stops_and_resumes(tmp_path):
     same tissue time; the table holds the runs' own statistics; a point killed after
     its run resumes without rerunning it; a run that stops is kept with its steps."""
     from vfedema.io import ProgressStore
-    from vfedema.plot import statistics_at
+    from vfedema.tissue.statistics import statistics_at
 
     out = tmp_path / "s"
     axes = [parse_axis("tissue.K=5e-5,1e-4")]
@@ -148,7 +148,7 @@ def test_progress_sweep_runs_stops_and_resumes(tmp_path):
     assert lo["t_reached_h"] == hi["t_reached_h"] == pytest.approx(0.01)
     assert (lo["K"], hi["K"]) == (5e-5, 1e-4)
     assert 1.7 < hi["mean_dmu_pct"] / lo["mean_dmu_pct"] < 2.3
-    d = ProgressStore(out / "points" / "0001" / "progress.h5").read_all()
+    d = ProgressStore(out / "points" / "0001" / "tissue.h5").read_all()
     assert hi["peak_dmu_pct"] == pytest.approx(statistics_at(d, 0.01)["peak_dmu_pct"])
     (out / "points" / "0001" / "point.json").unlink()
     again = run_sweep("coarse", axes, out, overrides=TISSUE, analysis="progress")

@@ -10,9 +10,9 @@ from vfedema.config import Config, ConfigError, config_from_dict
 from vfedema.tissue.growth import apriori_swelling, growth_rate_terms
 from vfedema.io import ProgressStore
 from vfedema.mesh import box_mesh
-from vfedema.tissue.evaluator import ProgressError, VoicingOutcome, run_progress
-from vfedema.tissue.settings import TissueParameters
-from vfedema.tissue.ode import constant_damage_solution, euler_step_size, euler_update, swelling_rate
+from vfedema.tissue.evaluator import VoicingOutcome
+from vfedema.tissue.loop import ProgressError, run_progress
+from vfedema.tissue.ode import TissueParameters, constant_damage_solution, euler_step_size, euler_update, swelling_rate
 
 H = math.log(2) / 5
 
@@ -140,7 +140,7 @@ def test_progress_runs_and_resume_equals_uninterrupted(tmp_path):
     # killed during the third tissue step, then resumed
     with pytest.raises(KeyboardInterrupt):
         run_progress(cfg, tmp_path / "cut", evaluator=SyntheticEvaluator(fail_after=5))
-    cut = ProgressStore(tmp_path / "cut" / "progress.h5")
+    cut = ProgressStore(tmp_path / "cut" / "tissue.h5")
     k = cut.n_steps()
     assert 1 <= k < len(ref["t_h"])
     with pytest.raises(ProgressError, match="--resume"):
@@ -153,7 +153,7 @@ def test_progress_runs_and_resume_equals_uninterrupted(tmp_path):
     # the XDMF time series reads back (as ParaView would) with mu per cell at every step
     import meshio
 
-    with meshio.xdmf.TimeSeriesReader(str(tmp_path / "cut" / "progress.xdmf")) as r:
+    with meshio.xdmf.TimeSeriesReader(str(tmp_path / "cut" / "tissue.xdmf")) as r:
         points, cells = r.read_points_cells()
         assert r.num_steps == len(ref["t_h"])
         t_last, point_data, cell_data = r.read_data(r.num_steps - 1)
@@ -208,7 +208,7 @@ def test_resume_with_the_real_model_is_bitwise_identical(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         run_progress(cfg, tmp_path / "cut", evaluator=Killed(cfg, 3))
     run_progress(cfg, tmp_path / "cut", resume=True)
-    res = ProgressStore(tmp_path / "cut" / "progress.h5").read_all()
+    res = ProgressStore(tmp_path / "cut" / "tissue.h5").read_all()
     np.testing.assert_array_equal(res["t_h"], full["t_h"])
     np.testing.assert_array_equal(res["mu"], full["mu"])
     np.testing.assert_array_equal(res["psub_pa"], full["psub_pa"])
@@ -375,7 +375,7 @@ def test_K_from_growth_rate_analysis_and_resume(tmp_path, monkeypatch):
     eq. (12) and records it; a resumed run reads the analysis back instead of redoing it."""
     import json
 
-    import vfedema.tissue.evaluator as pl
+    import vfedema.tissue.loop as pl
     from vfedema.config import load_config
 
     cfg = load_config(
@@ -409,7 +409,7 @@ def test_K_from_refuses_unknown_names():
 def test_statistics_at_interpolates_between_steps(tmp_path):
     """The reported measures at a tissue time: exact at a step, linear in between,
     None past the end of the run."""
-    from vfedema.plot import statistics_at
+    from vfedema.tissue.statistics import statistics_at
 
     d = ProgressStore(run_progress(_cfg(), tmp_path / "s", evaluator=SyntheticEvaluator())).read_all()
     t = d["t_h"]

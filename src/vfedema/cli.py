@@ -3,14 +3,57 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import sys
 from pathlib import Path
 
+from .progress import TISSUE_TASK
+
 
 def _print_json(obj) -> None:
     print(json.dumps(obj, indent=2))
+
+
+class Bars:
+    """The progress callback ``progress(task, done, total)`` the library takes, shown as
+    one tqdm bar per task; a bar closes when its task is done. Use as a context manager
+    (the bars still open are closed on exit)."""
+
+    def __init__(self):
+        self.bars = {}
+
+    def __call__(self, task: str, done: float, total: float) -> None:
+        from tqdm import tqdm
+
+        bar = self.bars.get(task)
+        if bar is None:
+            fmt = "{l_bar}{bar}| {n:.4f}/{total:.4f} h [{elapsed}<{remaining}]" if task == TISSUE_TASK else None
+            bar = self.bars[task] = tqdm(total=total, desc=task, leave=task in (TISSUE_TASK, "voicing"), bar_format=fmt)
+        bar.n = done
+        bar.refresh()
+        if done >= total and task != TISSUE_TASK:
+            bar.close()
+            del self.bars[task]
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        for bar in self.bars.values():
+            bar.close()
+        self.bars.clear()
+
+
+@contextlib.contextmanager
+def _progress(args):
+    """Bars unless ``--no-progress`` (then None: the library reports nothing)."""
+    if getattr(args, "no_progress", False):
+        yield None
+    else:
+        with Bars() as bars:
+            yield bars
 
 
 def _cmd_mesh_m5(args) -> int:
@@ -55,14 +98,11 @@ def _cmd_static(args) -> int:
 def _cmd_voicing(args) -> int:
     from .api import run_voicing_case
 
-    res = run_voicing_case(
-        args.config,
-        args.out,
-        overrides=tuple(args.set or ()),
-        n_steps=args.steps,
-        psub_pa=args.psub,
-        progress=not args.no_progress,
-    )
+    with _progress(args) as progress:
+        res = run_voicing_case(
+            args.config, args.out, overrides=tuple(args.set or ()), n_steps=args.steps, psub_pa=args.psub,
+            progress=progress,
+        )
     s = res.summary
     keys = [
         ("f0_hz", "F0", "Hz"),
@@ -96,10 +136,13 @@ def _cmd_growth_rate(args) -> int:
     return 0
 
 
-def _cmd_progress(args) -> int:
-    from .api import progress_case
+def _cmd_tissue(args) -> int:
+    from .api import tissue_case
 
-    path = progress_case(args.config, args.out, overrides=tuple(args.set or ()), resume=args.resume, progress=not args.no_progress)
+    if args.command == "progress":
+        print("vfedema: note: 'vfedema progress' is now 'vfedema tissue' (it writes tissue.h5)", file=sys.stderr)
+    with _progress(args) as progress:
+        path = tissue_case(args.config, args.out, overrides=tuple(args.set or ()), resume=args.resume, progress=progress)
     print(f"wrote {path} and {path.with_suffix('.xdmf')}")
     return 0
 
@@ -108,15 +151,16 @@ def _cmd_sweep(args) -> int:
     from .api import sweep_case
     from .plot import plot_sweep
 
-    out = sweep_case(
-        args.config, tuple(args.vary), args.out, overrides=tuple(args.set or ()), analysis=args.analysis,
-        workers=args.workers, progress=not args.no_progress,
-    )
+    with _progress(args) as progress:
+        out = sweep_case(
+            args.config, tuple(args.vary), args.out, overrides=tuple(args.set or ()), analysis=args.analysis,
+            workers=args.workers, progress=progress,
+        )
     keys = list(out["axes"])
-    if args.analysis == "progress":
+    if out["analysis"] == "tissue":
         cols = [("t_reached_h", "t h", ".4f"), ("psub_increase_pct", "dp_sub %", ".2f"), ("peak_dmu_pct", "peak %", ".2f"),
                 ("mean_dmu_pct", "mean %", ".3f"), ("volume_above_5_pct", ">5% vol %", ".2f")]
-    elif args.analysis == "growth-rate":
+    elif out["analysis"] == "growth-rate":
         cols = [("spl_db", "SPL dB", ".2f"), ("vd_D", "vd D", ".4g"), ("vd_K_c", "vd K_c", ".3g"),
                 ("vd_K_fast", "vd K_fast", ".3g"), ("ser_K_c", "ser K_c", ".3g"), ("ser_K_fast", "ser K_fast", ".3g")]
     else:
@@ -147,7 +191,11 @@ def _cmd_plot(args) -> int:
 def _cmd_demo(args) -> int:
     from .api import demo
 
-    summary = demo(args.out, progress=not args.no_progress)
+    if not args.no_progress:
+        print("demo: growth-rate analysis (4 voicing runs, 2 at a time), then the tissue run with its K_fast ...",
+              flush=True)
+    with _progress(args) as progress:
+        summary = demo(args.out, progress=progress)
     print(summary)
     return 0
 
@@ -195,13 +243,15 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--workers", type=int, default=None, help="parallel voicing runs (default: cores)")
     g.set_defaults(func=_cmd_growth_rate)
 
-    r = sub.add_parser("progress", help="the tissue loop: compensated voicing -> damage -> swelling")
-    r.add_argument("config", help="a TOML config or a preset (paper-vd-fast, paper-vd-slow, paper-ser-fast, paper-ser-slow, demo)")
-    r.add_argument("--out", required=True, type=Path)
-    r.add_argument("--resume", action="store_true", help="continue from the last completed tissue step")
-    r.add_argument("--set", action="append", metavar="KEY=VALUE")
-    r.add_argument("--no-progress", action="store_true")
-    r.set_defaults(func=_cmd_progress)
+    for name, text in (("tissue", "the tissue run: compensated voicing -> damage -> swelling (tissue.h5)"),
+                       ("progress", "old name of 'tissue' (deprecated)")):
+        r = sub.add_parser(name, help=text)
+        r.add_argument("config", help="a TOML config or a preset (paper-vd-fast, paper-vd-slow, paper-ser-fast, paper-ser-slow, demo)")
+        r.add_argument("--out", required=True, type=Path)
+        r.add_argument("--resume", action="store_true", help="continue from the last completed tissue step")
+        r.add_argument("--set", action="append", metavar="KEY=VALUE")
+        r.add_argument("--no-progress", action="store_true")
+        r.set_defaults(func=_cmd_tissue)
 
     w = sub.add_parser("sweep", help="voicing runs (or growth-rate analyses) over a grid of configuration values")
     w.add_argument("config", help="a TOML config or a preset name (the base of every point)")
@@ -210,20 +260,20 @@ def build_parser() -> argparse.ArgumentParser:
                         "(repeat for a grid)")
     w.add_argument("--out", required=True, type=Path, help="output directory; a re-run there runs only the missing points")
     w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key for every point")
-    w.add_argument("--analysis", choices=["voicing", "growth-rate", "progress"], default="voicing",
+    w.add_argument("--analysis", choices=["voicing", "growth-rate", "tissue", "progress"], default="voicing",
                    help="what each point runs: one voicing run; the growth-rate analysis (K_c, K_fast, K_slow "
                         "in cm^3/erg for both damage measures; 4 runs per point); or a tissue run to "
-                        "tissue.t_final_h (its measures at the last step; resumes part-way)")
+                        "tissue.t_final_h (its measures at the last step; resumes part-way; 'progress' is its old name)")
     w.add_argument("--workers", type=int, default=None,
-                   help="runs side by side (default: cores); for progress use --set compensation.workers=N")
+                   help="runs side by side (default: cores); for tissue use --set compensation.workers=N")
     w.add_argument("--no-progress", action="store_true")
     w.set_defaults(func=_cmd_sweep)
 
-    pl = sub.add_parser("plot", help="PNG figures like the paper's from a progress run directory (or sweep.png of a sweep)")
+    pl = sub.add_parser("plot", help="PNG figures like the paper's from a tissue run directory (or sweep.png of a sweep)")
     pl.add_argument("dir", type=Path)
     pl.set_defaults(func=_cmd_plot)
 
-    d = sub.add_parser("demo", help="the whole pipeline on a small case: mesh, growth rate, tissue loop, plots")
+    d = sub.add_parser("demo", help="the whole pipeline on a small case: mesh, growth rate, tissue run, plots")
     d.add_argument("--out", type=Path, default=Path("runs/demo"))
     d.add_argument("--no-progress", action="store_true")
     d.set_defaults(func=_cmd_demo)
@@ -233,8 +283,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    import matplotlib
+
     from . import enable_x64
 
+    matplotlib.use("Agg")  # the CLI writes PNG files; the library leaves the backend alone
     enable_x64()
     try:
         return int(args.func(args) or 0)

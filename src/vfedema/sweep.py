@@ -36,7 +36,20 @@ from .config import (
     parse_override,
     to_toml,
 )
+from .io import TissueStore, provenance, tissue_file, write_json, write_table
+from .mesh.from_config import mesh_from_config, swelling_from_config
+from .progress import Progress
+from .solid.static import NewtonError
+from .tissue.compensation import CompensationError
+from .tissue.evaluator import threads_per_worker, worker_setup
+from .tissue.growth import growth_rate_case
+from .tissue.loop import run_tissue
 from .tissue.ode import MEASURES
+from .tissue.statistics import statistics_at
+from .voicing.case import run_voicing_case
+from .voicing.run import VoicingFailed
+
+SWEEP_TASK = "sweep points"
 
 # Columns of the table for each analysis a sweep can run per point, with their units.
 # "voicing": one voicing run's measures (latter half of the run).
@@ -71,7 +84,7 @@ GROWTH_COLUMNS = {
     **{f"{m}_{t}": u for m in _SHORT for t, u in _GROWTH_TERMS.items()},
     "wall_s": "s",
 }
-# "progress": a tissue run (the tissue loop to tissue.t_final_h), measured at its last
+# "tissue": a tissue run (to tissue.t_final_h), measured at its last
 # completed step (percentages of the volume ratio mu - 1, volume-weighted means).
 PROGRESS_COLUMNS = {
     "t_reached_h": "h (tissue time of the last completed step)",
@@ -88,9 +101,17 @@ PROGRESS_COLUMNS = {
     "volume_above_10_pct": "% of the volume with dmu > 10%",
     "wall_s": "s",
 }
-ANALYSES = {"voicing": VOICING_COLUMNS, "growth-rate": GROWTH_COLUMNS, "progress": PROGRESS_COLUMNS}
+TISSUE_COLUMNS = PROGRESS_COLUMNS
+ANALYSES = {"voicing": VOICING_COLUMNS, "growth-rate": GROWTH_COLUMNS, "tissue": TISSUE_COLUMNS}
+# old names of analyses, still accepted (and read back from existing sweeps)
+ALIASES = {"progress": "tissue"}
 # analyses that run one point at a time, each using the cores for its own runs
-_SERIAL = ("growth-rate", "progress")
+_SERIAL = ("growth-rate", "tissue")
+
+
+def analysis_name(analysis: str) -> str:
+    """The analysis of that name, old names (``"progress"``) mapped to the new."""
+    return ALIASES.get(analysis, analysis)
 
 
 @dataclass(frozen=True)
@@ -177,12 +198,9 @@ def _growth_summary(report: dict) -> dict:
     return out
 
 
-def _progress_summary(path: Path) -> dict:
-    """The tissue run's measures at its last completed step (see PROGRESS_COLUMNS)."""
-    from .io import ProgressStore
-    from .plot import statistics_at
-
-    store = ProgressStore(path)
+def _tissue_summary(path: Path) -> dict:
+    """The tissue run's measures at its last completed step (see TISSUE_COLUMNS)."""
+    store = TissueStore(path)
     d = store.read_all()
     t = float(d["t_h"][-1])
     out = {"t_reached_h": t, "tissue_steps": len(d["t_h"]) - 1, "voicing_runs": int(sum(d["runs"]))}
@@ -191,16 +209,13 @@ def _progress_summary(path: Path) -> dict:
     return out
 
 
-def _start_progress(cfg, out_dir: Path):
-    """Run the tissue loop, or resume it if this point's earlier run was killed."""
-    from .io import ProgressStore
-    from .tissue.evaluator import run_progress
-
-    store = ProgressStore(out_dir / "progress.h5")
+def _start_tissue(cfg, out_dir: Path):
+    """Run the tissue run, or resume it if this point's earlier run was killed."""
+    store = TissueStore(tissue_file(out_dir))
     resume = store.exists()
     if resume and store.n_steps() and store.attrs().get("config") != to_toml(cfg):
         raise ConfigError(f"{store.path} holds a tissue run of another configuration; use a new output directory")
-    run_progress(cfg, out_dir, resume=resume)
+    run_tissue(cfg, out_dir, resume=resume)
 
 
 def run_point(
@@ -208,17 +223,11 @@ def run_point(
 ) -> dict:
     """One sweep point: a voicing run (``DIR/voicing.h5``, ``summary.json``), a
     growth-rate analysis (``growth_rate.json``, ``growth_rate.h5``; its runs
-    ``workers`` at a time, default one per core) or a tissue run (``progress.h5``,
-    ``progress.xdmf``; its runs side by side as ``compensation.workers`` says; a point
+    ``workers`` at a time, default one per core) or a tissue run (``tissue.h5``,
+    ``tissue.xdmf``; its runs side by side as ``compensation.workers`` says; a point
     killed part-way resumes from its last step).
     Writes ``point.json`` last and returns that record."""
     import tomllib
-
-    from .api import growth_rate_case, run_voicing_case
-    from .tissue.compensation import CompensationError
-    from .io import write_json
-    from .solid.static import NewtonError
-    from .voicing.run import VoicingFailed
 
     cfg = config_from_dict(tomllib.loads(cfg_toml))
     t0 = time.perf_counter()
@@ -226,9 +235,9 @@ def run_point(
     try:
         if analysis == "growth-rate":
             summary = _growth_summary(growth_rate_case(cfg, out_dir, workers=workers))
-        elif analysis == "progress":
-            _start_progress(cfg, Path(out_dir))
-            summary = _progress_summary(Path(out_dir) / "progress.h5")
+        elif analysis == "tissue":
+            _start_tissue(cfg, Path(out_dir))
+            summary = _tissue_summary(tissue_file(out_dir))
         else:
             summary = run_voicing_case(cfg, out_dir).summary
     except VoicingFailed as exc:  # stopped early: its measures cover only part of the run
@@ -238,7 +247,7 @@ def run_point(
         summary = {"steps": 0}
         rec.update(status="failed", message=f"static state: {exc}")
     except CompensationError as exc:  # a tissue run that stopped: its steps so far are results
-        summary = _progress_summary(Path(out_dir) / "progress.h5")
+        summary = _tissue_summary(tissue_file(out_dir))
         rec.update(status="stopped", message=str(exc))
     except RuntimeError as exc:  # a run of the growth-rate analysis failed, or a tissue run could not start
         if analysis not in _SERIAL:
@@ -257,7 +266,7 @@ def _done(point_dir: Path, cfg_toml: str, analysis: str) -> dict | None:
     if not f.exists():
         return None
     rec = json.loads(f.read_text())
-    if rec.get("config_toml") != cfg_toml or rec.get("analysis") != analysis:
+    if rec.get("config_toml") != cfg_toml or analysis_name(rec.get("analysis", "")) != analysis:
         raise ConfigError(
             f"{point_dir} holds a point of a different sweep (its configuration or analysis differs); "
             "use a new output directory, or remove that one"
@@ -273,17 +282,16 @@ def run_sweep(
     overrides: tuple[str, ...] = (),
     analysis: str = "voicing",
     workers: int | None = None,
-    progress: bool = False,
+    progress: Progress | None = None,
 ) -> dict:
     """Run every point of the grid not yet done in ``out_dir``; write the table.
 
     ``analysis``: ``"voicing"`` (one run per point, points side by side on the cores),
-    ``"growth-rate"`` or ``"progress"`` (one analysis or tissue run per point, one point
-    at a time: each runs its own voicing runs side by side). Returns the ``sweep.json`` content (axes,
-    units, one record per point)."""
-    from .mesh.from_config import mesh_from_config, swelling_from_config
-    from .io import provenance, write_json
-
+    ``"growth-rate"`` or ``"tissue"`` (``"progress"``, its old name; one analysis or
+    tissue run per point, one point at a time: each runs its own voicing runs side by
+    side). ``progress(task, done, total)``, if given, hears of the points done. Returns
+    the ``sweep.json`` content (axes, units, one record per point)."""
+    analysis = analysis_name(analysis)
     if not axes:
         raise ConfigError("a sweep needs at least one --vary section.key=values")
     if analysis not in ANALYSES:
@@ -303,44 +311,37 @@ def run_sweep(
     for p, _ in todo:  # a bad swelling field is an input error, found before any run
         swelling_from_config(p.config.swelling, meshes[p.config.mesh])
     t0 = time.perf_counter()
-    bar = None
-    if progress:
-        from tqdm import tqdm
 
-        bar = tqdm(total=len(points), initial=len(records), desc="sweep points", unit="run")
+    def point_done() -> None:
+        if progress is not None:
+            progress(SWEEP_TASK, len(records), len(points))
+
+    point_done()
     inner = None
     if analysis in _SERIAL:  # one point at a time, its own runs side by side
         workers, inner = 1, workers
     else:
         workers = max(1, min(workers or (os.cpu_count() or 1), len(todo) or 1))
-    try:
-        if workers == 1:
-            for p, t in todo:
-                records[p.index] = run_point(t, str(out_dir / "points" / p.name), p.values, p.index, analysis, inner)
-                if bar:
-                    bar.update(1)
-        else:
-            from .tissue.evaluator import threads_per_worker, worker_setup
-
-            pool = ProcessPoolExecutor(
-                max_workers=workers, mp_context=mp.get_context("spawn"), initializer=worker_setup,
-                initargs=(threads_per_worker(workers), os.getpid()),
-            )
-            try:
-                futs = [
-                    pool.submit(run_point, t, str(out_dir / "points" / p.name), p.values, p.index, analysis)
-                    for p, t in todo
-                ]
-                for f in as_completed(futs):
-                    rec = f.result()
-                    records[rec["index"]] = rec
-                    if bar:
-                        bar.update(1)
-            finally:  # on an error or Ctrl-C no further point starts; finished points are kept
-                pool.shutdown(wait=True, cancel_futures=True)
-    finally:
-        if bar:
-            bar.close()
+    if workers == 1:
+        for p, t in todo:
+            records[p.index] = run_point(t, str(out_dir / "points" / p.name), p.values, p.index, analysis, inner)
+            point_done()
+    else:
+        pool = ProcessPoolExecutor(
+            max_workers=workers, mp_context=mp.get_context("spawn"), initializer=worker_setup,
+            initargs=(threads_per_worker(workers), os.getpid()),
+        )
+        try:
+            futs = [
+                pool.submit(run_point, t, str(out_dir / "points" / p.name), p.values, p.index, analysis)
+                for p, t in todo
+            ]
+            for f in as_completed(futs):
+                rec = f.result()
+                records[rec["index"]] = rec
+                point_done()
+        finally:  # on an error or Ctrl-C no further point starts; finished points are kept
+            pool.shutdown(wait=True, cancel_futures=True)
     out = {
         "analysis": analysis,
         "axes": {a.key: list(a.values) for a in axes},
@@ -354,26 +355,3 @@ def run_sweep(
     write_json(out_dir / "sweep.json", out)
     write_table(out_dir / "sweep.csv", [a.key for a in axes], list(ANALYSES[analysis]), out["points"])
     return out
-
-
-def write_table(path: Path, keys: list[str], columns: list[str], records: list[dict]) -> None:
-    """One row per point: the swept values, status, the results' columns, message."""
-    from .io import atomic_path
-
-    with atomic_path(path) as tmp:
-        with open(tmp, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["index", *keys, "status", *columns, "message"])
-            for r in records:
-                s = r["summary"]
-                w.writerow(
-                    [r["index"], *(r["values"][k] for k in keys), r["status"], *(s.get(m, "") for m in columns), r["message"]]
-                )
-
-
-def read_sweep(path: str | Path) -> dict:
-    path = Path(path)
-    f = path if path.suffix == ".json" else path / "sweep.json"
-    if not f.exists():
-        raise FileNotFoundError(f"no sweep.json in {path}")
-    return json.loads(f.read_text())

@@ -1,17 +1,25 @@
-"""Output files: HDF5 results with provenance, JSON summaries, XDMF, atomic writes."""
+"""Files: provenance, atomic writes, the voicing, tissue-run, growth-rate and sweep files."""
 
 from .files import atomic_path, provenance, write_json
-from .tissue_h5 import ProgressStore, StepRecord
+from .growth_h5 import write_growth_h5
+from .sweep_table import read_sweep, write_table
+from .tissue_h5 import ProgressStore, StepRecord, TissueStore, tissue_file
 from .voicing_h5 import read_voicing_h5, write_voicing_h5
-from .xdmf import write_progress_xdmf
+from .xdmf import write_progress_xdmf, write_tissue_xdmf
 
 __all__ = [
     "ProgressStore",
     "StepRecord",
+    "TissueStore",
     "atomic_path",
     "provenance",
+    "read_sweep",
     "read_voicing_h5",
+    "write_growth_h5",
     "write_json",
     "write_progress_xdmf",
+    "write_table",
+    "write_tissue_xdmf",
+    "tissue_file",
     "write_voicing_h5",
 ]

@@ -1,4 +1,4 @@
-"""``progress.h5``: one group per completed tissue step, written atomically.
+"""``tissue.h5`` (``progress.h5`` before the rename): one group per completed tissue step, written atomically.
 
 Layout:
   /mesh/{points, tets, cell_region, surface_nodes, plane_z, volumes}
@@ -22,6 +22,10 @@ import h5py
 import numpy as np
 
 from .files import atomic_path, provenance
+
+# the tissue run's file; runs written before the rename have progress.h5, still read
+TISSUE_FILE = "tissue.h5"
+LEGACY_FILE = "progress.h5"
 
 STEP_ARRAYS = (
     "mu",
@@ -55,7 +59,7 @@ class StepRecord:
     summary: dict
 
 
-class ProgressStore:
+class TissueStore:
     def __init__(self, path: str | Path):
         self.path = Path(path)
 
@@ -139,3 +143,14 @@ class ProgressStore:
             out["summary"] = [json.loads(f[f"steps/{k}"].attrs["summary"]) for k in keys]
             out.update({k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()})
         return out
+
+
+ProgressStore = TissueStore  # the name before the tissue loop became the tissue run
+
+
+def tissue_file(out_dir: str | Path) -> Path:
+    """The tissue run's store in ``out_dir``: ``tissue.h5``, or the ``progress.h5`` of a
+    run written before the tissue loop became the tissue run, if only that exists."""
+    out_dir = Path(out_dir)
+    new, old = out_dir / TISSUE_FILE, out_dir / LEGACY_FILE
+    return old if old.exists() and not new.exists() else new

@@ -1,6 +1,6 @@
 """A ParaView-readable XDMF time series of the swelling field over tissue time.
 
-Each time step is a grid on the mesh in ``progress.h5`` with cell attributes ``mu`` and
+Each time step is a grid on the mesh in ``tissue.h5`` with cell attributes ``mu`` and
 ``dmu_percent`` and the node attribute ``u_static`` (the swollen static displacement,
 cm: "Warp By Vector" shows the medial-surface shape).
 """
@@ -14,7 +14,7 @@ import h5py
 from .files import atomic_path
 
 
-def write_progress_xdmf(h5_path: str | Path, xdmf_path: str | Path) -> Path:
+def write_tissue_xdmf(h5_path: str | Path, xdmf_path: str | Path) -> Path:
     h5_path = Path(h5_path)
     name = h5_path.name
     with h5py.File(h5_path, "r") as f:
@@ -53,3 +53,6 @@ def write_progress_xdmf(h5_path: str | Path, xdmf_path: str | Path) -> Path:
     with atomic_path(xdmf_path) as tmp:
         tmp.write_text("\n".join(lines))
     return Path(xdmf_path)
+
+
+write_progress_xdmf = write_tissue_xdmf  # the name before the rename

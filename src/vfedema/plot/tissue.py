@@ -1,4 +1,4 @@
-"""Figures like the paper's (Figs. 3-9) from a tissue run's ``progress.h5`` (PNG).
+"""Figures like the paper's (Figs. 3-9) from a tissue run's ``tissue.h5`` (PNG).
 
 * fig3_swelling_maps.png  swelling (percent) in coronal sections over time (Figs. 3, 9)
 * fig4_psub.png           compensatory p_sub vs tissue time (Figs. 4, 8a)
@@ -15,14 +15,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.collections import PolyCollection
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.collections import PolyCollection  # noqa: E402
-
-from ..io import ProgressStore  # noqa: E402
+from ..io import TissueStore, tissue_file
+from ..tissue.statistics import swelling_statistics
+from .common import finish as _finish
+from .sweep import plot_sweep
 
 
 def layer_sections(points, tets, plane_z):
@@ -47,15 +47,6 @@ def layer_sections(points, tets, plane_z):
         cell_groups = [np.array(v) for k, v in groups.items() if corners[k].shape[0] == 3]
         out.append((tris, cell_groups))
     return out
-
-
-def _finish(fig, axes, path, xlabel="tissue time (h)"):
-    for ax in np.ravel(axes):
-        ax.set_xlabel(xlabel)
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def _pick_steps(t, n=4):
@@ -105,65 +96,6 @@ def fig_psub(d, path):
     ax.plot(d["t_h"], d["psub_pa"], "o-")
     ax.set_ylabel("compensatory $p_{sub}$ (Pa)")
     _finish(fig, ax, path)
-
-
-def swelling_statistics(d) -> dict:
-    """Volume-weighted mean swelling (fractions) total/cover/body and the volume
-    fraction above thresholds, per step; plus the two tracked cells."""
-    vol = d["volumes"]
-    dmu = d["mu"] - 1
-    names = list(json.loads(d["region_names"]))
-    cover = d["cell_region"] == names.index("cover")
-    body = d["cell_region"] == names.index("body")
-    stats = {
-        "total": dmu @ vol / vol.sum(),
-        "cover": dmu[:, cover] @ vol[cover] / vol[cover].sum(),
-        "body": dmu[:, body] @ vol[body] / vol[body].sum(),
-    }
-    for th in (0.05, 0.10, 0.15):
-        stats[f"above_{int(th * 100)}"] = ((dmu > th) * vol).sum(axis=1) / vol.sum()
-    # two points in the mid layer: the most swollen cover and body cells at the end
-    cz = d["points"][d["tets"], 2].mean(axis=1)
-    z = d["plane_z"]
-    zm = 0.5 * (z[0] + z[-1])
-    mid_layer = np.abs(cz - zm) <= (z[1] - z[0])
-    for name, mask in (("cover", cover), ("body", body)):
-        cand = np.flatnonzero(mid_layer & mask)
-        c = cand[np.argmax(dmu[-1, cand])]
-        stats[f"point_{name}"] = dmu[:, c]
-        stats[f"point_{name}_xyz"] = d["points"][d["tets"][c]].mean(axis=0)
-    return stats
-
-
-def statistics_at(d, t_h: float) -> dict | None:
-    """The issue's result measures at tissue time ``t_h`` (h), linear in time between
-    the two steps around it; None if the run did not get there. Percentages: p_sub
-    increase over step 0, peak local dmu, volume-mean dmu total/cover/body, volume
-    fraction with dmu above 5 / 10 %."""
-    t = np.asarray(d["t_h"])
-    if len(t) == 0 or t[-1] < t_h:
-        return None
-    s = swelling_statistics(d)
-    peak = d["mu"].max(axis=1) - 1
-    psub = np.asarray(d["psub_pa"])
-    i = max(int(np.searchsorted(t, t_h)), 1) if len(t) > 1 else 0
-    w = 0.0 if len(t) == 1 else (t_h - t[i - 1]) / (t[i] - t[i - 1])
-
-    def at(a):
-        a = np.asarray(a)
-        return float(a[0]) if len(t) == 1 else float((1 - w) * a[i - 1] + w * a[i])
-
-    return {
-        "t_h": float(t_h),
-        "psub_pa": at(psub),
-        "psub_increase_pct": 100 * (at(psub) / float(psub[0]) - 1),
-        "peak_dmu_pct": 100 * at(peak),
-        "mean_dmu_pct": 100 * at(s["total"]),
-        "mean_dmu_cover_pct": 100 * at(s["cover"]),
-        "mean_dmu_body_pct": 100 * at(s["body"]),
-        "volume_above_5_pct": 100 * at(s["above_5"]),
-        "volume_above_10_pct": 100 * at(s["above_10"]),
-    }
 
 
 def fig_swelling(d, path):
@@ -221,15 +153,15 @@ def fig_flow_cq(d, path):
 
 
 def plot_run(run_dir: str | Path) -> list[Path]:
-    """All figures for ``run_dir/progress.h5`` (or a path to it), or the sweep figure
-    of a sweep directory (``sweep.json``); returns the files."""
+    """All figures for ``run_dir/tissue.h5`` (or ``progress.h5``, or a path to either),
+    or the sweep figure of a sweep directory (``sweep.json``); returns the files."""
     run_dir = Path(run_dir)
     if (run_dir / "sweep.json").exists() or run_dir.name == "sweep.json":
         return plot_sweep(run_dir if run_dir.is_dir() else run_dir.parent)
-    h5 = run_dir if run_dir.suffix == ".h5" else run_dir / "progress.h5"
+    h5 = run_dir if run_dir.suffix == ".h5" else tissue_file(run_dir)
     if not h5.exists():
-        raise FileNotFoundError(f"no progress.h5 (tissue run) or sweep.json (sweep) in {run_dir}")
-    d = ProgressStore(h5).read_all()
+        raise FileNotFoundError(f"no tissue.h5 or progress.h5 (tissue run) or sweep.json (sweep) in {run_dir}")
+    d = TissueStore(h5).read_all()
     out = h5.parent
     files = []
     for name, fn in (
@@ -242,68 +174,3 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         fn(d, out / name)
         files.append(out / name)
     return files
-
-
-def plot_sweep(sweep_dir: str | Path) -> list[Path]:
-    """``sweep.png``: the voice measures (or growth-rate results) of a sweep against
-    its first swept key, one line per combination of the other keys; failed points are
-    marked on the x axis."""
-    from ..sweep import read_sweep
-
-    sweep_dir = Path(sweep_dir)
-    s = read_sweep(sweep_dir)
-    keys = list(s["axes"])
-    x_key, others = keys[0], keys[1:]
-    analysis = s.get("analysis", "voicing")
-    if analysis == "progress":
-        panels = [
-            ("t_reached_h", "tissue time reached (h)"),
-            ("psub_increase_pct", "p$_{sub}$ increase (%)"),
-            ("peak_dmu_pct", "peak $\\Delta\\mu$ (%)"),
-            ("mean_dmu_pct", "mean $\\Delta\\mu$ (%)"),
-            ("mean_dmu_cover_pct", "mean $\\Delta\\mu$, cover (%)"),
-            ("volume_above_5_pct", "volume with $\\Delta\\mu$ > 5% (%)"),
-        ]
-    elif analysis == "growth-rate":
-        panels = [
-            ("vd_K_c", "K$_c$, viscous dissipation (cm$^3$/erg)"),
-            ("vd_K_fast", "K$_{fast}$, viscous dissipation (cm$^3$/erg)"),
-            ("vd_dpsub_dmu_d_pa", "d$p_{sub}$/d$\\mu \\cdot d$, viscous dissipation (Pa)"),
-            ("ser_K_c", "K$_c$, strain energy rate (cm$^3$/erg)"),
-            ("ser_K_fast", "K$_{fast}$, strain energy rate (cm$^3$/erg)"),
-            ("spl_db", "SPL, unswollen (dB)"),
-        ]
-    else:
-        panels = [
-            ("spl_db", "SPL (dB)"),
-            ("f0_hz", "F0 (Hz)"),
-            ("mean_flow_cm3s", "mean flow (cm$^3$/s)"),
-            ("closed_quotient", "closed quotient"),
-            ("vd_volume_mean", "mean viscous dissipation\n(erg cm$^{-3}$ s$^{-1}$)"),
-            ("max_abs_u_cm", "max |u$_i$| (cm)"),
-        ]
-    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
-    groups: dict[tuple, list[dict]] = {}
-    for r in s["points"]:
-        groups.setdefault(tuple(r["values"][k] for k in others), []).append(r)
-    for g, recs in groups.items():
-        label = ", ".join(f"{k} = {v}" for k, v in zip(others, g)) or None
-        recs = sorted(recs, key=lambda r: r["values"][x_key])
-        # a stopped tissue run is a result (at the time it reached); a failed run is not
-        ok = [r for r in recs if r["status"] in ("complete", "stopped")]
-        bad = [r for r in recs if r["status"] == "failed"]
-        for ax, (m, ylabel) in zip(axes.ravel(), panels):
-            (line,) = ax.plot([r["values"][x_key] for r in ok], [r["summary"][m] for r in ok], "o-", ms=4, label=label)
-            if bad:
-                ax.plot([r["values"][x_key] for r in bad], [0.0] * len(bad), "x", color=line.get_color(), ms=8,
-                        clip_on=False, transform=ax.get_xaxis_transform())
-            ax.set_ylabel(ylabel)
-    if others:
-        axes[0, 0].legend(fontsize=8)
-    title = "x: run failed (inverted element or diverging Newton solve)"
-    if analysis == "progress":
-        title = "each tissue run at its last completed step (stopped runs: where no p_sub restores the SPL); " + title
-    fig.suptitle(title, fontsize=9)
-    out = sweep_dir / "sweep.png"
-    _finish(fig, axes, out, xlabel=x_key)
-    return [out]

@@ -5,12 +5,16 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import scipy.sparse.linalg as spl
 
+from .. import enable_x64
+from ..mesh import Mesh
+from ..mesh.from_config import load_mesh, medial_node
 from .model import Discretization, SolidModel
-from .properties import CellFields, SolidParameters
+from .properties import CellFields, SolidParameters, cell_fields
 
 log = logging.getLogger(__name__)
 
@@ -103,3 +107,45 @@ def solve_static(
         total_iters += it
         steps_done += 1
     return StaticResult(x, disc.dofmap.expand(x), total_iters, steps_done, float(rn), time.perf_counter() - t0)
+
+
+def static_swollen(
+    mesh: str | Path | Mesh = "paper",
+    *,
+    mu_cover: float = 1.0,
+    mu_body: float = 1.0,
+    m: float = -0.8,
+    nu: float = 0.4,
+    **solid_overrides,
+) -> dict:
+    """Static equilibrium of a uniformly swollen fold under zero pressure.
+
+    ``mu_cover``, ``mu_body``: swelling volume ratios (1 = unswollen); ``m``: swelling
+    stiffness exponent (both regions); ``nu``: bulk Poisson ratio (the membrane keeps
+    its own). Returns a JSON-ready dict (lengths in cm, time in s).
+    """
+    enable_x64()
+    t0 = time.perf_counter()
+    mesh = load_mesh(mesh)
+    params = SolidParameters(nu=nu, m_body=m, m_cover=m, **solid_overrides)
+    mu = np.where(mesh.region_mask("cover"), mu_cover, mu_body)
+    disc = Discretization.build(mesh)
+    res = solve_static(disc, cell_fields(mesh, params, mu), params)
+    i = medial_node(mesh, 0.7)
+    return {
+        "mesh": mesh.source,
+        "mu_cover": mu_cover,
+        "mu_body": mu_body,
+        "m": m,
+        "nu": nu,
+        "max_abs_u_cm": float(np.max(np.abs(res.u))),  # max |u_i| over nodes and components
+        "max_norm_u_cm": float(np.max(np.linalg.norm(res.u, axis=1))),  # max nodal |u|
+        "max_uy_cm": float(np.max(res.u[:, 1])),
+        "medial_uy_mid_cm": float(res.u[i, 1]),
+        "medial_node_xyz_cm": [float(v) for v in mesh.points[i]],
+        "newton_iterations": res.newton_iters,
+        "load_steps": res.load_steps,
+        "residual_norm_dyn": res.residual_norm,
+        "solve_wall_s": res.wall_s,
+        "wall_s": time.perf_counter() - t0,
+    }

@@ -1,8 +1,10 @@
-"""The multi-time-scale pipeline (paper Fig. 1): voicing runs for a swelling field,
-compensation, the tissue loop and the growth-rate analysis.
+"""Voicing runs for a swelling field mu and a p_sub, as the tissue time scale needs them:
+:class:`VoicingEvaluator` (one mesh, the static swollen state cached per field),
+:class:`VoicingPool` (worker processes that each hold one) and :func:`run_parallel`.
 
-Data flows one way: config -> mesh -> :class:`VoicingEvaluator` (voicing model for a
-swelling field mu and a p_sub) -> outputs/damage -> tissue step -> next mu.
+Data flows one way: config -> mesh -> :class:`VoicingEvaluator` -> :class:`VoicingOutcome`
+(damage, voice measures) -> the tissue run (:mod:`.loop`) or the growth-rate analysis
+(:mod:`.growth`).
 """
 
 from __future__ import annotations
@@ -19,11 +21,9 @@ import numpy as np
 
 from .. import enable_x64
 from ..units import PA
+from ..progress import Progress, step_counter
 from ..mesh.from_config import mesh_from_config, swelling_from_config
-from .compensation import CompensationError, compensate, compensate_parallel
 from ..config import Config, config_from_dict, to_toml, voicing_settings
-from .growth import TABLE_II, GrowthRate, apriori_swelling, growth_rate_terms
-from .ode import K_FROM, MEASURES, euler_step_size, euler_update, swelling_rate
 
 log = logging.getLogger(__name__)
 
@@ -49,7 +49,7 @@ class VoicingEvaluator:
     """Voicing runs on one mesh for any swelling field and p_sub; the static swollen
     state is computed once per swelling field."""
 
-    def __init__(self, cfg: Config, *, progress: bool = False):
+    def __init__(self, cfg: Config, *, progress: Progress | None = None):
         enable_x64()
         from ..solid import Discretization
 
@@ -83,16 +83,8 @@ class VoicingEvaluator:
         key = mu.tobytes()
         if key not in self._static:
             self._static = {key: model.static_state()}  # keep only the current field
-        bar = None
-        if self.progress:
-            from tqdm import tqdm
-
-            bar = tqdm(total=self.settings.n_steps, desc=f"voicing run {self.runs + 1} ({psub_pa:.1f} Pa)", unit="step", leave=False)
-        try:
-            res = run_voicing(model, psub=psub_pa * PA, u0=self._static[key], progress=bar.update if bar else None)
-        finally:
-            if bar:
-                bar.close()
+        steps = step_counter(self.progress, f"voicing run {self.runs + 1} ({psub_pa:.1f} Pa)", self.settings.n_steps)
+        res = run_voicing(model, psub=psub_pa * PA, u0=self._static[key], progress=steps)
         self.runs += 1
         self.voicing_wall_s += time.perf_counter() - t0
         i0 = res.t.size // 2
@@ -229,256 +221,3 @@ def run_parallel(cfg: Config, jobs: list[tuple[np.ndarray, float]], workers: int
     if failed:
         raise RuntimeError("; ".join(f"voicing run at p_sub = {f.psub_pa:.6g} Pa failed: {f.message}" for f in failed))
     return out
-
-
-# ---------------------------------------------------------------- growth-rate analysis
-def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[dict[str, GrowthRate], dict]:
-    """Eqs. (13)-(17) for both damage measures from four voicing runs: the base run and
-    the p_sub + dp run in parallel, then the runs with each measure's a-priori swelling
-    (and, with ``growth.difference = "central"``, with the opposite swelling)."""
-    ev = VoicingEvaluator(cfg)
-    mu1 = ev.unswollen_mu()
-    p0 = cfg.voicing.psub_pa
-    dp = cfg.growth.dpsub_pa
-    t0 = time.perf_counter()
-    base, plus = run_parallel(cfg, [(mu1, p0), (mu1, p0 + dp)], workers)
-    out: dict[str, GrowthRate] = {}
-    runs = {"base": base.summary, "psub_plus": plus.summary}
-    outcomes = {"base": (mu1, base), "psub_plus": (mu1, plus)}
-    measures = MEASURES
-    central = cfg.growth.difference == "central"
-    dmus = {m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, cfg.growth.cover_volume_increase) for m in measures}
-    jobs = [(mu1 + dmus[m], p0) for m in measures] + ([(mu1 - dmus[m], p0) for m in measures] if central else [])
-    done = run_parallel(cfg, jobs, workers)
-    for k, measure in enumerate(measures):
-        sw = done[k]
-        lo = done[len(measures) + k] if central else None
-        out[measure] = growth_rate_terms(
-            measure,
-            cfg.tissue.H,
-            dmus[measure],
-            base.damage(measure),
-            plus.damage(measure),
-            sw.damage(measure),
-            base.p_rms_pa,
-            plus.p_rms_pa,
-            sw.p_rms_pa,
-            dp,
-            cfg.growth,
-            dbar_minus=lo.damage(measure) if lo is not None else None,
-            prms_minus=lo.p_rms_pa if lo is not None else None,
-        )
-        runs[f"swollen_{measure}"] = sw.summary
-        outcomes[f"swollen_{measure}"] = (mu1 + dmus[measure], sw)
-        if lo is not None:
-            runs[f"shrunk_{measure}"] = lo.summary
-            outcomes[f"shrunk_{measure}"] = (mu1 - dmus[measure], lo)
-    meta = {"wall_s": time.perf_counter() - t0, "runs": runs, "psub_pa": p0, "dpsub_pa": dp, "outcomes": outcomes}
-    return out, meta
-
-
-def growth_rate_report(cfg: Config, rates: dict[str, GrowthRate], meta: dict) -> dict:
-    """The JSON-ready result of :func:`growth_rate_analysis`: the terms of both measures,
-    D, K_c, K_fast, K_slow (cm^3/erg) of ``tissue.measure``, Table II's K, the runs."""
-    chosen = rates[cfg.tissue.measure]
-    return {
-        "chosen_measure": cfg.tissue.measure,
-        "measures": {m: g.as_dict() for m, g in rates.items()},
-        "table_ii_K": {f"{m}_{s}": v for (m, s), v in TABLE_II.items()},
-        **{k: v for k, v in meta.items() if k != "outcomes"},
-        "D": chosen.D,
-        "K_c": chosen.K_c,
-        "K_fast": chosen.K_fast,
-        "K_slow": chosen.K_slow,
-    }
-
-
-def damage_sensitivity(cfg: Config, out_dir: Path, *, resume: bool, workers: int | None = None) -> float:
-    """K (cm^3/erg) for a new tissue run: ``tissue.K``, or with ``tissue.K_from`` set the
-    K of this configuration's growth-rate analysis, which is written to (and on resume
-    read back from) ``out_dir/growth_rate.json``."""
-    import json
-
-    from ..io import write_json
-
-    tp = cfg.tissue
-    field = K_FROM[tp.K_from]
-    if field is None:
-        return tp.K
-    path = out_dir / "growth_rate.json"
-    if resume and path.exists():
-        report = json.loads(path.read_text())
-        log.info("K from %s (%s)", path, tp.K_from)
-    else:
-        log.info("tissue.K_from = %r: growth-rate analysis first (4 voicing runs)", tp.K_from)
-        rates, meta = growth_rate_analysis(cfg, workers=workers)
-        report = growth_rate_report(cfg, rates, meta)
-        write_json(path, report)
-    K = float(report["measures"][tp.measure][field])
-    if not (np.isfinite(K) and K >= 0):
-        D = report["measures"][tp.measure]["D"]
-        raise ProgressError(
-            f"tissue.K_from = {tp.K_from!r}: the growth-rate analysis gives {field} = {K:.4g} "
-            f"(D = {D:.4g}), not a usable K >= 0"
-        )
-    return K
-
-
-# ------------------------------------------------------------------------ tissue loop
-class ProgressError(RuntimeError):
-    """A tissue run that cannot start or resume (the message says why)."""
-
-
-def _record(t_h, out: VoicingOutcome, comp_runs, slope, rate, dt_h, mu):
-    from ..io import StepRecord
-
-    return StepRecord(
-        t_h=float(t_h),
-        dt_h=float(dt_h),
-        psub_pa=float(out.psub_pa),
-        p_rms_pa=float(out.p_rms_pa),
-        slope=float(slope) if slope is not None else float("nan"),
-        runs=int(comp_runs),
-        mu=np.asarray(mu, dtype=float),
-        rate=np.asarray(rate, dtype=float),
-        dbar_viscous_dissipation=out.viscous_dissipation,
-        dbar_strain_energy_rate=out.strain_energy_rate,
-        u_static=out.u_static,
-        q_mid_latter=out.q_mid_latter,
-        flow_latter=out.flow_latter,
-        summary=out.summary,
-    )
-
-
-def _extrapolate_psub(history: list[tuple[float, float]], t: float) -> float:
-    """First guess of the compensated p_sub (Pa) at tissue time t: linear extrapolation
-    of the last two steps' (t, p_sub), or the last p_sub."""
-    if len(history) < 2:
-        return history[-1][1]
-    (t0, p0), (t1, p1) = history[-2], history[-1]
-    return p1 + (p1 - p0) * (t - t1) / (t1 - t0) if t1 > t0 else p1
-
-
-def run_progress(
-    cfg: Config,
-    out_dir: str | Path,
-    *,
-    resume: bool = False,
-    evaluator=None,
-    progress: bool = False,
-) -> Path:
-    """The tissue loop (paper Fig. 1): at each tissue step a compensated voicing run
-    gives dbar, then forward Euler updates mu (:mod:`vfedema.tissue`), until
-    ``tissue.t_final_h``. After every step ``out_dir/progress.h5`` and
-    ``out_dir/progress.xdmf`` are rewritten atomically; ``resume=True`` continues from
-    the last completed step and ends with the same results as an uninterrupted run.
-    """
-    from ..io import ProgressStore, write_progress_xdmf
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    store = ProgressStore(out_dir / "progress.h5")
-    xdmf = out_dir / "progress.xdmf"
-    tp = cfg.tissue
-    ev = evaluator if evaluator is not None else VoicingEvaluator(cfg, progress=progress)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=tp.t_final_h, desc="tissue time (h)", unit="h", bar_format="{l_bar}{bar}| {n:.4f}/{total:.4f} h [{elapsed}<{remaining}]")
-
-    def step_done(rec):
-        k = store.append(rec, status="complete" if rec.dt_h == 0.0 else "running")
-        write_progress_xdmf(store.path, xdmf)
-        if bar:
-            bar.n = min(rec.t_h, tp.t_final_h)
-            bar.set_postfix(step=k, psub_pa=f"{rec.psub_pa:.1f}", dmu_max=f"{np.max(rec.mu) - 1:.4f}")
-            bar.refresh()
-        log.info("tissue step %d: t = %.5g h, p_sub = %.6g Pa, max dmu = %.4g", k, rec.t_h, rec.psub_pa, rec.mu.max() - 1)
-
-    def finish(rate, dt, t):
-        return dt == 0.0 or t >= tp.t_final_h * (1 - 1e-12)
-
-    if store.exists():
-        if not resume:
-            raise ProgressError(f"{store.path} exists: pass --resume to continue it, or choose another --out")
-        attrs = store.attrs()
-        if attrs.get("measure") != tp.measure:
-            raise ProgressError(f"{store.path} was run with measure {attrs.get('measure')!r}, config has {tp.measure!r}")
-        if store.n_steps() == 0:
-            raise ProgressError(f"{store.path} has no completed step; delete it and start again")
-        last = store.read_step(-1)
-        if last.mu.size != ev.mesh.n_cells:
-            raise ProgressError(f"{store.path} has {last.mu.size} cells, the configured mesh {ev.mesh.n_cells}")
-        target = float(attrs["target_p_rms_pa"])
-        if "K" not in attrs and tp.K_from:
-            raise ProgressError(
-                f"{store.path} does not record its K, so it cannot resume with tissue.K_from = {tp.K_from!r}"
-            )
-        K = float(attrs.get("K", tp.K))
-        if last.dt_h == 0.0:
-            if bar:
-                bar.close()
-            return store.path
-        t, mu, psub, slope = last.t_h, last.mu, last.psub_pa, last.slope
-        rate, dt = last.rate, last.dt_h
-        if bar:
-            bar.n = min(t, tp.t_final_h)  # resume the bar where the run stopped
-            bar.refresh()
-        slope = None if not np.isfinite(slope) else float(slope)
-        prev = store.read_step(-2) if store.n_steps() >= 2 else None
-        history = [(prev.t_h, prev.psub_pa)] if prev is not None else []
-        history.append((t, psub))
-        guess_last = last.summary.get("compensation_guess_pa") if isinstance(last.summary, dict) else None
-        correction = psub - guess_last if guess_last is not None else None
-    else:
-        K = damage_sensitivity(cfg, out_dir, resume=resume, workers=cfg.compensation.workers or None)
-        # step 0: the unswollen fold at the nominal p_sub sets the SPL target
-        mu0 = ev.unswollen_mu()
-        psub = cfg.voicing.psub_pa
-        out = ev.run(mu0, psub)
-        target = out.p_rms_pa
-        store.create(ev.mesh, ev.volumes, to_toml(cfg), target, tp.measure, K)
-        rate = swelling_rate(mu0, out.damage(tp.measure), K, tp.H)
-        dt = euler_step_size(rate, tp, 0.0)
-        t, mu, slope = 0.0, mu0, None
-        history = [(0.0, psub)]
-        correction = None  # the last step's p_sub minus its first guess (Pa)
-        step_done(_record(0.0, out, 1, slope, rate, dt, mu0))
-    workers = cfg.compensation.workers or (os.cpu_count() or 1)
-    pool = VoicingPool(cfg, workers) if workers > 1 and evaluator is None and not finish(rate, dt, t) else None
-    try:
-        while not finish(rate, dt, t):
-            mu = euler_update(mu, rate, dt)
-            t = t + dt
-            guess = _extrapolate_psub(history, t)
-            if pool is not None:
-                # side-by-side runs: the guess and the guess moved by the last step's
-                # correction (its likely error), then bracket roots with hedges
-                comp = compensate_parallel(
-                    lambda ps: [_prms_and_result(o) for o in pool.run_many([(mu, p) for p in ps])],
-                    target, guess, cfg.compensation, slope, correction, width=pool.workers,
-                )
-            else:
-                comp = compensate(
-                    lambda p: _prms_and_result(_run_or_failure(ev, mu, p)), target, guess, cfg.compensation, slope
-                )
-            correction = comp.psub_pa - guess
-            out = comp.result
-            psub, slope = comp.psub_pa, comp.slope_pa_per_pa
-            rate = swelling_rate(mu, out.damage(tp.measure), K, tp.H)
-            dt = euler_step_size(rate, tp, t)
-            out.summary["compensation_history_pa"] = comp.history
-            out.summary["compensation_guess_pa"] = guess
-            step_done(_record(t, out, comp.runs, slope, rate, dt, mu))
-            history = [history[-1], (t, psub)]
-    except CompensationError as exc:
-        # the steps so far stay in the store; the reason is recorded with them
-        store.set_status(f"stopped at t = {t:.6g} h: {exc}")
-        raise
-    finally:
-        if pool is not None:
-            pool.close()
-    if bar:
-        bar.close()
-    return store.path

@@ -16,9 +16,17 @@ with a fourth run at mu = 1 - dmu*.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+
+from .. import enable_x64
+from ..config import Config, load_config
+from ..io import write_growth_h5, write_json
+from .evaluator import VoicingEvaluator, run_parallel
+from .ode import MEASURES
 
 from .settings import GrowthParameters
 
@@ -135,3 +143,77 @@ def growth_rate_terms(
         lambda_fast=gp.lambda_fast,
         lambda_slow=gp.lambda_slow,
     )
+
+
+def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[dict[str, GrowthRate], dict]:
+    """Eqs. (13)-(17) for both damage measures from four voicing runs: the base run and
+    the p_sub + dp run in parallel, then the runs with each measure's a-priori swelling
+    (and, with ``growth.difference = "central"``, with the opposite swelling)."""
+    ev = VoicingEvaluator(cfg)
+    mu1 = ev.unswollen_mu()
+    p0 = cfg.voicing.psub_pa
+    dp = cfg.growth.dpsub_pa
+    t0 = time.perf_counter()
+    base, plus = run_parallel(cfg, [(mu1, p0), (mu1, p0 + dp)], workers)
+    out: dict[str, GrowthRate] = {}
+    runs = {"base": base.summary, "psub_plus": plus.summary}
+    outcomes = {"base": (mu1, base), "psub_plus": (mu1, plus)}
+    measures = MEASURES
+    central = cfg.growth.difference == "central"
+    dmus = {m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, cfg.growth.cover_volume_increase) for m in measures}
+    jobs = [(mu1 + dmus[m], p0) for m in measures] + ([(mu1 - dmus[m], p0) for m in measures] if central else [])
+    done = run_parallel(cfg, jobs, workers)
+    for k, measure in enumerate(measures):
+        sw = done[k]
+        lo = done[len(measures) + k] if central else None
+        out[measure] = growth_rate_terms(
+            measure,
+            cfg.tissue.H,
+            dmus[measure],
+            base.damage(measure),
+            plus.damage(measure),
+            sw.damage(measure),
+            base.p_rms_pa,
+            plus.p_rms_pa,
+            sw.p_rms_pa,
+            dp,
+            cfg.growth,
+            dbar_minus=lo.damage(measure) if lo is not None else None,
+            prms_minus=lo.p_rms_pa if lo is not None else None,
+        )
+        runs[f"swollen_{measure}"] = sw.summary
+        outcomes[f"swollen_{measure}"] = (mu1 + dmus[measure], sw)
+        if lo is not None:
+            runs[f"shrunk_{measure}"] = lo.summary
+            outcomes[f"shrunk_{measure}"] = (mu1 - dmus[measure], lo)
+    meta = {"wall_s": time.perf_counter() - t0, "runs": runs, "psub_pa": p0, "dpsub_pa": dp, "outcomes": outcomes}
+    return out, meta
+
+
+def growth_rate_report(cfg: Config, rates: dict[str, GrowthRate], meta: dict) -> dict:
+    """The JSON-ready result of :func:`growth_rate_analysis`: the terms of both measures,
+    D, K_c, K_fast, K_slow (cm^3/erg) of ``tissue.measure``, Table II's K, the runs."""
+    chosen = rates[cfg.tissue.measure]
+    return {
+        "chosen_measure": cfg.tissue.measure,
+        "measures": {m: g.as_dict() for m, g in rates.items()},
+        "table_ii_K": {f"{m}_{s}": v for (m, s), v in TABLE_II.items()},
+        **{k: v for k, v in meta.items() if k != "outcomes"},
+        "D": chosen.D,
+        "K_c": chosen.K_c,
+        "K_fast": chosen.K_fast,
+        "K_slow": chosen.K_slow,
+    }
+
+
+def growth_rate_case(config="paper", out_dir=None, *, overrides=(), workers=None) -> dict:
+    """Growth-rate analysis (paper Sec. II C) for both damage measures; writes
+    ``out_dir/growth_rate.json``. K in cm^3/erg, rates in 1/h."""
+    enable_x64()
+    cfg = config if isinstance(config, Config) else load_config(config, overrides)
+    rates, meta = growth_rate_analysis(cfg, workers=workers)
+    out = growth_rate_report(cfg, rates, meta)
+    if out_dir is not None:
+        write_json(Path(out_dir) / "growth_rate.json", out)
+        write_growth_h5(Path(out_dir) / "growth_rate.h5", meta["outcomes"])
+    return out

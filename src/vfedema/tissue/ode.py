@@ -11,17 +11,21 @@ dt = min(dt_max, dmu_max / max|d mu/dt|).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
-if TYPE_CHECKING:
-    from .settings import TissueParameters
+# the names of the damage measures (MEASURES) and the parameters live with the other
+# tissue settings; re-exported here, where eq. (12) uses them
+from .settings import K_FROM, MEASURES, TissueParameters
 
-# the damage measures dbar of eq. (12) can be (eqs. 7-8), by their field names
-MEASURES = ("viscous_dissipation", "strain_energy_rate")
-# tissue.K_from -> the GrowthRate field it reads ("" = use tissue.K as given)
-K_FROM = {"": None, "fast": "K_fast", "slow": "K_slow", "critical": "K_c"}
+__all__ = [
+    "K_FROM",
+    "MEASURES",
+    "TissueParameters",
+    "constant_damage_solution",
+    "euler_step_size",
+    "euler_update",
+    "swelling_rate",
+]
 
 
 def swelling_rate(mu: np.ndarray, dbar: np.ndarray, K: float, H: float) -> np.ndarray:

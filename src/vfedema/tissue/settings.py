@@ -6,7 +6,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .ode import K_FROM, MEASURES
+# the damage measures dbar of eq. (12) can be (eqs. 7-8), by their field names
+MEASURES = ("viscous_dissipation", "strain_energy_rate")
+# tissue.K_from -> the GrowthRate field it reads ("" = use tissue.K as given)
+K_FROM = {"": None, "fast": "K_fast", "slow": "K_slow", "critical": "K_c"}
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,208 @@
+"""The tissue run (paper Fig. 1): at each tissue step a compensated voicing run gives
+dbar, then forward Euler on eq. (12) updates mu, until ``tissue.t_final_h``; its K from
+``tissue.K`` or the growth-rate analysis (``tissue.K_from``)."""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..config import Config, to_toml
+from .compensation import CompensationError, compensate, compensate_parallel
+from .evaluator import VoicingEvaluator, VoicingOutcome, VoicingPool, _prms_and_result, _run_or_failure
+from .growth import growth_rate_analysis, growth_rate_report
+from .ode import K_FROM, euler_step_size, euler_update, swelling_rate
+from ..progress import TISSUE_TASK, Progress
+
+log = logging.getLogger(__name__)
+
+
+def damage_sensitivity(cfg: Config, out_dir: Path, *, resume: bool, workers: int | None = None) -> float:
+    """K (cm^3/erg) for a new tissue run: ``tissue.K``, or with ``tissue.K_from`` set the
+    K of this configuration's growth-rate analysis, which is written to (and on resume
+    read back from) ``out_dir/growth_rate.json``."""
+    import json
+
+    from ..io import write_json
+
+    tp = cfg.tissue
+    field = K_FROM[tp.K_from]
+    if field is None:
+        return tp.K
+    path = out_dir / "growth_rate.json"
+    if resume and path.exists():
+        report = json.loads(path.read_text())
+        log.info("K from %s (%s)", path, tp.K_from)
+    else:
+        log.info("tissue.K_from = %r: growth-rate analysis first (4 voicing runs)", tp.K_from)
+        rates, meta = growth_rate_analysis(cfg, workers=workers)
+        report = growth_rate_report(cfg, rates, meta)
+        write_json(path, report)
+    K = float(report["measures"][tp.measure][field])
+    if not (np.isfinite(K) and K >= 0):
+        D = report["measures"][tp.measure]["D"]
+        raise TissueRunError(
+            f"tissue.K_from = {tp.K_from!r}: the growth-rate analysis gives {field} = {K:.4g} "
+            f"(D = {D:.4g}), not a usable K >= 0"
+        )
+    return K
+
+
+class TissueRunError(RuntimeError):
+    """A tissue run that cannot start or resume (the message says why)."""
+
+
+ProgressError = TissueRunError  # the name before the tissue loop became the tissue run
+
+def _record(t_h, out: VoicingOutcome, comp_runs, slope, rate, dt_h, mu):
+    from ..io import StepRecord
+
+    return StepRecord(
+        t_h=float(t_h),
+        dt_h=float(dt_h),
+        psub_pa=float(out.psub_pa),
+        p_rms_pa=float(out.p_rms_pa),
+        slope=float(slope) if slope is not None else float("nan"),
+        runs=int(comp_runs),
+        mu=np.asarray(mu, dtype=float),
+        rate=np.asarray(rate, dtype=float),
+        dbar_viscous_dissipation=out.viscous_dissipation,
+        dbar_strain_energy_rate=out.strain_energy_rate,
+        u_static=out.u_static,
+        q_mid_latter=out.q_mid_latter,
+        flow_latter=out.flow_latter,
+        summary=out.summary,
+    )
+
+
+def _extrapolate_psub(history: list[tuple[float, float]], t: float) -> float:
+    """First guess of the compensated p_sub (Pa) at tissue time t: linear extrapolation
+    of the last two steps' (t, p_sub), or the last p_sub."""
+    if len(history) < 2:
+        return history[-1][1]
+    (t0, p0), (t1, p1) = history[-2], history[-1]
+    return p1 + (p1 - p0) * (t - t1) / (t1 - t0) if t1 > t0 else p1
+
+
+def run_tissue(
+    cfg: Config,
+    out_dir: str | Path,
+    *,
+    resume: bool = False,
+    evaluator=None,
+    progress: Progress | None = None,
+) -> Path:
+    """The tissue run (paper Fig. 1): at each tissue step a compensated voicing run
+    gives dbar, then forward Euler updates mu (:mod:`vfedema.tissue.ode`), until
+    ``tissue.t_final_h``. After every step ``out_dir/tissue.h5`` and
+    ``out_dir/tissue.xdmf`` are rewritten atomically (a run started before the rename
+    goes on in its ``progress.h5``); ``resume=True`` continues from the last completed
+    step and ends with the same results as an uninterrupted run. ``progress(task,
+    done, total)``, if given, hears of the tissue time (h) and of each voicing run's
+    steps.
+    """
+    from ..io import TissueStore, tissue_file, write_tissue_xdmf
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    store = TissueStore(tissue_file(out_dir))
+    xdmf = store.path.with_suffix(".xdmf")
+    tp = cfg.tissue
+    ev = evaluator if evaluator is not None else VoicingEvaluator(cfg, progress=progress)
+
+    def report(t_h: float) -> None:
+        if progress is not None:
+            progress(TISSUE_TASK, min(t_h, tp.t_final_h), tp.t_final_h)
+
+    def step_done(rec):
+        k = store.append(rec, status="complete" if rec.dt_h == 0.0 else "running")
+        write_tissue_xdmf(store.path, xdmf)
+        report(rec.t_h)
+        log.info("tissue step %d: t = %.5g h, p_sub = %.6g Pa, max dmu = %.4g", k, rec.t_h, rec.psub_pa, rec.mu.max() - 1)
+
+    def finish(rate, dt, t):
+        return dt == 0.0 or t >= tp.t_final_h * (1 - 1e-12)
+
+    if store.exists():
+        if not resume:
+            raise TissueRunError(f"{store.path} exists: pass --resume to continue it, or choose another --out")
+        attrs = store.attrs()
+        if attrs.get("measure") != tp.measure:
+            raise TissueRunError(f"{store.path} was run with measure {attrs.get('measure')!r}, config has {tp.measure!r}")
+        if store.n_steps() == 0:
+            raise TissueRunError(f"{store.path} has no completed step; delete it and start again")
+        last = store.read_step(-1)
+        if last.mu.size != ev.mesh.n_cells:
+            raise TissueRunError(f"{store.path} has {last.mu.size} cells, the configured mesh {ev.mesh.n_cells}")
+        target = float(attrs["target_p_rms_pa"])
+        if "K" not in attrs and tp.K_from:
+            raise TissueRunError(
+                f"{store.path} does not record its K, so it cannot resume with tissue.K_from = {tp.K_from!r}"
+            )
+        K = float(attrs.get("K", tp.K))
+        if last.dt_h == 0.0:
+            return store.path
+        t, mu, psub, slope = last.t_h, last.mu, last.psub_pa, last.slope
+        rate, dt = last.rate, last.dt_h
+        report(t)  # a resumed run goes on from where it stopped
+        slope = None if not np.isfinite(slope) else float(slope)
+        prev = store.read_step(-2) if store.n_steps() >= 2 else None
+        history = [(prev.t_h, prev.psub_pa)] if prev is not None else []
+        history.append((t, psub))
+        guess_last = last.summary.get("compensation_guess_pa") if isinstance(last.summary, dict) else None
+        correction = psub - guess_last if guess_last is not None else None
+    else:
+        K = damage_sensitivity(cfg, out_dir, resume=resume, workers=cfg.compensation.workers or None)
+        # step 0: the unswollen fold at the nominal p_sub sets the SPL target
+        mu0 = ev.unswollen_mu()
+        psub = cfg.voicing.psub_pa
+        out = ev.run(mu0, psub)
+        target = out.p_rms_pa
+        store.create(ev.mesh, ev.volumes, to_toml(cfg), target, tp.measure, K)
+        rate = swelling_rate(mu0, out.damage(tp.measure), K, tp.H)
+        dt = euler_step_size(rate, tp, 0.0)
+        t, mu, slope = 0.0, mu0, None
+        history = [(0.0, psub)]
+        correction = None  # the last step's p_sub minus its first guess (Pa)
+        step_done(_record(0.0, out, 1, slope, rate, dt, mu0))
+    workers = cfg.compensation.workers or (os.cpu_count() or 1)
+    pool = VoicingPool(cfg, workers) if workers > 1 and evaluator is None and not finish(rate, dt, t) else None
+    try:
+        while not finish(rate, dt, t):
+            mu = euler_update(mu, rate, dt)
+            t = t + dt
+            guess = _extrapolate_psub(history, t)
+            if pool is not None:
+                # side-by-side runs: the guess and the guess moved by the last step's
+                # correction (its likely error), then bracket roots with hedges
+                comp = compensate_parallel(
+                    lambda ps: [_prms_and_result(o) for o in pool.run_many([(mu, p) for p in ps])],
+                    target, guess, cfg.compensation, slope, correction, width=pool.workers,
+                )
+            else:
+                comp = compensate(
+                    lambda p: _prms_and_result(_run_or_failure(ev, mu, p)), target, guess, cfg.compensation, slope
+                )
+            correction = comp.psub_pa - guess
+            out = comp.result
+            psub, slope = comp.psub_pa, comp.slope_pa_per_pa
+            rate = swelling_rate(mu, out.damage(tp.measure), K, tp.H)
+            dt = euler_step_size(rate, tp, t)
+            out.summary["compensation_history_pa"] = comp.history
+            out.summary["compensation_guess_pa"] = guess
+            step_done(_record(t, out, comp.runs, slope, rate, dt, mu))
+            history = [history[-1], (t, psub)]
+    except CompensationError as exc:
+        # the steps so far stay in the store; the reason is recorded with them
+        store.set_status(f"stopped at t = {t:.6g} h: {exc}")
+        raise
+    finally:
+        if pool is not None:
+            pool.close()
+    return store.path
+
+
+run_progress = run_tissue  # the name before the tissue loop became the tissue run

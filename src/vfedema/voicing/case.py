@@ -1,0 +1,72 @@
+"""One voicing run from a configuration: mesh and swelling field built from it, the run,
+its files (``voicing.h5``, ``summary.json``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+from .. import enable_x64
+from ..config import Config, load_config, to_toml, voicing_settings
+from ..io import write_json, write_voicing_h5
+from ..mesh.from_config import medial_node, mesh_from_config, swelling_from_config
+from ..progress import Progress, step_counter
+from ..solid import Discretization, cell_fields
+from .run import VoicingFailed, VoicingModel, run_voicing
+
+VOICING_TASK = "voicing"
+
+
+def run_voicing_case(
+    config="paper",
+    out_dir: str | Path | None = None,
+    *,
+    overrides: tuple[str, ...] = (),
+    n_steps: int | None = None,
+    psub_pa: float | None = None,
+    progress: Progress | None = None,
+):
+    """Run one voicing simulation from a config (preset name, TOML path or Config).
+
+    Writes ``out_dir/voicing.h5`` and ``out_dir/summary.json`` if ``out_dir`` is given
+    (also when the run diverges: the history so far is kept, then the error is raised).
+    Returns the :class:`~vfedema.voicing.run.VoicingResult`. ``progress(task, done,
+    total)``, if given, hears of the steps.
+    """
+    enable_x64()
+    t0 = time.perf_counter()
+    cfg = config if isinstance(config, Config) else load_config(config, overrides)
+    if n_steps is not None:
+        cfg = dataclasses_replace(cfg, "time", n_steps=int(n_steps))
+    if psub_pa is not None:
+        cfg = dataclasses_replace(cfg, "voicing", psub_pa=float(psub_pa))
+    mesh = mesh_from_config(cfg.mesh)
+    settings = voicing_settings(cfg)
+    if not settings.output.probes:  # default probe: the medial-most node of the mid plane
+        mid = medial_node(mesh, 0.5 * (mesh.planes.z[0] + mesh.planes.z[-1]))
+        settings = dataclasses_replace(settings, "output", probes=(mid,))
+    disc = Discretization.build(mesh)
+    fields = cell_fields(mesh, settings.solid, swelling_from_config(cfg.swelling, mesh))
+    model = VoicingModel(disc, fields, settings)
+    failure = None
+    try:
+        res = run_voicing(model, progress=step_counter(progress, VOICING_TASK, settings.n_steps))
+    except VoicingFailed as exc:
+        res, failure = exc.partial, exc
+    summary = {**res.summary, "wall_s_total": time.perf_counter() - t0, "mesh_tets": mesh.n_cells}
+    res = dataclasses.replace(res, summary=summary)
+    if failure is not None:
+        failure = VoicingFailed(str(failure), res)
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        write_voicing_h5(out_dir / "voicing.h5", res, model, to_toml(cfg))
+        write_json(out_dir / "summary.json", res.summary)
+    if failure is not None:
+        raise failure
+    return res
+
+
+def dataclasses_replace(obj, section: str, **kw):
+    """``obj`` with field ``section`` replaced by a copy with ``kw`` changed."""
+    return dataclasses.replace(obj, **{section: dataclasses.replace(getattr(obj, section), **kw)})
