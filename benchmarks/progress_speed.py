@@ -19,9 +19,8 @@ import numpy as np
 import vfedema
 from vfedema.api import tissue_case
 from vfedema.cli import Bars
-from vfedema.io import tissue_file
+from vfedema.io import ProgressStore, tissue_file
 from vfedema.tissue.compensation import CompensationError
-from vfedema.io import ProgressStore
 from vfedema.tissue.statistics import statistics_at, swelling_statistics
 
 TARGET_S = {"paper-vd-fast": 15 * 60.0, "reference-vd-fast": 15 * 60.0}
@@ -48,21 +47,29 @@ def main() -> None:
     if stopped:
         print(f"STOPPED before the final time: {stopped[:400]}")
     s = swelling_statistics(d)
-    print(f"case {args.preset}: {len(d['t_h'])} tissue steps to {d['t_h'][-1]:.4f} h, "
-          f"{int(np.sum(d['runs']))} voicing runs ({np.mean(d['runs'][1:]) if len(d['runs']) > 1 else 0:.1f}/step)")
+    print(
+        f"case {args.preset}: {len(d['t_h'])} tissue steps to {d['t_h'][-1]:.4f} h, "
+        f"{int(np.sum(d['runs']))} voicing runs ({np.mean(d['runs'][1:]) if len(d['runs']) > 1 else 0:.1f}/step)"
+    )
     print(f"wall (this call; resumed work is not counted) {wall:.0f} s")
     if args.preset in TARGET_S:
         print(f"target {TARGET_S[args.preset]:.0f} s: ratio {TARGET_S[args.preset] / max(wall, 1e-9):.2f}")
-    print(f"p_sub {d['psub_pa'][0]:.1f} -> {d['psub_pa'][-1]:.1f} Pa ({100 * (d['psub_pa'][-1] / d['psub_pa'][0] - 1):+.1f}%)")
-    print(f"peak local dmu {100 * (d['mu'][-1].max() - 1):.1f}%, mean dmu cover {100 * s['cover'][-1]:.2f}%, "
-          f"body {100 * s['body'][-1]:.2f}%, volume fraction > 5%: {100 * s['above_5'][-1]:.1f}%")
+    print(
+        f"p_sub {d['psub_pa'][0]:.1f} -> {d['psub_pa'][-1]:.1f} Pa ({100 * (d['psub_pa'][-1] / d['psub_pa'][0] - 1):+.1f}%)"
+    )
+    print(
+        f"peak local dmu {100 * (d['mu'][-1].max() - 1):.1f}%, mean dmu cover {100 * s['cover'][-1]:.2f}%, "
+        f"body {100 * s['body'][-1]:.2f}%, volume fraction > 5%: {100 * s['above_5'][-1]:.1f}%"
+    )
     at = statistics_at(d, args.at)
     if at is None:
         print(f"did not reach {args.at} h")
     else:
-        print(f"at {args.at} h: p_sub {at['psub_increase_pct']:+.1f}%, peak dmu {at['peak_dmu_pct']:.1f}%, mean dmu "
-              f"{at['mean_dmu_pct']:.2f}% (cover {at['mean_dmu_cover_pct']:.2f}%, body {at['mean_dmu_body_pct']:.2f}%), "
-              f"volume > 5%: {at['volume_above_5_pct']:.1f}%  (paper, fast VD case: +25%, 20%, 2% / 2%, 10%)")
+        print(
+            f"at {args.at} h: p_sub {at['psub_increase_pct']:+.1f}%, peak dmu {at['peak_dmu_pct']:.1f}%, mean dmu "
+            f"{at['mean_dmu_pct']:.2f}% (cover {at['mean_dmu_cover_pct']:.2f}%, body {at['mean_dmu_body_pct']:.2f}%), "
+            f"volume > 5%: {at['volume_above_5_pct']:.1f}%  (paper, fast VD case: +25%, 20%, 2% / 2%, 10%)"
+        )
 
 
 if __name__ == "__main__":

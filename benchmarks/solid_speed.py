@@ -16,8 +16,7 @@ import scipy.sparse.linalg as spl
 
 import vfedema
 from vfedema.api import load_mesh
-from vfedema.linalg import CholeskyFactor, SparseLU, nested_dissection
-from vfedema.linalg import SupernodalLDL
+from vfedema.linalg import CholeskyFactor, SparseLU, SupernodalLDL, nested_dissection
 from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
 
 
@@ -84,13 +83,19 @@ def main() -> None:
     perm_n = nested_dissection(K, groups)
     lu32 = SparseLU(K, perm_n, np.float32)
     rows.append(("LU solve (node-grouped ND, float32)", best(lambda: lu32.solve(b)), None))
-    Ks = model.disc.pattern.csr(model.elastic_tangent_data(x) + model.Kepi_data) + model.M * (4 / 5e-5**2) + model.C * (2 / 5e-5)
+    Ks = (
+        model.disc.pattern.csr(model.elastic_tangent_data(x) + model.Kepi_data)
+        + model.M * (4 / 5e-5**2)
+        + model.C * (2 / 5e-5)
+    )
     rows.append(("Cholesky factorization (CHOLMOD)", best(lambda: CholeskyFactor(Ks, np.float32), 3), None))
     ch = CholeskyFactor(Ks, np.float32)
     rows.append(("Cholesky solve (float64 factor)", best(lambda: ch.solve(b)), None))
     rows.append(("  same, caches flushed first", cold(lambda: ch.solve(b)), None))
     perm_s = nested_dissection(Ks, groups)
-    rows.append(("LDL^T factorization (supernodal, float32)", best(lambda: SupernodalLDL(Ks, perm_s, np.float32), 3), None))
+    rows.append(
+        ("LDL^T factorization (supernodal, float32)", best(lambda: SupernodalLDL(Ks, perm_s, np.float32), 3), None)
+    )
     ldl = SupernodalLDL(Ks, perm_s, np.float32)
     rows.append(("LDL^T solve (float32 blocks)", best(lambda: ldl.solve(b)), None))
     rows.append(("  same, caches flushed first", cold(lambda: ldl.solve(b)), None))

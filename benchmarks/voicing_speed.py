@@ -49,10 +49,14 @@ def main() -> None:
     print(f"factorizations                        {s['factorizations']:8d}")
     print(f"peak memory                           {peak_mb:8.0f} MB")
     full = s["s_per_step"] * 8191
-    print(f"projected 8,191-step run              {full:8.1f} s   target {TARGET_RUN_S:.0f} s: ratio {TARGET_RUN_S / full:.2f}")
+    print(
+        f"projected 8,191-step run              {full:8.1f} s   target {TARGET_RUN_S:.0f} s: ratio {TARGET_RUN_S / full:.2f}"
+    )
     print(f"speed-up vs reference code            {REFERENCE_S_PER_STEP / s['s_per_step']:8.1f}x  (1.47 s/step)")
-    print(f"F0 {s.get('f0_hz', float('nan')):.2f} Hz   SPL {s.get('spl_db', float('nan')):.2f} dB   "
-          f"mean flow {s.get('mean_flow_cm3s', float('nan')):.1f} cm^3/s")
+    print(
+        f"F0 {s.get('f0_hz', float('nan')):.2f} Hz   SPL {s.get('spl_db', float('nan')):.2f} dB   "
+        f"mean flow {s.get('mean_flow_cm3s', float('nan')):.1f} cm^3/s"
+    )
     if prof:
         pstats.Stats(prof).sort_stats("tottime").print_stats(25)
 

@@ -6,8 +6,8 @@ import pytest
 
 from vfedema.linalg import SparseLU, nested_dissection
 from vfedema.mesh import box_mesh
-from vfedema.voicing.newmark import NewmarkParameters, NewmarkState
 from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
+from vfedema.voicing.newmark import NewmarkParameters, NewmarkState
 
 
 @pytest.fixture(scope="module", params=["svk", "neo-hookean"])
@@ -44,9 +44,9 @@ def test_elastic_and_pressure_forces_match_jax(swollen_block):
 
 
 def test_damage_and_det_match_reference(swollen_block):
-    from vfedema.voicing import damage
     from vfedema.solid import kernels
     from vfedema.solid.materials import lame
+    from vfedema.voicing import damage
 
     mesh, disc, model, rng = swollen_block
     x = 0.02 * rng.standard_normal(model.n)
@@ -70,9 +70,8 @@ def test_damage_and_det_match_reference(swollen_block):
 def test_step_residual_equals_newmark_residual():
     """K_lin x + (M a0 + C v0) + f(x) is M a + C v + f(x) at the Newmark v, a of x."""
     from vfedema.config import load_config, voicing_settings
-    from vfedema.voicing.run import VoicingModel
-
     from vfedema.mesh.from_config import mesh_from_config
+    from vfedema.voicing.run import VoicingModel
 
     cfg = load_config("coarse")
     mesh = mesh_from_config(cfg.mesh)
@@ -138,8 +137,7 @@ def test_supernodal_ldl_indefinite_and_breakdown():
     zero pivot is an error, which :func:`factorize` turns into an LU fallback."""
     import scipy.sparse as sp
 
-    from vfedema.linalg import factorize
-    from vfedema.linalg import SupernodalLDL
+    from vfedema.linalg import SupernodalLDL, factorize
 
     rng = np.random.default_rng(0)
     n = 60

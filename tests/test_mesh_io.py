@@ -80,8 +80,8 @@ def test_swelling_from_files(tmp_path):
     a wrong size, a missing step or a non-positive mu is refused by name."""
     import h5py
 
-    from vfedema.mesh.from_config import mesh_from_config, swelling_from_config
     from vfedema.config import load_config
+    from vfedema.mesh.from_config import mesh_from_config, swelling_from_config
 
     cfg = load_config("coarse")
     mesh = mesh_from_config(cfg.mesh)

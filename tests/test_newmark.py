@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spl
 
-from vfedema.mesh import box_mesh
 from vfedema.linalg import ReusedLU
-from vfedema.voicing.newmark import NewmarkParameters, NewmarkState, SolverOptions, SolverStats, newmark_newton_step
+from vfedema.mesh import box_mesh
 from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
+from vfedema.voicing.newmark import NewmarkParameters, NewmarkState, SolverOptions, SolverStats, newmark_newton_step
 
 
 def cantilever(eta=0.0):

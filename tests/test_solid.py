@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 
 from vfedema.mesh import box_mesh
-from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
-from vfedema.solid import forms
+from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields, forms
 from vfedema.solid.static import solve_static
 
 

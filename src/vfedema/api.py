@@ -54,7 +54,13 @@ def progress_case(*args, **kwargs) -> Path:
 
 
 def sweep_case(
-    config="paper", vary=(), out_dir="runs/sweep", *, overrides=(), analysis="voicing", workers=None,
+    config="paper",
+    vary=(),
+    out_dir="runs/sweep",
+    *,
+    overrides=(),
+    analysis="voicing",
+    workers=None,
     progress: Progress | None = None,
 ) -> dict:
     """Voicing runs (or growth-rate analyses, ``analysis="growth-rate"``, or tissue

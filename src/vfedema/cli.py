@@ -100,7 +100,11 @@ def _cmd_voicing(args) -> int:
 
     with _progress(args) as progress:
         res = run_voicing_case(
-            args.config, args.out, overrides=tuple(args.set or ()), n_steps=args.steps, psub_pa=args.psub,
+            args.config,
+            args.out,
+            overrides=tuple(args.set or ()),
+            n_steps=args.steps,
+            psub_pa=args.psub,
             progress=progress,
         )
     s = res.summary
@@ -131,7 +135,9 @@ def _cmd_growth_rate(args) -> int:
 
     out = growth_rate_case(args.config, args.out, overrides=tuple(args.set or ()), workers=args.workers)
     for measure, g in out["measures"].items():
-        print(f"{measure}: D = {g['D']:.4g}  K_c = {g['K_c']:.3g}  K_fast = {g['K_fast']:.3g}  K_slow = {g['K_slow']:.3g} cm^3/erg")
+        print(
+            f"{measure}: D = {g['D']:.4g}  K_c = {g['K_c']:.3g}  K_fast = {g['K_fast']:.3g}  K_slow = {g['K_slow']:.3g} cm^3/erg"
+        )
     print(f"wrote {args.out}/growth_rate.json ({out['wall_s']:.0f} s)")
     return 0
 
@@ -142,7 +148,9 @@ def _cmd_tissue(args) -> int:
     if args.command == "progress":
         print("vfedema: note: 'vfedema progress' is now 'vfedema tissue' (it writes tissue.h5)", file=sys.stderr)
     with _progress(args) as progress:
-        path = tissue_case(args.config, args.out, overrides=tuple(args.set or ()), resume=args.resume, progress=progress)
+        path = tissue_case(
+            args.config, args.out, overrides=tuple(args.set or ()), resume=args.resume, progress=progress
+        )
     print(f"wrote {path} and {path.with_suffix('.xdmf')}")
     return 0
 
@@ -153,29 +161,54 @@ def _cmd_sweep(args) -> int:
 
     with _progress(args) as progress:
         out = sweep_case(
-            args.config, tuple(args.vary), args.out, overrides=tuple(args.set or ()), analysis=args.analysis,
-            workers=args.workers, progress=progress,
+            args.config,
+            tuple(args.vary),
+            args.out,
+            overrides=tuple(args.set or ()),
+            analysis=args.analysis,
+            workers=args.workers,
+            progress=progress,
         )
     keys = list(out["axes"])
     if out["analysis"] == "tissue":
-        cols = [("t_reached_h", "t h", ".4f"), ("psub_increase_pct", "dp_sub %", ".2f"), ("peak_dmu_pct", "peak %", ".2f"),
-                ("mean_dmu_pct", "mean %", ".3f"), ("volume_above_5_pct", ">5% vol %", ".2f")]
+        cols = [
+            ("t_reached_h", "t h", ".4f"),
+            ("psub_increase_pct", "dp_sub %", ".2f"),
+            ("peak_dmu_pct", "peak %", ".2f"),
+            ("mean_dmu_pct", "mean %", ".3f"),
+            ("volume_above_5_pct", ">5% vol %", ".2f"),
+        ]
     elif out["analysis"] == "growth-rate":
-        cols = [("spl_db", "SPL dB", ".2f"), ("vd_D", "vd D", ".4g"), ("vd_K_c", "vd K_c", ".3g"),
-                ("vd_K_fast", "vd K_fast", ".3g"), ("ser_K_c", "ser K_c", ".3g"), ("ser_K_fast", "ser K_fast", ".3g")]
+        cols = [
+            ("spl_db", "SPL dB", ".2f"),
+            ("vd_D", "vd D", ".4g"),
+            ("vd_K_c", "vd K_c", ".3g"),
+            ("vd_K_fast", "vd K_fast", ".3g"),
+            ("ser_K_c", "ser K_c", ".3g"),
+            ("ser_K_fast", "ser K_fast", ".3g"),
+        ]
     else:
-        cols = [("f0_hz", "F0 Hz", ".2f"), ("spl_db", "SPL dB", ".2f"), ("mean_flow_cm3s", "flow cm3/s", ".1f"),
-                ("closed_quotient", "CQ", ".3f"), ("max_abs_u_cm", "max|u| cm", ".4f")]
+        cols = [
+            ("f0_hz", "F0 Hz", ".2f"),
+            ("spl_db", "SPL dB", ".2f"),
+            ("mean_flow_cm3s", "flow cm3/s", ".1f"),
+            ("closed_quotient", "CQ", ".3f"),
+            ("max_abs_u_cm", "max|u| cm", ".4f"),
+        ]
     print("  ".join([*(f"{k:>14s}" for k in keys), *(f"{c[1]:>11s}" for c in cols), "status"]))
     for r in out["points"]:
         vals = [f"{r['values'][k]!s:>14s}" for k in keys]
         if r["status"] in ("complete", "stopped"):
-            vals += [f"{r['summary'][m]:>11{fmt}}" for m, _, fmt in cols] + ["ok" if r["status"] == "complete" else r["message"][:160]]
+            vals += [f"{r['summary'][m]:>11{fmt}}" for m, _, fmt in cols] + [
+                "ok" if r["status"] == "complete" else r["message"][:160]
+            ]
         else:
             vals += [f"{'':>11s}"] * len(cols) + [r["message"]]
         print("  ".join(vals))
     plot_sweep(args.out)
-    print(f"wrote {args.out}/sweep.csv, sweep.json, sweep.png and points/NNNN/ ({out['ran_now']} runs now, {out['wall_s']:.0f} s)")
+    print(
+        f"wrote {args.out}/sweep.csv, sweep.json, sweep.png and points/NNNN/ ({out['ran_now']} runs now, {out['wall_s']:.0f} s)"
+    )
     return 0
 
 
@@ -192,8 +225,10 @@ def _cmd_demo(args) -> int:
     from .api import demo
 
     if not args.no_progress:
-        print("demo: growth-rate analysis (4 voicing runs, 2 at a time), then the tissue run with its K_fast ...",
-              flush=True)
+        print(
+            "demo: growth-rate analysis (4 voicing runs, 2 at a time), then the tissue run with its K_fast ...",
+            flush=True,
+        )
     with _progress(args) as progress:
         summary = demo(args.out, progress=progress)
     print(summary)
@@ -243,10 +278,15 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--workers", type=int, default=None, help="parallel voicing runs (default: cores)")
     g.set_defaults(func=_cmd_growth_rate)
 
-    for name, text in (("tissue", "the tissue run: compensated voicing -> damage -> swelling (tissue.h5)"),
-                       ("progress", "old name of 'tissue' (deprecated)")):
+    for name, text in (
+        ("tissue", "the tissue run: compensated voicing -> damage -> swelling (tissue.h5)"),
+        ("progress", "old name of 'tissue' (deprecated)"),
+    ):
         r = sub.add_parser(name, help=text)
-        r.add_argument("config", help="a TOML config or a preset (paper-vd-fast, paper-vd-slow, paper-ser-fast, paper-ser-slow, demo)")
+        r.add_argument(
+            "config",
+            help="a TOML config or a preset (paper-vd-fast, paper-vd-slow, paper-ser-fast, paper-ser-slow, demo)",
+        )
         r.add_argument("--out", required=True, type=Path)
         r.add_argument("--resume", action="store_true", help="continue from the last completed tissue step")
         r.add_argument("--set", action="append", metavar="KEY=VALUE")
@@ -255,21 +295,38 @@ def build_parser() -> argparse.ArgumentParser:
 
     w = sub.add_parser("sweep", help="voicing runs (or growth-rate analyses) over a grid of configuration values")
     w.add_argument("config", help="a TOML config or a preset name (the base of every point)")
-    w.add_argument("--vary", action="append", required=True, metavar="KEY=V1,V2,...",
-                   help="a swept key: comma-separated values or start:stop:step, e.g. voicing.psub_pa=300:700:100 "
-                        "(repeat for a grid)")
-    w.add_argument("--out", required=True, type=Path, help="output directory; a re-run there runs only the missing points")
+    w.add_argument(
+        "--vary",
+        action="append",
+        required=True,
+        metavar="KEY=V1,V2,...",
+        help="a swept key: comma-separated values or start:stop:step, e.g. voicing.psub_pa=300:700:100 "
+        "(repeat for a grid)",
+    )
+    w.add_argument(
+        "--out", required=True, type=Path, help="output directory; a re-run there runs only the missing points"
+    )
     w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key for every point")
-    w.add_argument("--analysis", choices=["voicing", "growth-rate", "tissue", "progress"], default="voicing",
-                   help="what each point runs: one voicing run; the growth-rate analysis (K_c, K_fast, K_slow "
-                        "in cm^3/erg for both damage measures; 4 runs per point); or a tissue run to "
-                        "tissue.t_final_h (its measures at the last step; resumes part-way; 'progress' is its old name)")
-    w.add_argument("--workers", type=int, default=None,
-                   help="runs side by side (default: cores); for tissue use --set compensation.workers=N")
+    w.add_argument(
+        "--analysis",
+        choices=["voicing", "growth-rate", "tissue", "progress"],
+        default="voicing",
+        help="what each point runs: one voicing run; the growth-rate analysis (K_c, K_fast, K_slow "
+        "in cm^3/erg for both damage measures; 4 runs per point); or a tissue run to "
+        "tissue.t_final_h (its measures at the last step; resumes part-way; 'progress' is its old name)",
+    )
+    w.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="runs side by side (default: cores); for tissue use --set compensation.workers=N",
+    )
     w.add_argument("--no-progress", action="store_true")
     w.set_defaults(func=_cmd_sweep)
 
-    pl = sub.add_parser("plot", help="PNG figures like the paper's from a tissue run directory (or sweep.png of a sweep)")
+    pl = sub.add_parser(
+        "plot", help="PNG figures like the paper's from a tissue run directory (or sweep.png of a sweep)"
+    )
     pl.add_argument("dir", type=Path)
     pl.set_defaults(func=_cmd_plot)
 
@@ -282,7 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s"
+    )
     import matplotlib
 
     from . import enable_x64

@@ -159,7 +159,7 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
 }
 
 
-def _coerce(section: str, f: dataclasses.Field, value):
+def _coerce(section: str, f: dataclasses.Field, value):  # noqa: C901 (to split: issue 12 follow-up)
     key = f"{section}.{f.name}"
     tp = typing.get_type_hints(_SECTION_TYPES[section])[f.name]
     origin = typing.get_origin(tp)
@@ -180,7 +180,9 @@ def _coerce(section: str, f: dataclasses.Field, value):
         if not isinstance(value, str):
             raise ConfigError(f"{key} = {value!r} must be a string")
     elif origin is tuple:
-        if not isinstance(value, (list, tuple)) or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+        if not isinstance(value, (list, tuple)) or not all(
+            isinstance(v, int) and not isinstance(v, bool) for v in value
+        ):
             raise ConfigError(f"{key} = {value!r} must be a list of integers")
         value = tuple(value)
     if key in RANGES and isinstance(value, (int, float)):
@@ -207,7 +209,9 @@ def config_from_dict(data: dict, base: Config | None = None) -> Config:
         allowed = {f.name: f for f in fields(cls)}
         bad = [k for k in values if k not in allowed]
         if bad:
-            raise ConfigError(f"unknown key(s) {[f'{section}.{k}' for k in bad]}; allowed in [{section}]: {sorted(allowed)}")
+            raise ConfigError(
+                f"unknown key(s) {[f'{section}.{k}' for k in bad]}; allowed in [{section}]: {sorted(allowed)}"
+            )
         kw = {k: _coerce(section, allowed[k], v) for k, v in values.items()}
         try:
             new[section] = replace(getattr(base, section), **kw)

@@ -8,7 +8,7 @@ when ``done >= total``.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 Progress = Callable[[str, float, float], None]
 

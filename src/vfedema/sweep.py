@@ -16,7 +16,6 @@ of the sweep.
 
 from __future__ import annotations
 
-import csv
 import itertools
 import json
 import math
@@ -328,7 +327,9 @@ def run_sweep(
             point_done()
     else:
         pool = ProcessPoolExecutor(
-            max_workers=workers, mp_context=mp.get_context("spawn"), initializer=worker_setup,
+            max_workers=workers,
+            mp_context=mp.get_context("spawn"),
+            initializer=worker_setup,
             initargs=(threads_per_worker(workers), os.getpid()),
         )
         try:

@@ -70,6 +70,6 @@ def provenance() -> dict:
         "jax": jax.__version__,
         "platform": platform.platform(),
         "host": platform.node(),
-        "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "created_utc": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "argv": " ".join(sys.argv),
     }

@@ -19,7 +19,13 @@ def write_table(path: Path, keys: list[str], columns: list[str], records: list[d
             for r in records:
                 s = r["summary"]
                 w.writerow(
-                    [r["index"], *(r["values"][k] for k in keys), r["status"], *(s.get(m, "") for m in columns), r["message"]]
+                    [
+                        r["index"],
+                        *(r["values"][k] for k in keys),
+                        r["status"],
+                        *(s.get(m, "") for m in columns),
+                        r["message"],
+                    ]
                 )
 
 

@@ -13,7 +13,7 @@ from .core import Mesh, MeshError, make_mesh
 log = logging.getLogger(__name__)
 
 
-def read_msh(path: str | Path) -> Mesh:
+def read_msh(path: str | Path) -> Mesh:  # noqa: C901 (to split: issue 12 follow-up)
     """Read a gmsh mesh with physical groups ``body``, ``cover`` (volumes) and
     ``pressure``, ``fixed`` (surfaces).
 

@@ -59,8 +59,15 @@ def plot_sweep(sweep_dir: str | Path) -> list[Path]:
         for ax, (m, ylabel) in zip(axes.ravel(), panels):
             (line,) = ax.plot([r["values"][x_key] for r in ok], [r["summary"][m] for r in ok], "o-", ms=4, label=label)
             if bad:
-                ax.plot([r["values"][x_key] for r in bad], [0.0] * len(bad), "x", color=line.get_color(), ms=8,
-                        clip_on=False, transform=ax.get_xaxis_transform())
+                ax.plot(
+                    [r["values"][x_key] for r in bad],
+                    [0.0] * len(bad),
+                    "x",
+                    color=line.get_color(),
+                    ms=8,
+                    clip_on=False,
+                    transform=ax.get_xaxis_transform(),
+                )
             ax.set_ylabel(ylabel)
     if others:
         axes[0, 0].legend(fontsize=8)

@@ -12,7 +12,6 @@ and, for a parameter sweep (:mod:`vfedema.sweep`), ``sweep.png``.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -65,7 +64,11 @@ def fig_swelling_maps(d, path, n_rows=4, n_cols=4):
     dmu = 100 * (d["mu"] - 1)
     vmax = max(float(np.max(dmu)), 1e-6)
     fig, axes = plt.subplots(
-        len(rows), len(cols), figsize=(2.8 * len(cols) + 1.2, 2.3 * len(rows) + 0.6), squeeze=False, layout="constrained"
+        len(rows),
+        len(cols),
+        figsize=(2.8 * len(cols) + 1.2, 2.3 * len(rows) + 0.6),
+        squeeze=False,
+        layout="constrained",
     )
     for i, k in enumerate(rows):
         for j, L in enumerate(cols):

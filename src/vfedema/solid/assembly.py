@@ -25,13 +25,13 @@ class DofMap:
     free_dofs: np.ndarray
 
     @classmethod
-    def from_fixed_nodes(cls, n_nodes: int, fixed_nodes: np.ndarray) -> "DofMap":
+    def from_fixed_nodes(cls, n_nodes: int, fixed_nodes: np.ndarray) -> DofMap:
         """All three components of ``fixed_nodes`` held at zero (u = 0 on ``fixed``)."""
         nodes = np.asarray(fixed_nodes, dtype=np.int64)
         return cls.from_fixed_dofs(n_nodes, (3 * nodes[:, None] + np.arange(3)).ravel())
 
     @classmethod
-    def from_fixed_dofs(cls, n_nodes: int, fixed_dofs: np.ndarray) -> "DofMap":
+    def from_fixed_dofs(cls, n_nodes: int, fixed_dofs: np.ndarray) -> DofMap:
         """Individual dofs (3*node + component) held at zero."""
         fixed = np.zeros(3 * n_nodes, dtype=bool)
         fixed[np.asarray(fixed_dofs, dtype=np.int64)] = True

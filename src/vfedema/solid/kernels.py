@@ -196,8 +196,12 @@ def _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, lo, hi, vd, ser)
                 d += eps * eps
                 # E_dot_ij = sym(F^T Gv)_ij
                 ed = 0.5 * (
-                    F[0, i] * Gv[0, j] + F[1, i] * Gv[1, j] + F[2, i] * Gv[2, j]
-                    + Gv[0, i] * F[0, j] + Gv[1, i] * F[1, j] + Gv[2, i] * F[2, j]
+                    F[0, i] * Gv[0, j]
+                    + F[1, i] * Gv[1, j]
+                    + F[2, i] * Gv[2, j]
+                    + Gv[0, i] * F[0, j]
+                    + Gv[1, i] * F[1, j]
+                    + Gv[2, i] * F[2, j]
                 )
                 w += S[i, j] * ed
         vd[e] += eta[e] * d

@@ -47,7 +47,7 @@ class Discretization:
     node_area: np.ndarray  # (n_nodes,) lumped pressure-surface area, cm^2
 
     @classmethod
-    def build(cls, mesh: Mesh, *, fixed_dofs: np.ndarray | None = None) -> "Discretization":
+    def build(cls, mesh: Mesh, *, fixed_dofs: np.ndarray | None = None) -> Discretization:
         """Geometry and pattern; u = 0 on the ``fixed`` surface unless ``fixed_dofs``
         (indices 3*node + component) are given instead."""
         if fixed_dofs is None:

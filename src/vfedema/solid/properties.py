@@ -28,7 +28,7 @@ class CellFields:
     mu: np.ndarray
     m: np.ndarray
 
-    def with_mu(self, mu: np.ndarray) -> "CellFields":
+    def with_mu(self, mu: np.ndarray) -> CellFields:
         mu = np.broadcast_to(np.asarray(mu, dtype=float), self.e.shape).copy()
         check_swelling(mu)
         return CellFields(self.e, self.nu, self.eta, self.rho, mu, self.m)

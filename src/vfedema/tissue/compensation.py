@@ -24,8 +24,9 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 from .settings import CompensationOptions
 
@@ -65,11 +66,15 @@ class _Failures:
     def lowest(self) -> float:
         return min(p for p, _ in self.runs) if self.runs else math.inf
 
-    def error(self, hist, reason: str = "") -> "CompensationError":
+    def error(self, hist, reason: str = "") -> CompensationError:
         f_min = self.lowest()
         why = next(w for p, w in self.runs if p == f_min)
         good = [h for h in hist if h[0] < f_min]
-        top = f"the highest p_sub that runs, {max(good)[0]:.6g} Pa, gives p_rms {max(good)[1]:.6g} Pa" if good else "no p_sub ran"
+        top = (
+            f"the highest p_sub that runs, {max(good)[0]:.6g} Pa, gives p_rms {max(good)[1]:.6g} Pa"
+            if good
+            else "no p_sub ran"
+        )
         return CompensationError(
             f"compensation: the target p_rms {self.target:.6g} Pa is not reachable{reason}: the voicing run fails "
             f"at p_sub = {f_min:.6g} Pa ({why}) and {top}; history {hist}, failed at {[p for p, _ in self.runs]}"
@@ -121,7 +126,7 @@ def _falling_at(run, hist) -> bool:
     return (run[1] - gq) / (run[0] - q) <= 0
 
 
-def compensate_parallel(
+def compensate_parallel(  # noqa: C901 (to split: issue 12 follow-up)
     evaluate_many: Callable[[list[float]], list[tuple[float, Any]]],
     target_pa: float,
     psub0_pa: float,
@@ -196,7 +201,7 @@ def compensate_parallel(
         p, prms = best()
         lower = [h for h in hist if h[0] < p]
         higher = [h for h in hist if h[0] > p]
-        side = (lambda g: g <= prms) if prms < target_pa else (lambda g: g >= prms)
+        side = (lambda g: g <= prms) if prms < target_pa else (lambda g: g >= prms)  # noqa: B023 (called within this iteration)
         if bracket is not None:
             # a bracket on the rising branch: its regula-falsi root, hedged toward the
             # wider side of the bracket

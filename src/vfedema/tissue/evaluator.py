@@ -15,15 +15,14 @@ import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from .. import enable_x64
-from ..units import PA
-from ..progress import Progress, step_counter
-from ..mesh.from_config import mesh_from_config, swelling_from_config
 from ..config import Config, config_from_dict, to_toml, voicing_settings
+from ..mesh.from_config import mesh_from_config, swelling_from_config
+from ..progress import Progress, step_counter
+from ..units import PA
 
 log = logging.getLogger(__name__)
 
@@ -102,7 +101,7 @@ class VoicingEvaluator:
 
 
 # ------------------------------------------------------------- parallel voicing runs
-_POOL_EVALUATOR: "VoicingEvaluator | None" = None
+_POOL_EVALUATOR: VoicingEvaluator | None = None
 
 
 def _exit_with_parent(ppid: int) -> None:
@@ -157,7 +156,7 @@ class RunFailure:
         return self.message
 
 
-def _run_or_failure(ev: "VoicingEvaluator", mu: np.ndarray, psub_pa: float) -> "VoicingOutcome | RunFailure":
+def _run_or_failure(ev: VoicingEvaluator, mu: np.ndarray, psub_pa: float) -> VoicingOutcome | RunFailure:
     from ..voicing.run import VoicingFailed
 
     try:
@@ -166,12 +165,12 @@ def _run_or_failure(ev: "VoicingEvaluator", mu: np.ndarray, psub_pa: float) -> "
         return RunFailure(float(psub_pa), str(exc))
 
 
-def _prms_and_result(o: "VoicingOutcome | RunFailure") -> tuple[float, object]:
+def _prms_and_result(o: VoicingOutcome | RunFailure) -> tuple[float, object]:
     """(p_rms_pa, outcome) for compensation; p_rms = NaN for a failed run."""
     return (float("nan"), o) if isinstance(o, RunFailure) else (o.p_rms_pa, o)
 
 
-def _pool_run(mu: np.ndarray, psub_pa: float) -> "VoicingOutcome | RunFailure":
+def _pool_run(mu: np.ndarray, psub_pa: float) -> VoicingOutcome | RunFailure:
     return _run_or_failure(_POOL_EVALUATOR, mu, psub_pa)
 
 
@@ -191,7 +190,7 @@ class VoicingPool:
         )
         self.runs = 0
 
-    def run_many(self, jobs: list[tuple[np.ndarray, float]]) -> list["VoicingOutcome | RunFailure"]:
+    def run_many(self, jobs: list[tuple[np.ndarray, float]]) -> list[VoicingOutcome | RunFailure]:
         """The runs' outcomes, in order; a run that failed gives a :class:`RunFailure`."""
         futs = [self._pool.submit(_pool_run, np.asarray(mu, dtype=float), float(p)) for mu, p in jobs]
         out = [f.result() for f in futs]

@@ -27,9 +27,7 @@ from ..config import Config, load_config
 from ..io import write_growth_h5, write_json
 from .evaluator import VoicingEvaluator, run_parallel
 from .ode import MEASURES
-
 from .settings import GrowthParameters
-
 
 # Table II of the paper: K (cm^3/erg) of its four cases, as printed
 TABLE_II = {
@@ -160,7 +158,9 @@ def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[di
     outcomes = {"base": (mu1, base), "psub_plus": (mu1, plus)}
     measures = MEASURES
     central = cfg.growth.difference == "central"
-    dmus = {m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, cfg.growth.cover_volume_increase) for m in measures}
+    dmus = {
+        m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, cfg.growth.cover_volume_increase) for m in measures
+    }
     jobs = [(mu1 + dmus[m], p0) for m in measures] + ([(mu1 - dmus[m], p0) for m in measures] if central else [])
     done = run_parallel(cfg, jobs, workers)
     for k, measure in enumerate(measures):

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from ..config import Config, to_toml
+from ..progress import TISSUE_TASK, Progress
 from .compensation import CompensationError, compensate, compensate_parallel
 from .evaluator import VoicingEvaluator, VoicingOutcome, VoicingPool, _prms_and_result, _run_or_failure
 from .growth import growth_rate_analysis, growth_rate_report
 from .ode import K_FROM, euler_step_size, euler_update, swelling_rate
-from ..progress import TISSUE_TASK, Progress
 
 log = logging.getLogger(__name__)
 
@@ -57,6 +57,7 @@ class TissueRunError(RuntimeError):
 
 ProgressError = TissueRunError  # the name before the tissue loop became the tissue run
 
+
 def _record(t_h, out: VoicingOutcome, comp_runs, slope, rate, dt_h, mu):
     from ..io import StepRecord
 
@@ -87,7 +88,7 @@ def _extrapolate_psub(history: list[tuple[float, float]], t: float) -> float:
     return p1 + (p1 - p0) * (t - t1) / (t1 - t0) if t1 > t0 else p1
 
 
-def run_tissue(
+def run_tissue(  # noqa: C901 (to split: issue 12 follow-up)
     cfg: Config,
     out_dir: str | Path,
     *,
@@ -121,7 +122,9 @@ def run_tissue(
         k = store.append(rec, status="complete" if rec.dt_h == 0.0 else "running")
         write_tissue_xdmf(store.path, xdmf)
         report(rec.t_h)
-        log.info("tissue step %d: t = %.5g h, p_sub = %.6g Pa, max dmu = %.4g", k, rec.t_h, rec.psub_pa, rec.mu.max() - 1)
+        log.info(
+            "tissue step %d: t = %.5g h, p_sub = %.6g Pa, max dmu = %.4g", k, rec.t_h, rec.psub_pa, rec.mu.max() - 1
+        )
 
     def finish(rate, dt, t):
         return dt == 0.0 or t >= tp.t_final_h * (1 - 1e-12)
@@ -131,7 +134,9 @@ def run_tissue(
             raise TissueRunError(f"{store.path} exists: pass --resume to continue it, or choose another --out")
         attrs = store.attrs()
         if attrs.get("measure") != tp.measure:
-            raise TissueRunError(f"{store.path} was run with measure {attrs.get('measure')!r}, config has {tp.measure!r}")
+            raise TissueRunError(
+                f"{store.path} was run with measure {attrs.get('measure')!r}, config has {tp.measure!r}"
+            )
         if store.n_steps() == 0:
             raise TissueRunError(f"{store.path} has no completed step; delete it and start again")
         last = store.read_step(-1)
@@ -179,12 +184,21 @@ def run_tissue(
                 # side-by-side runs: the guess and the guess moved by the last step's
                 # correction (its likely error), then bracket roots with hedges
                 comp = compensate_parallel(
-                    lambda ps: [_prms_and_result(o) for o in pool.run_many([(mu, p) for p in ps])],
-                    target, guess, cfg.compensation, slope, correction, width=pool.workers,
+                    lambda ps: [_prms_and_result(o) for o in pool.run_many([(mu, p) for p in ps])],  # noqa: B023 (called within this iteration)
+                    target,
+                    guess,
+                    cfg.compensation,
+                    slope,
+                    correction,
+                    width=pool.workers,
                 )
             else:
                 comp = compensate(
-                    lambda p: _prms_and_result(_run_or_failure(ev, mu, p)), target, guess, cfg.compensation, slope
+                    lambda p: _prms_and_result(_run_or_failure(ev, mu, p)),  # noqa: B023 (called within this iteration)
+                    target,
+                    guess,
+                    cfg.compensation,
+                    slope,
                 )
             correction = comp.psub_pa - guess
             out = comp.result

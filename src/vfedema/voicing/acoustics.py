@@ -9,8 +9,6 @@ Q cm^3/s, p dyn/cm^2 (0.1 Pa).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from .settings import AcousticParameters
@@ -25,7 +23,7 @@ def whole_periods(x: np.ndarray, dt: float, f0: float) -> np.ndarray:
     if not np.isfinite(n_periods) or n_periods < 1:
         return x
     n = int(round(n_periods / (f0 * dt)))
-    return x[-min(n, x.size):]
+    return x[-min(n, x.size) :]
 
 
 def radiated_pressure(flow: np.ndarray, dt: float, ap: AcousticParameters) -> np.ndarray:

@@ -19,12 +19,8 @@ collision on single nodes and raise the damage of the medial-surface cells by ~5
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import scipy.sparse as sp
-
-from .settings import ContactParameters
 
 
 def contact_pressure(y: np.ndarray, y_c: float, k: float) -> np.ndarray:

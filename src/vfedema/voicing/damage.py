@@ -17,6 +17,7 @@ import jax.numpy as jnp
 from ..solid.forms import deformation_gradient, green_lagrange, small_strain
 from ..solid.materials import LAWS
 
+
 def _cell_rates(ue, ve, dN, lam, g, mu, m, eta, law="svk"):
     ev = small_strain(ve, dN)
     vd = eta * jnp.sum(ev * ev)

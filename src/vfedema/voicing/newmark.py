@@ -14,8 +14,8 @@ J = M / (beta dt^2) + gamma C / (beta dt) + K(u).
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 

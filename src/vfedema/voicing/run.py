@@ -10,22 +10,22 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
 
-from . import acoustics
-from ..units import PA
-from .contact import contact_force_y, contact_pressure, contact_stiffness_y, surface_mass
-from .fluid import bernoulli, channel_area, total_flow
 from ..linalg.reuse import ContactUpdatedLU, ReusedLU
-from .newmark import DivergenceError, NewmarkState, SolverStats, newmark_newton_step
-from .settings import NewmarkParameters, VoicingSettings
 from ..solid import Discretization, SolidModel, kernels
 from ..solid.properties import CellFields
 from ..solid.static import NewtonOptions, solve_static
+from ..units import PA
+from . import acoustics
+from .contact import contact_force_y, contact_pressure, contact_stiffness_y, surface_mass
+from .fluid import bernoulli, channel_area, total_flow
+from .newmark import DivergenceError, NewmarkState, SolverStats, newmark_newton_step
+from .settings import NewmarkParameters, VoicingSettings
 
 log = logging.getLogger(__name__)
 
@@ -33,7 +33,7 @@ log = logging.getLogger(__name__)
 class VoicingFailed(RuntimeError):
     """A voicing run that stopped early; ``partial`` holds what was computed."""
 
-    def __init__(self, message: str, partial: "VoicingResult"):
+    def __init__(self, message: str, partial: VoicingResult):
         super().__init__(message)
         self.partial = partial
 
@@ -196,8 +196,17 @@ class VoicingModel:
         ser = np.zeros(n) if ser is None else ser
         s = self.solid
         kernels.damage_rates(
-            np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(v, dtype=float),
-            s.edof, self.disc.dN, s.lam, s.g, *s.swell, s.eta, vd, ser, kernels.threads(),
+            np.ascontiguousarray(x, dtype=float),
+            np.ascontiguousarray(v, dtype=float),
+            s.edof,
+            self.disc.dN,
+            s.lam,
+            s.g,
+            *s.swell,
+            s.eta,
+            vd,
+            ser,
+            kernels.threads(),
         )
         return vd, ser
 
@@ -294,7 +303,7 @@ def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
     return out
 
 
-def run_voicing(
+def run_voicing(  # noqa: C901 (to split: issue 12 follow-up)
     model: VoicingModel,
     *,
     psub: float | None = None,
@@ -377,7 +386,12 @@ def run_voicing(
             p_now["p"] = p_nodal
             offset = model.step_offset(state)
             state = newmark_newton_step(
-                state, nm, opts, lambda x, v, a: model.step_residual(x, offset, p_nodal), lin, stats,
+                state,
+                nm,
+                opts,
+                lambda x, v, a: model.step_residual(x, offset, p_nodal),  # noqa: B023 (called within this step)
+                lin,
+                stats,
                 kinematics=False,
             )
             if not np.all(np.isfinite(state.u)):

@@ -106,7 +106,9 @@ class NewmarkParameters:
             raise ValueError(f"time.dt = {self.dt} must be > 0 (s)")
         (b0, b1), (g0, g1) = BETA_RANGE, GAMMA_RANGE
         if not (b0 <= self.beta <= b1 and g0 <= self.gamma <= g1):
-            raise ValueError(f"Newmark beta = {self.beta}, gamma = {self.gamma} out of range [{b0}, {b1}], [{g0}, {g1}]")
+            raise ValueError(
+                f"Newmark beta = {self.beta}, gamma = {self.gamma} out of range [{b0}, {b1}], [{g0}, {g1}]"
+            )
 
     @property
     def c_a(self) -> float:
