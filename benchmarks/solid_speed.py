@@ -16,8 +16,7 @@ import scipy.sparse.linalg as spl
 
 import vfedema
 from vfedema.api import load_mesh
-from vfedema.linsolve import CholeskyFactor, SparseLU, nested_dissection
-from vfedema.supernodal import SupernodalLDL
+from vfedema.linalg import CholeskyFactor, SparseLU, SupernodalLDL, nested_dissection
 from vfedema.solid import Discretization, SolidModel, SolidParameters, cell_fields
 
 

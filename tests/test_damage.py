@@ -6,9 +6,9 @@ grad w) - I)."""
 import numpy as np
 import pytest
 
-from vfedema import damage
 from vfedema.config import ConfigError, load_config
 from vfedema.solid.materials import lame
+from vfedema.voicing import damage
 
 # one reference tet and its shape-function gradients (4, 3), cm^-1
 X = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.1]])

@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pytest
 
-from vfedema.io import ProgressStore
+from vfedema.io import TissueStore as ProgressStore
 
 TISSUE = """extends = "coarse"
 [time]
@@ -59,10 +59,10 @@ def _assert_same_store(a, b):
 def uninterrupted(tmp_path_factory):
     d = tmp_path_factory.mktemp("full")
     (d / "t.toml").write_text(TISSUE)
-    p = _cli(["progress", str(d / "t.toml"), "--out", str(d / "run"), "--no-progress"])
+    p = _cli(["tissue", str(d / "t.toml"), "--out", str(d / "run"), "--no-progress"])
     out, err = p.communicate(timeout=1200)
     assert p.returncode == 0, err
-    store = d / "run" / "progress.h5"
+    store = d / "run" / "tissue.h5"
     data = ProgressStore(store).read_all()
     assert len(data["t_h"]) >= 4, "the test needs a run of several steps"
     return d, data, store.stat().st_size
@@ -72,14 +72,14 @@ def uninterrupted(tmp_path_factory):
 def test_tissue_run_killed_at_random_moments_resumes_exactly(uninterrupted, tmp_path):
     d, full, _ = uninterrupted
     cfg = d / "t.toml"
-    store = tmp_path / "cut" / "progress.h5"
+    store = tmp_path / "cut" / "tissue.h5"
     rng = np.random.default_rng(11)
     seen = 0
     kills = []
     # a kill during start-up or the first run, one a random moment after a step was
     # stored, one right as a new step appears (during or just after its write)
     for mode in ("start", "after-step", "at-step"):
-        p = _cli(["progress", str(cfg), "--out", str(tmp_path / "cut"), "--resume", "--no-progress"])
+        p = _cli(["tissue", str(cfg), "--out", str(tmp_path / "cut"), "--resume", "--no-progress"])
         t0 = time.monotonic()
         if mode == "start":
             time.sleep(rng.uniform(1.0, 6.0))
@@ -97,7 +97,7 @@ def test_tissue_run_killed_at_random_moments_resumes_exactly(uninterrupted, tmp_
         assert n >= seen, "a stored step was lost"
         seen = max(seen, n)
     assert kills and any(n >= 1 for _, n in kills), kills
-    p = _cli(["progress", str(cfg), "--out", str(tmp_path / "cut"), "--resume", "--no-progress"])
+    p = _cli(["tissue", str(cfg), "--out", str(tmp_path / "cut"), "--resume", "--no-progress"])
     _, err = p.communicate(timeout=1200)
     assert p.returncode == 0, err
     _assert_same_store(ProgressStore(store).read_all(), full)
@@ -113,19 +113,19 @@ def test_full_disk_stops_with_a_message_and_keeps_the_steps(uninterrupted, tmp_p
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write beyond the limit fails (EFBIG)
 
     out = tmp_path / "disk"
-    p = _cli(["progress", str(d / "t.toml"), "--out", str(out), "--no-progress"], preexec_fn=limited)
+    p = _cli(["tissue", str(d / "t.toml"), "--out", str(out), "--no-progress"], preexec_fn=limited)
     _, err = p.communicate(timeout=1200)
     assert p.returncode == 2, err
-    assert "Traceback" not in err and "progress.h5" in err and "File too large" in err, err
-    kept = ProgressStore(out / "progress.h5").read_all()
+    assert "Traceback" not in err and "tissue.h5" in err and "File too large" in err, err
+    kept = ProgressStore(out / "tissue.h5").read_all()
     k = len(kept["t_h"])
     assert 1 <= k < len(full["t_h"])
     for key in ("t_h", "psub_pa", "mu"):
         np.testing.assert_array_equal(kept[key], full[key][:k])
-    p = _cli(["progress", str(d / "t.toml"), "--out", str(out), "--resume", "--no-progress"])
+    p = _cli(["tissue", str(d / "t.toml"), "--out", str(out), "--resume", "--no-progress"])
     _, err = p.communicate(timeout=1200)
     assert p.returncode == 0, err
-    _assert_same_store(ProgressStore(out / "progress.h5").read_all(), full)
+    _assert_same_store(ProgressStore(out / "tissue.h5").read_all(), full)
 
 
 def _table(path):

@@ -5,13 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from vfedema.compensation import CompensationError, CompensationOptions, compensate
 from vfedema.config import Config, ConfigError, config_from_dict
-from vfedema.growth import apriori_swelling, growth_rate_terms
 from vfedema.io import ProgressStore
 from vfedema.mesh import box_mesh
-from vfedema.pipeline import ProgressError, VoicingOutcome, run_progress
-from vfedema.tissue import TissueParameters, constant_damage_solution, euler_step_size, euler_update, swelling_rate
+from vfedema.tissue.compensation import CompensationError, CompensationOptions, compensate
+from vfedema.tissue.evaluator import VoicingOutcome
+from vfedema.tissue.growth import apriori_swelling, growth_rate_terms
+from vfedema.tissue.loop import ProgressError, run_progress
+from vfedema.tissue.ode import TissueParameters, constant_damage_solution, euler_step_size, euler_update, swelling_rate
 
 H = math.log(2) / 5
 
@@ -145,7 +146,7 @@ def test_progress_runs_and_resume_equals_uninterrupted(tmp_path):
     # killed during the third tissue step, then resumed
     with pytest.raises(KeyboardInterrupt):
         run_progress(cfg, tmp_path / "cut", evaluator=SyntheticEvaluator(fail_after=5))
-    cut = ProgressStore(tmp_path / "cut" / "progress.h5")
+    cut = ProgressStore(tmp_path / "cut" / "tissue.h5")
     k = cut.n_steps()
     assert 1 <= k < len(ref["t_h"])
     with pytest.raises(ProgressError, match="--resume"):
@@ -158,7 +159,7 @@ def test_progress_runs_and_resume_equals_uninterrupted(tmp_path):
     # the XDMF time series reads back (as ParaView would) with mu per cell at every step
     import meshio
 
-    with meshio.xdmf.TimeSeriesReader(str(tmp_path / "cut" / "progress.xdmf")) as r:
+    with meshio.xdmf.TimeSeriesReader(str(tmp_path / "cut" / "tissue.xdmf")) as r:
         points, cells = r.read_points_cells()
         assert r.num_steps == len(ref["t_h"])
         t_last, point_data, cell_data = r.read_data(r.num_steps - 1)
@@ -170,9 +171,9 @@ def test_progress_runs_and_resume_equals_uninterrupted(tmp_path):
 @pytest.mark.slow
 def test_compensation_on_coarse_mesh_returns_to_target():
     """After a cover swelling of 3% the compensated p_sub restores the unswollen SPL."""
-    from vfedema.compensation import compensate
     from vfedema.config import load_config
-    from vfedema.pipeline import VoicingEvaluator
+    from vfedema.tissue.compensation import compensate
+    from vfedema.tissue.evaluator import VoicingEvaluator
 
     cfg = load_config("coarse", ["time.n_steps=1200", "output.field_every=0"])
     ev = VoicingEvaluator(cfg)
@@ -190,7 +191,7 @@ def test_resume_with_the_real_model_is_bitwise_identical(tmp_path):
     """A real (coarse, short) tissue run killed mid-way and resumed ends exactly where
     the uninterrupted run ends."""
     from vfedema.config import load_config
-    from vfedema.pipeline import VoicingEvaluator
+    from vfedema.tissue.evaluator import VoicingEvaluator
 
     cfg = load_config(
         "coarse",
@@ -220,7 +221,7 @@ def test_resume_with_the_real_model_is_bitwise_identical(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         run_progress(cfg, tmp_path / "cut", evaluator=Killed(cfg, 3))
     run_progress(cfg, tmp_path / "cut", resume=True)
-    res = ProgressStore(tmp_path / "cut" / "progress.h5").read_all()
+    res = ProgressStore(tmp_path / "cut" / "tissue.h5").read_all()
     np.testing.assert_array_equal(res["t_h"], full["t_h"])
     np.testing.assert_array_equal(res["mu"], full["mu"])
     np.testing.assert_array_equal(res["psub_pa"], full["psub_pa"])
@@ -230,7 +231,7 @@ def test_resume_with_the_real_model_is_bitwise_identical(tmp_path):
 def test_parallel_compensation_recovers_known_psub():
     """Two runs per round on the synthetic curve: the guess and the guess + spread, then
     hedged secant roots; every accepted p_rms was evaluated at the returned p_sub."""
-    from vfedema.compensation import compensate_parallel
+    from vfedema.tissue.compensation import compensate_parallel
 
     a = 0.024 / 400**1.5
     rounds = []
@@ -259,7 +260,7 @@ def test_parallel_compensation_after_an_overshoot():
     """The case met on the paper run: two first runs 7.6 Pa apart on a locally flat
     stretch give a small slope, the Newton step overshoots far past the root; the
     bracket's regula-falsi root then converges (it used to repeat the same step)."""
-    from vfedema.compensation import compensate_parallel
+    from vfedema.tissue.compensation import compensate_parallel
 
     def prms(p):  # flat (1.6e-5 Pa/Pa) on [500, 508], 5e-5 Pa/Pa beyond
         return 0.026077 + 1.6e-5 * (min(p, 508.0) - 500.0) + 5e-5 * max(p - 508.0, 0.0) - 5e-5 * max(500.0 - p, 0.0)
@@ -275,7 +276,7 @@ def test_parallel_compensation_after_an_overshoot():
 def test_parallel_compensation_reports_an_unreachable_target():
     """Seen on the paper run with Table II's K at 0.086 h: p_rms peaks below the target
     (the closed quotient falls as p_sub rises), so no p_sub restores the SPL."""
-    from vfedema.compensation import compensate_parallel
+    from vfedema.tissue.compensation import compensate_parallel
 
     def prms(p):  # peak 0.0262 Pa at 510 Pa
         return 0.0262 - 4e-7 * (p - 510.0) ** 2
@@ -298,7 +299,7 @@ def test_parallel_compensation_from_past_the_loudest_psub(guess):
     of the loudest voice, where p_rms falls as p_sub rises. The search turns down to the
     rising branch: it finds a root there, or reports the maximum below the target
     (before, it kept stepping up with the last step's slope until the runs failed)."""
-    from vfedema.compensation import compensate_parallel
+    from vfedema.tissue.compensation import compensate_parallel
 
     target = 0.02709
 
@@ -317,7 +318,7 @@ def test_parallel_compensation_from_past_the_loudest_psub(guess):
 
 
 def test_parallel_compensation_on_a_falling_curve_stops_at_the_bound():
-    from vfedema.compensation import compensate_parallel
+    from vfedema.tissue.compensation import compensate_parallel
 
     with pytest.raises(CompensationError, match="falls as p_sub rises down to the lower bound 50 Pa"):
         compensate_parallel(
@@ -366,7 +367,7 @@ def test_compensation_with_failing_voicing_runs(parallel):
     an inverted element at 0.01 s of a trial at high p_sub) report NaN: trials move back
     below the failure, a target below it is still found, and one above it is reported
     as not reachable, naming the failing p_sub, instead of aborting the tissue loop."""
-    from vfedema.compensation import compensate_parallel
+    from vfedema.tissue.compensation import compensate_parallel
 
     a = 0.024 / 400**1.5
     p_fail = 530.0
@@ -392,7 +393,7 @@ def test_failed_voicing_run_pickles_with_its_history():
     break the process pool: the exception could not be unpickled)."""
     import pickle
 
-    from vfedema.voicing import VoicingFailed
+    from vfedema.voicing.run import VoicingFailed
 
     exc = VoicingFailed("inverted element (det F = -0.077) at t = 0.01 s (p_sub = 540 Pa)", {"t": [0.0, 5e-5]})
     back = pickle.loads(pickle.dumps(exc))
@@ -404,7 +405,7 @@ def test_K_from_growth_rate_analysis_and_resume(tmp_path, monkeypatch):
     eq. (12) and records it; a resumed run reads the analysis back instead of redoing it."""
     import json
 
-    import vfedema.pipeline as pl
+    import vfedema.tissue.loop as pl
     from vfedema.config import load_config
 
     cfg = load_config(
@@ -445,7 +446,7 @@ def test_K_from_refuses_unknown_names():
 def test_statistics_at_interpolates_between_steps(tmp_path):
     """The reported measures at a tissue time: exact at a step, linear in between,
     None past the end of the run."""
-    from vfedema.plot import statistics_at
+    from vfedema.tissue.statistics import statistics_at
 
     d = ProgressStore(run_progress(_cfg(), tmp_path / "s", evaluator=SyntheticEvaluator())).read_all()
     t = d["t_h"]

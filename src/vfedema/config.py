@@ -16,17 +16,24 @@ from dataclasses import dataclass, fields, is_dataclass, replace
 from importlib import resources
 from pathlib import Path
 
-from .acoustics import AcousticParameters
-from .compensation import CompensationOptions
-from .contact import ContactParameters
-from .damage import DamageParameters
 from .errors import UserError
-from .fluid import FluidParameters
-from .growth import GrowthParameters
-from .newmark import NewmarkParameters, SolverOptions
-from .solid import SolidParameters
-from .tissue import TissueParameters
-from .voicing import OutputOptions, VoicingSettings
+from .solid.settings import NU_RANGE, SolidParameters
+from .tissue.settings import CompensationOptions, GrowthParameters, TissueParameters
+from .units import PA
+from .voicing.settings import (
+    BETA_RANGE,
+    GAMMA_RANGE,
+    N_STEPS,
+    PSUB_PA,
+    AcousticParameters,
+    ContactParameters,
+    DamageParameters,
+    FluidParameters,
+    NewmarkParameters,
+    OutputOptions,
+    SolverOptions,
+    VoicingSettings,
+)
 
 
 class ConfigError(UserError, ValueError):
@@ -61,10 +68,10 @@ class SwellingConfig:
 class TimeConfig:
     """Newmark time step (s), number of steps, and Newmark gamma, beta."""
 
-    dt: float = 5e-5
-    n_steps: int = 8191
-    gamma: float = 0.5
-    beta: float = 0.25
+    dt: float = NewmarkParameters.dt
+    n_steps: int = N_STEPS
+    gamma: float = NewmarkParameters.gamma
+    beta: float = NewmarkParameters.beta
 
 
 @dataclass(frozen=True)
@@ -73,7 +80,7 @@ class VoicingConfig:
     step at t = 0 (``psub_ramp_s = 0``, the paper's) or ramped linearly over
     ``psub_ramp_s`` seconds."""
 
-    psub_pa: float = 400.0
+    psub_pa: float = PSUB_PA
     psub_ramp_s: float = 0.0
 
 
@@ -105,13 +112,13 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "swelling.mu_body": (0.5, 3.0),
     "solid.e_body": (1.0, 1e9),
     "solid.e_cover": (1.0, 1e9),
-    "solid.nu": (0.0, 0.499),
+    "solid.nu": NU_RANGE,
     "solid.eta": (0.0, 1e4),
     "solid.rho": (1e-3, 100.0),
     "solid.m_body": (-5.0, 5.0),
     "solid.m_cover": (-5.0, 5.0),
     "solid.e_epi": (0.0, 1e10),
-    "solid.nu_epi": (0.0, 0.499),
+    "solid.nu_epi": NU_RANGE,
     "solid.d_epi": (0.0, 0.1),
     "fluid.rho_air": (1e-5, 1.0),
     "fluid.p_sup": (-1e5, 1e5),
@@ -126,8 +133,8 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "acoustics.tukey_alpha": (0.0, 1.0),
     "time.dt": (1e-7, 1e-3),
     "time.n_steps": (1, 1_000_000),  # 50 s of voicing at the paper's dt
-    "time.gamma": (0.5, 1.0),
-    "time.beta": (0.25, 0.5),
+    "time.gamma": GAMMA_RANGE,
+    "time.beta": BETA_RANGE,
     "solver.abs_tol": (1e-14, 1.0),
     "solver.rel_tol": (0.0, 1e-2),
     "solver.max_iter": (1, 200),
@@ -155,7 +162,7 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
 }
 
 
-def _coerce(section: str, f: dataclasses.Field, value):
+def _coerce(section: str, f: dataclasses.Field, value):  # noqa: C901 (to split: issue 12 follow-up)
     key = f"{section}.{f.name}"
     tp = typing.get_type_hints(_SECTION_TYPES[section])[f.name]
     origin = typing.get_origin(tp)
@@ -237,9 +244,19 @@ def _resolve_source(source: str | Path, relative_to: Path | None = None) -> str 
     return p
 
 
-def _read_toml(source: str | Path) -> tuple[dict, str]:
-    from .io.checked import read_text
+def _read_text(p: Path) -> str:
+    """A configuration file's UTF-8 text (this module stays below :mod:`vfedema.io`)."""
+    if p.is_dir():
+        raise ConfigError(f"configuration file {str(p)!r} is a directory, not a .toml file")
+    try:
+        return p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"configuration file {str(p)!r} is not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise ConfigError(f"configuration file {str(p)!r} cannot be read: {exc.strerror}") from None
 
+
+def _read_toml(source: str | Path) -> tuple[dict, str]:
     if isinstance(source, str) and source in preset_names():
         text = resources.files("vfedema.presets").joinpath(f"{source}.toml").read_text()
     else:
@@ -248,7 +265,7 @@ def _read_toml(source: str | Path) -> tuple[dict, str]:
             raise ConfigError(f"configuration {str(source)!r} is neither a .toml file nor a preset ({preset_names()})")
         if not p.exists():
             raise ConfigError(f"configuration file {str(p)!r} does not exist")
-        text = read_text(p, "configuration file")
+        text = _read_text(p)
     try:
         return tomllib.loads(text), text
     except tomllib.TOMLDecodeError as exc:
@@ -398,7 +415,7 @@ def voicing_settings(cfg: Config) -> VoicingSettings:
         solver=cfg.solver,
         output=cfg.output,
         damage=cfg.damage,
-        psub=cfg.voicing.psub_pa * 10.0,
+        psub=cfg.voicing.psub_pa * PA,
         psub_ramp_s=cfg.voicing.psub_ramp_s,
         n_steps=cfg.time.n_steps,
     )

@@ -32,3 +32,13 @@ class OutputPathError(UserError, OSError):
 class ResumeError(UserError, RuntimeError):
     """A stored run that cannot be continued as asked (another configuration, another
     mesh, nothing stored yet)."""
+
+
+class ParameterError(UserError, ValueError):
+    """A parameter out of its range or of the wrong kind (the message names it, its
+    value and what is allowed)."""
+
+
+class RunFailedError(UserError, RuntimeError):
+    """A voicing run that a command needs failed (an inverted element, a diverging
+    Newton solve); the message gives the p_sub and why."""

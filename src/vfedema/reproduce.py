@@ -33,8 +33,8 @@ from pathlib import Path
 import numpy as np
 
 from .config import ConfigError, load_config, to_toml
-from .damage import MEASURES as DAMAGE_MEASURES
-from .pipeline import growth_analysis_key
+from .tissue.growth import growth_analysis_key
+from .tissue.settings import MEASURES as DAMAGE_MEASURES
 
 
 @dataclass(frozen=True)
@@ -102,38 +102,44 @@ def select_cases(only: tuple[str, ...] | list[str] = (), cases: tuple[Case, ...]
 
 
 # ------------------------------------------------------------------ paper values
+def _check_value(e: dict, seen: set) -> None:
+    """One ``paper_values.toml`` entry, checked (see :func:`load_paper_values`)."""
+    where = f"paper value {e.get('id', '?')!r}"
+    missing = [k for k in ("id", "figure", "cases", "measure", "source", "note", "unit") if k not in e]
+    if missing:
+        raise ValueError(f"{where} has no {missing[0]!r}")
+    if not str(e["source"]).strip():
+        raise ValueError(f"{where} has an empty source")
+    if ("value" in e) == ("claim" in e):
+        raise ValueError(f"{where} needs exactly one of 'value' and 'claim'")
+    if "value" in e and not (isinstance(e.get("precision"), (int, float)) and e["precision"] > 0):
+        raise ValueError(f"{where} has a value but no positive 'precision'")
+    if e["id"] in seen:
+        raise ValueError(f"{where} appears twice")
+    bad = [c for c in e["cases"] if c not in case_names()]
+    if bad:
+        raise ValueError(f"{where} names unknown case(s) {bad}")
+    m = e["measure"]
+    if "." in m:
+        measure, field = m.split(".", 1)
+        if measure not in DAMAGE_MEASURES or field not in GROWTH_FIELDS:
+            raise ValueError(f"{where}: measure {m!r} is not <damage measure>.<{'|'.join(GROWTH_FIELDS)}>")
+    elif m not in MEASURES:
+        raise ValueError(f"{where} has an unknown measure {m!r}; known: {sorted(MEASURES)}")
+
+
 def load_paper_values(text: str | None = None) -> list[dict]:
     """The entries of ``paper_values.toml`` (or of ``text``), checked: every entry has an
     id, a source, a note, the cases and measure it is compared by, and either a
-    ``value`` with its ``precision`` or a ``claim``."""
+    ``value`` with its ``precision`` or a ``claim``. An error here is a bug in the
+    shipped file, not a user's error (ValueError)."""
     if text is None:
         text = resources.files("vfedema").joinpath("paper_values.toml").read_text()
     entries = tomllib.loads(text).get("values", [])
-    seen = set()
+    seen: set = set()
     for e in entries:
-        where = f"paper value {e.get('id', '?')!r}"
-        for key in ("id", "figure", "cases", "measure", "source", "note", "unit"):
-            if key not in e:
-                raise ValueError(f"{where} has no {key!r}")
-        if not str(e["source"]).strip():
-            raise ValueError(f"{where} has an empty source")
-        if ("value" in e) == ("claim" in e):
-            raise ValueError(f"{where} needs exactly one of 'value' and 'claim'")
-        if "value" in e and not (isinstance(e.get("precision"), (int, float)) and e["precision"] > 0):
-            raise ValueError(f"{where} has a value but no positive 'precision'")
-        if e["id"] in seen:
-            raise ValueError(f"{where} appears twice")
+        _check_value(e, seen)
         seen.add(e["id"])
-        bad = [c for c in e["cases"] if c not in case_names()]
-        if bad:
-            raise ValueError(f"{where} names unknown case(s) {bad}")
-        m = e["measure"]
-        if "." in m:
-            measure, field = m.split(".", 1)
-            if measure not in DAMAGE_MEASURES or field not in GROWTH_FIELDS:
-                raise ValueError(f"{where}: measure {m!r} is not <damage measure>.<{'|'.join(GROWTH_FIELDS)}>")
-        elif m not in MEASURES:
-            raise ValueError(f"{where} has an unknown measure {m!r}; known: {sorted(MEASURES)}")
     return entries
 
 
@@ -159,7 +165,7 @@ def run_case(case: Case, out_dir: Path, index: int, *, workers: int | None = Non
     d = out_dir / case.name
     cfg = load_config(case.preset)
     toml = to_toml(cfg)
-    analysis = "growth-rate" if case.analysis == "growth-rate" else "progress"
+    analysis = "growth-rate" if case.analysis == "growth-rate" else "tissue"
     rec = _done(d, toml, analysis)
     if rec is not None:
         return rec
@@ -223,7 +229,7 @@ def _interp(t: np.ndarray, a, t_h: float):
 
 def _stat(name):
     def f(ctx, t_h):
-        from .plot import statistics_at
+        from .tissue.statistics import statistics_at
 
         s = statistics_at(ctx["d"], t_h)
         return None if s is None else s[name]
@@ -232,7 +238,7 @@ def _stat(name):
 
 
 def _body_minus_cover(ctx, t_h):
-    from .plot import statistics_at
+    from .tissue.statistics import statistics_at
 
     s = statistics_at(ctx["d"], t_h)
     return None if s is None else s["mean_dmu_body_pct"] - s["mean_dmu_cover_pct"]
@@ -268,7 +274,7 @@ def _change(key, since_h=0.0, relative=True):
 def _late_over_early(ctx, t_h, span_h=2.0):
     """Growth of the mean swelling over the last ``span_h`` hours to ``t_h`` over that
     of the first ``span_h`` hours."""
-    from .plot import swelling_statistics
+    from .tissue.statistics import swelling_statistics
 
     d = ctx["d"]
     m = swelling_statistics(d)["total"]
@@ -360,7 +366,7 @@ def _fmt(v) -> str:
 
 def _contexts(out_dir: Path, cases: tuple[Case, ...]) -> dict[str, dict]:
     """Per case: its record, wall time, and what its measures are computed from."""
-    from .io import ProgressStore
+    from .io import TissueStore, tissue_file
     from .io.checked import read_json
 
     ctxs = {}
@@ -373,7 +379,7 @@ def _contexts(out_dir: Path, cases: tuple[Case, ...]) -> dict[str, dict]:
             ctx["wall_s"] = json.loads(_wall_file(d).read_text())["wall_s"]
         if (d / "growth_rate.json").exists():
             ctx["growth"] = read_json(d / "growth_rate.json", "growth-rate analysis")
-        store = ProgressStore(d / "progress.h5")
+        store = TissueStore(tissue_file(d))
         if store.exists() and store.n_steps():
             ctx["d"] = store.read_all()
         if ctx.keys() - {"case", "dir"}:
@@ -392,79 +398,79 @@ def _status(ctx: dict) -> str:
     return rec["status"] + (f": {rec['message']}" if rec.get("message") else "")
 
 
+def _cases_table(cases, ctxs) -> tuple:
+    rows = []
+    for case in cases:
+        ctx = ctxs.get(case.name, {})
+        d = ctx.get("d")
+        reached = f"{float(d['t_h'][-1]):.4g} h, {len(d['t_h']) - 1} steps" if d is not None else "—"
+        wall = f"{ctx['wall_s'] / 60:.1f}" if "wall_s" in ctx else "—"
+        rows.append([case.name, case.preset, case.analysis, _status(ctx)[:300], reached, wall])
+    return ("table", ["case", "preset", "analysis", "status", "tissue time reached", "wall (min)"], rows)
+
+
+def _here_and_delta(e: dict, ctx: dict) -> list[str]:
+    """Our value of paper value ``e`` from one case, and its relative difference (or
+    whether the claim holds)."""
+    has = _has_data(ctx, e)
+    v = measure_value(e, ctx) if has else None
+    cell = "not reached" if (v is None and has) else _fmt(v)
+    if "value" in e and isinstance(v, (int, float)) and e["value"]:
+        delta = f"{100 * (v / e['value'] - 1):+.1f}%"
+    elif "claim" in e:
+        delta = {True: "holds", False: "does not hold", None: "see text"}[claim_holds(e["claim"], v)]
+    else:
+        delta = "—"
+    return [cell, delta]
+
+
+def _values_table(entries: list[dict], ctxs: dict) -> tuple:
+    n_cols = max(len(e["cases"]) for e in entries)
+    head = ["paper figure", "quantity", "t (h)", "paper"]
+    for k in range(n_cols):
+        head += [f"here: {entries[0]['cases'][k] if k < len(entries[0]['cases']) else k}", "Δ"]
+    rows = []
+    for e in entries:
+        t = "" if e.get("t_h") is None else f"{e['t_h']:g}"
+        paper = f"{_fmt(e['value'])} ± {_fmt(e['precision'])}" if "value" in e else e["claim"]
+        row = [e["figure"], f"{e['measure']} ({e['unit'] or '-'})", t, paper]
+        for name in e["cases"]:
+            row += _here_and_delta(e, ctxs.get(name, {}))
+        row += ["", ""] * (n_cols - len(e["cases"]))
+        rows.append([*row, f"{e['source']}. {e['note']}"])
+    return ("table", [*head, "source"], rows)
+
+
+SECTIONS = (
+    ("Table II: damage sensitivity K and the growth-rate terms", ("Table II",)),
+    ("Figs. 3–7: viscous dissipation, fast growth", ("Fig. 3", "Fig. 4", "Fig. 5", "Fig. 6", "Fig. 7")),
+    ("Fig. 8: viscous dissipation, slow growth", ("Fig. 8",)),
+    ("Fig. 9: strain energy rate, fast growth", ("Fig. 9",)),
+)
+
+
 def report_blocks(out_dir: str | Path, provenance: dict | None = None, cases: tuple[Case, ...] = CASES) -> list[tuple]:
     """The report as blocks (heading, paragraph, table, image, details), rendered to
     Markdown and HTML by :func:`render_markdown` and :func:`render_html`."""
     out_dir = Path(out_dir)
     values = load_paper_values()
     ctxs = _contexts(out_dir, cases)
-    B: list[tuple] = [("h1", "vfedema: the paper reproduced")]
     total = sum(c.get("wall_s", 0.0) for c in ctxs.values())
-    B.append(
+    B: list[tuple] = [
+        ("h1", "vfedema: the paper reproduced"),
         (
             "p",
             f"Cases run in `{out_dir}`; total wall time {total / 60:.1f} min over the cases run so far "
             "(summed over the invocations that worked on each). Paper values: `vfedema/paper_values.toml` "
             "(each with its source and the precision it can be read to). Δ is (here − paper)/paper.",
-        )
-    )
-    rows = []
-    for case in cases:
-        ctx = ctxs.get(case.name, {})
-        d = ctx.get("d")
-        reached = f"{float(d['t_h'][-1]):.4g} h, {len(d['t_h']) - 1} steps" if d is not None else "—"
-        rows.append(
-            [
-                case.name,
-                case.preset,
-                case.analysis,
-                _status(ctx)[:300],
-                reached,
-                f"{ctx['wall_s'] / 60:.1f}" if "wall_s" in ctx else "—",
-            ]
-        )
-    B.append(("h2", "Cases"))
-    B.append(("table", ["case", "preset", "analysis", "status", "tissue time reached", "wall (min)"], rows))
-
-    sections = (
-        ("Table II: damage sensitivity K and the growth-rate terms", ("Table II",)),
-        ("Figs. 3–7: viscous dissipation, fast growth", ("Fig. 3", "Fig. 4", "Fig. 5", "Fig. 6", "Fig. 7")),
-        ("Fig. 8: viscous dissipation, slow growth", ("Fig. 8",)),
-        ("Fig. 9: strain energy rate, fast growth", ("Fig. 9",)),
-    )
-    for title, prefixes in sections:
+        ),
+        ("h2", "Cases"),
+        _cases_table(cases, ctxs),
+    ]
+    for title, prefixes in SECTIONS:
         entries = [e for e in values if e["figure"].startswith(prefixes)]
-        if not entries:
-            continue
-        n_cols = max(len(e["cases"]) for e in entries)
-        head = ["paper figure", "quantity", "t (h)", "paper"]
-        for k in range(n_cols):
-            head += [f"here: {entries[0]['cases'][k] if k < len(entries[0]['cases']) else k}", "Δ"]
-        head += ["source"]
-        rows = []
-        for e in entries:
-            t = "" if e.get("t_h") is None else f"{e['t_h']:g}"
-            paper = f"{_fmt(e['value'])} ± {_fmt(e['precision'])}" if "value" in e else e["claim"]
-            row = [e["figure"], f"{e['measure']} ({e['unit'] or '-'})", t, paper]
-            for name in e["cases"]:
-                ctx = ctxs.get(name, {})
-                v = measure_value(e, ctx) if _has_data(ctx, e) else None
-                cell = _fmt(v)
-                if v is None and _has_data(ctx, e):
-                    cell = "not reached"
-                if "value" in e and isinstance(v, (int, float)) and e["value"]:
-                    delta = f"{100 * (v / e['value'] - 1):+.1f}%"
-                elif "claim" in e:
-                    ok = claim_holds(e["claim"], v)
-                    delta = {True: "holds", False: "does not hold", None: "see text"}[ok]
-                else:
-                    delta = "—"
-                row += [cell, delta]
-            row += ["", ""] * (n_cols - len(e["cases"]))
-            row.append(f"{e['source']}. {e['note']}")
-            rows.append(row)
-        B.append(("h2", title))
-        B.append(("table", head, rows))
+        if entries:
+            B += [("h2", title), _values_table(entries, ctxs)]
 
     B.append(("h2", "Figures"))
     for case in cases:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import ParameterError
 from .core import Mesh, make_mesh
 
 _KUHN = np.array([[0, 1, 3, 7], [0, 1, 5, 7], [0, 2, 3, 7], [0, 2, 6, 7], [0, 4, 5, 7], [0, 4, 6, 7]])
@@ -37,10 +38,10 @@ def box_mesh(
     """Box mesh (cm) with the regions and surfaces the model expects."""
     for name, n in (("nx", nx), ("ny", ny), ("nz", nz)):
         if int(n) < 1:
-            raise ValueError(f"box_mesh: {name} = {n} must be >= 1")
+            raise ParameterError(f"box_mesh: {name} = {n} must be >= 1")
     unknown = [f for f in fixed if f not in _FACES]
     if unknown:
-        raise ValueError(f"box_mesh: unknown face(s) {unknown}; choose from {sorted(_FACES)}")
+        raise ParameterError(f"box_mesh: unknown face(s) {unknown}; choose from {sorted(_FACES)}")
     xs, ys, zs = np.linspace(0, lx, nx + 1), np.linspace(0, ly, ny + 1), np.linspace(0, lz, nz + 1)
     X, Y, Z = np.meshgrid(xs, ys, zs, indexing="ij")
     points = np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])

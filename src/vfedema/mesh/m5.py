@@ -29,6 +29,8 @@ from pathlib import Path
 import gmsh
 import numpy as np
 
+from ..errors import ParameterError
+
 INFERIOR_ANGLE_DEG = 50.0
 R_INF = 0.15
 R_SUP = 0.0987
@@ -43,7 +45,7 @@ def _check(name: str, value, lo: float, hi: float, *, open_lo: bool = False) -> 
     ok = is_num and math.isfinite(value) and (lo < value if open_lo else lo <= value) and value <= hi
     if not ok:
         lb = "(" if open_lo else "["
-        raise ValueError(f"{name} = {value!r} is outside the allowed range {lb}{lo}, {hi}]")
+        raise ParameterError(f"{name} = {value!r} is outside the allowed range {lb}{lo}, {hi}]")
 
 
 def m5_profile(glottal_angle_deg: float = 3.0, cover_thickness: float = 0.05) -> dict[str, list[tuple]]:
@@ -82,7 +84,7 @@ def m5_profile(glottal_angle_deg: float = 3.0, cover_thickness: float = 0.05) ->
 
     outer, body = chain(0.0), chain(cover_thickness)
     if not outer[2][2][0] - outer[2][1][0] > 0.02 or not body[2][2][0] - body[2][1][0] > 0.02:
-        raise ValueError(f"glottal_angle_deg = {glottal_angle_deg!r} leaves no medial surface")
+        raise ParameterError(f"glottal_angle_deg = {glottal_angle_deg!r} leaves no medial surface")
     return {"outer": outer, "body": body}
 
 
@@ -220,12 +222,12 @@ def generate_m5(
     """
     _check("size_factor", size_factor, 0.2, 5.0)
     if isinstance(nz, bool) or not isinstance(nz, (int, np.integer)) or not 2 <= nz <= 200:
-        raise ValueError(f"nz = {nz!r} must be an integer in [2, 200]")
+        raise ParameterError(f"nz = {nz!r} must be an integer in [2, 200]")
     _check("glottal_angle_deg", glottal_angle_deg, -10.0, 15.0)
     _check("length", length, 0.0, 10.0, open_lo=True)
     _check("cover_thickness", cover_thickness, 0.0, 0.09, open_lo=True)
     if msh_version not in (2.2, 4.1):
-        raise ValueError(f"msh_version = {msh_version!r} must be 2.2 or 4.1")
+        raise ParameterError(f"msh_version = {msh_version!r} must be 2.2 or 4.1")
     profile = m5_profile(float(glottal_angle_deg), float(cover_thickness))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -16,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..mesh import Mesh
+from ..mesh.core import MeshError
 from . import forms, kernels
 from .assembly import DofMap, SparsePattern
 from .kinematics import lumped_node_areas, tet_shape_gradients, tri_geometry
@@ -47,7 +48,7 @@ class Discretization:
     node_area: np.ndarray  # (n_nodes,) lumped pressure-surface area, cm^2
 
     @classmethod
-    def build(cls, mesh: Mesh, *, fixed_dofs: np.ndarray | None = None) -> "Discretization":
+    def build(cls, mesh: Mesh, *, fixed_dofs: np.ndarray | None = None) -> Discretization:
         """Geometry and pattern; u = 0 on the ``fixed`` surface unless ``fixed_dofs``
         (indices 3*node + component) are given instead."""
         if fixed_dofs is None:
@@ -58,7 +59,9 @@ class Discretization:
         pattern = SparsePattern(dofmap, {"tet": mesh.tets, "pressure": tris})
         dN, vol = tet_shape_gradients(mesh.points, mesh.tets)
         if np.any(vol <= 0):
-            raise ValueError(f"mesh has {int(np.sum(vol <= 0))} inverted tetrahedra")
+            raise MeshError(
+                f"mesh has {int(np.sum(vol <= 0))} inverted tetrahedra (det J <= 0): repair or regenerate it"
+            )
         dNs, area, normal = tri_geometry(mesh.points, tris)
         return cls(
             mesh, dofmap, pattern, dN, vol, tris, dNs, area, normal, lumped_node_areas(mesh.points, tris, mesh.n_nodes)

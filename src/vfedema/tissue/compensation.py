@@ -24,38 +24,18 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
-from .errors import UserError
+from ..errors import UserError
+from .settings import CompensationOptions
 
 log = logging.getLogger(__name__)
 
 
 class CompensationError(UserError, RuntimeError):
     """Newton on p_sub did not converge; the message says how far it got."""
-
-
-@dataclass(frozen=True)
-class CompensationOptions:
-    """dp_fd_pa: finite-difference step (Pa); tol_pa: tolerance on p_rms (Pa);
-    max_iter: voicing runs allowed; psub bounds (Pa)."""
-
-    dp_fd_pa: float = 10.0
-    tol_pa: float = 1e-4
-    max_iter: int = 10
-    psub_min_pa: float = 50.0
-    psub_max_pa: float = 3000.0
-    workers: int = 0  # voicing runs per round in the tissue loop: 0 = one per core, 1 = serial
-    fail_gap_pa: float = 5.0  # narrowest gap (Pa) searched below a p_sub whose voicing run fails
-
-    def __post_init__(self):
-        if not (self.dp_fd_pa > 0 and self.tol_pa > 0 and self.max_iter >= 1 and self.fail_gap_pa > 0):
-            raise ValueError("compensation.dp_fd_pa, tol_pa, fail_gap_pa must be > 0 and max_iter >= 1")
-        if not 0 < self.psub_min_pa < self.psub_max_pa:
-            raise ValueError("compensation: need 0 < psub_min_pa < psub_max_pa")
-        if self.workers < 0:
-            raise ValueError(f"compensation.workers = {self.workers} must be >= 0 (0 = one per core)")
 
 
 @dataclass
@@ -87,7 +67,7 @@ class _Failures:
     def lowest(self) -> float:
         return min(p for p, _ in self.runs) if self.runs else math.inf
 
-    def error(self, hist, reason: str = "") -> "CompensationError":
+    def error(self, hist, reason: str = "") -> CompensationError:
         f_min = self.lowest()
         why = next(w for p, w in self.runs if p == f_min)
         good = [h for h in hist if h[0] < f_min]
@@ -147,7 +127,7 @@ def _falling_at(run, hist) -> bool:
     return (run[1] - gq) / (run[0] - q) <= 0
 
 
-def compensate_parallel(
+def compensate_parallel(  # noqa: C901 (to split: issue 12 follow-up)
     evaluate_many: Callable[[list[float]], list[tuple[float, Any]]],
     target_pa: float,
     psub0_pa: float,
@@ -222,7 +202,7 @@ def compensate_parallel(
         p, prms = best()
         lower = [h for h in hist if h[0] < p]
         higher = [h for h in hist if h[0] > p]
-        side = (lambda g: g <= prms) if prms < target_pa else (lambda g: g >= prms)
+        side = (lambda g: g <= prms) if prms < target_pa else (lambda g: g >= prms)  # noqa: B023 (called within this iteration)
         if bracket is not None:
             # a bracket on the rising branch: its regula-falsi root, hedged toward the
             # wider side of the bracket

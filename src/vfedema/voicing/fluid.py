@@ -17,30 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
-@dataclass(frozen=True)
-class FluidParameters:
-    """rho_air (g/cm^3), p_sup (dyn/cm^2), r_sep (-), area_floor (cm), half_gap (cm).
-
-    ``half_gap`` places the symmetry plane y_mid = max y of the unswollen mesh + half_gap
-    (0.03 cm: a 0.6 mm glottal gap).
-    """
-
-    rho_air: float = 1.2e-3
-    p_sup: float = 0.0
-    r_sep: float = 1.2
-    area_floor: float = 0.006
-    half_gap: float = 0.03
-
-    def __post_init__(self):
-        if not self.rho_air > 0:
-            raise ValueError(f"fluid.rho_air = {self.rho_air} must be > 0 (g/cm^3)")
-        if not self.r_sep >= 1.0:
-            raise ValueError(f"fluid.r_sep = {self.r_sep} must be >= 1")
-        if not self.area_floor > 0:
-            raise ValueError(f"fluid.area_floor = {self.area_floor} must be > 0 (cm)")
-        if not self.half_gap > 0:
-            raise ValueError(f"fluid.half_gap = {self.half_gap} must be > 0 (cm)")
+from ..errors import ParameterError
+from .settings import FluidParameters
 
 
 @dataclass(frozen=True)
@@ -78,7 +56,7 @@ def bernoulli(area: np.ndarray, p_sub: float, fp: FluidParameters) -> FlowState:
     i_sep = np.argmin(miss, axis=1)
     dp = p_sub - fp.p_sup
     if dp < 0:
-        raise ValueError(f"subglottal pressure {p_sub} dyn/cm^2 is below the supraglottal {fp.p_sup}")
+        raise ParameterError(f"subglottal pressure {p_sub} dyn/cm^2 is below the supraglottal {fp.p_sup}")
     q = a_sep * np.sqrt(2.0 * dp / fp.rho_air)
     p = p_sub - 0.5 * fp.rho_air * (q[:, None] / area) ** 2
     p = np.where(idx >= i_sep[:, None], fp.p_sup, p)

@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .mesh import Mesh, read_msh
+from .core import Mesh
+from .io import read_msh
 
 
 def mesh_cache_dir() -> Path:
@@ -26,11 +27,11 @@ def generate_mesh(path: str | Path | None = None, **m5_params) -> Path:
     it is cached by its parameters in the temp directory."""
     import gmsh
 
-    from . import __version__
-    from .mesh.m5 import generate_m5
+    from .. import __version__
+    from .m5 import generate_m5
 
     if path is not None and Path(path).suffix != ".msh":
-        from .errors import OutputPathError
+        from ..errors import OutputPathError
 
         raise OutputPathError(
             f"mesh output {str(path)!r}: unknown format {Path(path).suffix or '(none)'!r}; "
@@ -79,8 +80,8 @@ def swelling_from_config(sc, mesh: Mesh) -> np.ndarray:
     """Per-cell swelling volume ratio (n_cells,) from a :class:`~vfedema.config.SwellingConfig`."""
     if not sc.file:
         return np.where(mesh.region_mask("cover"), sc.mu_cover, sc.mu_body)
-    from .errors import InputFileError
-    from .io.checked import load_npy, open_h5
+    from ..errors import InputFileError
+    from ..io.checked import load_npy, open_h5
 
     what = "swelling.file"
     if sc.file.endswith(".npy"):

@@ -23,32 +23,16 @@ prestress).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import partial
 
 import jax
 import jax.numpy as jnp
 
-from .solid.forms import deformation_gradient, green_lagrange, small_strain
-from .solid.materials import LAWS
+from ..solid.forms import deformation_gradient, green_lagrange, small_strain
+from ..solid.materials import LAWS
+from .settings import SER_FORMS, DamageParameters
 
-MEASURES = ("viscous_dissipation", "strain_energy_rate")
-# damage.ser_form -> the code the compiled damage loop takes
-SER_FORMS = {"paper": 0, "reference-code": 1}
-
-
-@dataclass(frozen=True)
-class DamageParameters:
-    """``ser_form``: the positive strain energy rate of paper eq. (8) (``"paper"``,
-    the default), or the research code's quantity of that name (``"reference-code"``,
-    see the module docstring; Table II's strain-energy-rate K belong to it). It is
-    defined for the SVK law only."""
-
-    ser_form: str = "paper"
-
-    def __post_init__(self):
-        if self.ser_form not in SER_FORMS:
-            raise ValueError(f"damage.ser_form = {self.ser_form!r} must be one of {sorted(SER_FORMS)}")
+__all__ = ["SER_FORMS", "DamageParameters", "damage_rates"]
 
 
 def _cell_rates(ue, ve, dN, lam, g, mu, m, eta, law="svk", ser_form="paper"):

@@ -1,0 +1,243 @@
+"""Growth-rate analysis of the tissue model (paper Sec. II C, eqs. 13-17).
+
+Linearised about mu = 1 along an a-priori direction d (cover only, proportional to the
+unswollen damage field, scaled so that mu* = 1 + dmu* raises the cover volume by
+``cover_volume_increase``), the magnitude b of the swelling grows at
+
+    lambda(K) = K D - H,   D = d . (ddbar/dmu d) + d . (ddbar/dp_sub) (dp_sub/dmu d)
+
+with dp_sub/dmu d = -(dp_rms/dmu d) / (dp_rms/dp_sub) from the compensation (SPL held).
+K_c = H / D gives lambda = 0; K for a chosen lambda is (lambda + H) / D ("fast":
+lambda = 1/h, "slow": lambda = -0.1/h). Derivatives are finite differences between
+three voicing runs: (mu = 1, p0), (mu = 1, p0 + dp), (mu = mu*, p0) (the paper's forward
+differences); with ``difference = "central"`` the swelling derivatives are central,
+with a fourth run at mu = 1 - dmu*.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import enable_x64
+from ..config import Config, load_config, to_toml
+from ..errors import ParameterError
+from ..io import write_growth_h5, write_json
+from .evaluator import VoicingEvaluator, run_parallel
+from .ode import MEASURES
+from .settings import GrowthParameters
+
+# Table II of the paper: K (cm^3/erg) of its four cases, as printed
+TABLE_II = {
+    ("viscous_dissipation", "fast"): 1.2e-5,
+    ("viscous_dissipation", "slow"): 4.1e-7,
+    ("strain_energy_rate", "fast"): 1.5e-8,
+    ("strain_energy_rate", "slow"): 5.2e-10,
+}
+
+
+def apriori_swelling(dbar0: np.ndarray, cover: np.ndarray, vol: np.ndarray, increase: float) -> np.ndarray:
+    """dmu* (n_cells,): cover only, proportional to the unswollen damage field, with
+    sum_cover dmu* vol = increase * V_cover (so the cover volume rises by ``increase``)."""
+    w = np.where(cover, np.maximum(dbar0, 0.0), 0.0)
+    total = float(np.sum(w * vol))
+    if total <= 0:
+        raise ParameterError("a-priori swelling: the unswollen damage field is zero in the cover")
+    return w * increase * float(np.sum(vol[cover])) / total
+
+
+@dataclass(frozen=True)
+class GrowthRate:
+    """The terms of eqs. (14)-(17) for one damage measure (per-hour rates)."""
+
+    measure: str
+    H: float
+    norm_dmu: float  # ||dmu*||_2 over cells
+    d_dbar_dmu: float  # d . (ddbar/dmu d), erg cm^-3 s^-1
+    d_dbar_dpsub: np.ndarray  # ddbar/dp_sub per cell, erg cm^-3 s^-1 Pa^-1
+    dprms_dmu: float  # dp_rms/dmu . d, Pa
+    dprms_dpsub: float  # dp_rms/dp_sub, Pa/Pa
+    dpsub_dmu: float  # dp_sub/dmu . d, Pa
+    d_dbar_dpsub_term: float  # d . (ddbar/dp_sub) (dp_sub/dmu d)
+    D: float
+    K_c: float
+    K_fast: float
+    K_slow: float
+    lambda_fast: float
+    lambda_slow: float
+
+    def growth_rate(self, K: float) -> float:
+        """lambda(K) = K D - H (1/h), eq. (16)."""
+        return K * self.D - self.H
+
+    def as_dict(self) -> dict:
+        return {
+            "measure": self.measure,
+            "H_per_h": self.H,
+            "norm_dmu_star": self.norm_dmu,
+            "d_ddbar_dmu_d": self.d_dbar_dmu,
+            "d_ddbar_dpsub_mean": float(np.mean(self.d_dbar_dpsub)),
+            "dprms_dmu_d_pa": self.dprms_dmu,
+            "dprms_dpsub": self.dprms_dpsub,
+            "dpsub_dmu_d_pa": self.dpsub_dmu,
+            "d_ddbar_dpsub_dpsub_dmu": self.d_dbar_dpsub_term,
+            "D": self.D,
+            "K_c": self.K_c,
+            "K_fast": self.K_fast,
+            "K_slow": self.K_slow,
+            "lambda_fast_per_h": self.lambda_fast,
+            "lambda_slow_per_h": self.lambda_slow,
+        }
+
+
+def growth_rate_terms(
+    measure: str,
+    H: float,
+    dmu_star: np.ndarray,
+    dbar0: np.ndarray,
+    dbar_p: np.ndarray,
+    dbar_mu: np.ndarray,
+    prms0: float,
+    prms_p: float,
+    prms_mu: float,
+    dpsub_pa: float,
+    gp: GrowthParameters = GrowthParameters(),
+    dbar_minus: np.ndarray | None = None,
+    prms_minus: float | None = None,
+) -> GrowthRate:
+    """Eqs. (14)-(17) from the three runs: base (dbar0, prms0), p_sub + dp (dbar_p,
+    prms_p) and swollen mu* (dbar_mu, prms_mu). Pressures in Pa. Given the run at
+    1 - dmu* (dbar_minus, prms_minus), the swelling derivatives are central differences."""
+    nrm = float(np.linalg.norm(dmu_star))
+    d = dmu_star / nrm
+    if dbar_minus is None:
+        ddbar_dmu_d = (dbar_mu - dbar0) / nrm  # directional derivative along d
+        dprms_dmu = (prms_mu - prms0) / nrm
+    else:
+        ddbar_dmu_d = (dbar_mu - dbar_minus) / (2.0 * nrm)
+        dprms_dmu = (prms_mu - prms_minus) / (2.0 * nrm)
+    ddbar_dp = (dbar_p - dbar0) / dpsub_pa
+    dprms_dp = (prms_p - prms0) / dpsub_pa
+    dp_dmu = -dprms_dmu / dprms_dp
+    t1 = float(d @ ddbar_dmu_d)
+    t2 = float(d @ ddbar_dp) * dp_dmu
+    D = t1 + t2
+    return GrowthRate(
+        measure=measure,
+        H=H,
+        norm_dmu=nrm,
+        d_dbar_dmu=t1,
+        d_dbar_dpsub=ddbar_dp,
+        dprms_dmu=dprms_dmu,
+        dprms_dpsub=dprms_dp,
+        dpsub_dmu=dp_dmu,
+        d_dbar_dpsub_term=t2,
+        D=D,
+        K_c=H / D,
+        K_fast=(gp.lambda_fast + H) / D,
+        K_slow=(gp.lambda_slow + H) / D,
+        lambda_fast=gp.lambda_fast,
+        lambda_slow=gp.lambda_slow,
+    )
+
+
+def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[dict[str, GrowthRate], dict]:
+    """Eqs. (13)-(17) for both damage measures from four voicing runs: the base run and
+    the p_sub + dp run in parallel, then the runs with each measure's a-priori swelling
+    (and, with ``growth.difference = "central"``, with the opposite swelling)."""
+    ev = VoicingEvaluator(cfg)
+    mu1 = ev.unswollen_mu()
+    p0 = cfg.voicing.psub_pa
+    dp = cfg.growth.dpsub_pa
+    t0 = time.perf_counter()
+    base, plus = run_parallel(cfg, [(mu1, p0), (mu1, p0 + dp)], workers)
+    out: dict[str, GrowthRate] = {}
+    runs = {"base": base.summary, "psub_plus": plus.summary}
+    outcomes = {"base": (mu1, base), "psub_plus": (mu1, plus)}
+    measures = MEASURES
+    central = cfg.growth.difference == "central"
+    dmus = {
+        m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, cfg.growth.cover_volume_increase) for m in measures
+    }
+    jobs = [(mu1 + dmus[m], p0) for m in measures] + ([(mu1 - dmus[m], p0) for m in measures] if central else [])
+    done = run_parallel(cfg, jobs, workers)
+    for k, measure in enumerate(measures):
+        sw = done[k]
+        lo = done[len(measures) + k] if central else None
+        out[measure] = growth_rate_terms(
+            measure,
+            cfg.tissue.H,
+            dmus[measure],
+            base.damage(measure),
+            plus.damage(measure),
+            sw.damage(measure),
+            base.p_rms_pa,
+            plus.p_rms_pa,
+            sw.p_rms_pa,
+            dp,
+            cfg.growth,
+            dbar_minus=lo.damage(measure) if lo is not None else None,
+            prms_minus=lo.p_rms_pa if lo is not None else None,
+        )
+        runs[f"swollen_{measure}"] = sw.summary
+        outcomes[f"swollen_{measure}"] = (mu1 + dmus[measure], sw)
+        if lo is not None:
+            runs[f"shrunk_{measure}"] = lo.summary
+            outcomes[f"shrunk_{measure}"] = (mu1 - dmus[measure], lo)
+    meta = {"wall_s": time.perf_counter() - t0, "runs": runs, "psub_pa": p0, "dpsub_pa": dp, "outcomes": outcomes}
+    return out, meta
+
+
+def growth_analysis_key(cfg: Config) -> str:
+    """A hash of what a growth-rate analysis depends on: the configuration less the
+    tissue run's own keys (but for the healing rate ``tissue.H``), the output options
+    and the compensation search. Two configurations with the same key have the same
+    analysis (e.g. ``paper`` and ``paper-ser-fast``), so one's result serves the other."""
+    import dataclasses
+    import hashlib
+
+    from ..voicing.settings import OutputOptions
+    from .settings import CompensationOptions, TissueParameters
+
+    core = dataclasses.replace(
+        cfg, tissue=TissueParameters(H=cfg.tissue.H), output=OutputOptions(), compensation=CompensationOptions()
+    )
+    return hashlib.sha256(to_toml(core).encode()).hexdigest()[:16]
+
+
+def growth_rate_report(cfg: Config, rates: dict[str, GrowthRate], meta: dict) -> dict:
+    """The JSON-ready result of :func:`growth_rate_analysis`: the terms of both measures,
+    D, K_c, K_fast, K_slow (cm^3/erg) of ``tissue.measure``, Table II's K, the runs, and
+    the :func:`growth_analysis_key` of the configuration."""
+    chosen = rates[cfg.tissue.measure]
+    return {
+        "analysis_key": growth_analysis_key(cfg),
+        "chosen_measure": cfg.tissue.measure,
+        "measures": {m: g.as_dict() for m, g in rates.items()},
+        "table_ii_K": {f"{m}_{s}": v for (m, s), v in TABLE_II.items()},
+        **{k: v for k, v in meta.items() if k != "outcomes"},
+        "D": chosen.D,
+        "K_c": chosen.K_c,
+        "K_fast": chosen.K_fast,
+        "K_slow": chosen.K_slow,
+    }
+
+
+def growth_rate_case(config="paper", out_dir=None, *, overrides=(), workers=None) -> dict:
+    """Growth-rate analysis (paper Sec. II C) for both damage measures; writes
+    ``out_dir/growth_rate.json``. K in cm^3/erg, rates in 1/h."""
+    enable_x64()
+    cfg = config if isinstance(config, Config) else load_config(config, overrides)
+    if out_dir is not None:
+        from ..io.checked import prepare_out_dir
+
+        out_dir = prepare_out_dir(out_dir)  # an unusable --out fails now, not after the runs
+    rates, meta = growth_rate_analysis(cfg, workers=workers)
+    out = growth_rate_report(cfg, rates, meta)
+    if out_dir is not None:
+        write_json(Path(out_dir) / "growth_rate.json", out)
+        write_growth_h5(Path(out_dir) / "growth_rate.h5", meta["outcomes"])
+    return out

@@ -1,0 +1,104 @@
+"""Newmark time stepping (gamma = 1/2, beta = 1/4 by default) with a Newton solve per
+step that reuses its factorized tangent across steps.
+
+A step maps an immutable :class:`NewmarkState` (u, v, a as free-dof vectors, cm, cm/s,
+cm/s^2) to the next one. For M a + C v + f(u) = 0 with
+
+    a_{n+1} = (u_{n+1} - u_n - dt v_n) / (beta dt^2) - (1/(2 beta) - 1) a_n
+    v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1})
+
+the step solves R(u_{n+1}) = M a_{n+1} + C v_{n+1} + f(u_{n+1}) = 0 with Jacobian
+J = M / (beta dt^2) + gamma C / (beta dt) + K(u).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .settings import NewmarkParameters, SolverOptions
+
+log = logging.getLogger(__name__)
+
+
+class DivergenceError(RuntimeError):
+    """A time step that failed (Newton, NaN or an inverted element); says where."""
+
+
+@dataclass(frozen=True)
+class NewmarkState:
+    """Time (s), u, v, a at step n; ``a_prev`` is a_{n-1} (None at the first step),
+    used only by the predictor."""
+
+    t: float
+    u: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    a_prev: np.ndarray | None = None
+
+
+@dataclass
+class SolverStats:
+    iterations: int = 0
+    factorizations: int = 0
+    steps: int = 0
+    max_iterations: int = 0
+    per_step: list = field(default_factory=list)
+
+
+def newmark_newton_step(
+    s: NewmarkState,
+    p: NewmarkParameters,
+    opts: SolverOptions,
+    residual: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+    lin,
+    stats: SolverStats,
+    *,
+    kinematics: bool = True,
+) -> NewmarkState:
+    """One Newmark step. ``residual(u, v, a)`` is M a + C v + f(u); ``lin`` a linear
+    solver of the step Jacobian (:mod:`vfedema.linalg`) with ``ready``,
+    ``factor(x)`` and ``solve(b, x)``. With ``kinematics=False`` the residual gets
+    v = a = None (it has the Newmark kinematics built in, see
+    :meth:`NewmarkParameters.affine`) and v, a are computed once, at convergence.
+    Raises :class:`DivergenceError` if Newton fails."""
+    kin = p.kinematics if kinematics else (lambda x, s: (None, None))
+    x = p.predictor(s)
+    v, a = kin(x, s)
+    r = residual(x, v, a)
+    rn = float(np.linalg.norm(r))
+    tol = max(opts.abs_tol, opts.rel_tol * rn)
+    hist = [rn]
+    it = 0
+    if not lin.ready or not opts.reuse:
+        lin.factor(x)
+        stats.factorizations += 1
+    while rn > tol:
+        if it >= opts.max_iter or not np.isfinite(rn):
+            raise DivergenceError(
+                f"Newton did not converge at t = {s.t + p.dt:.6g} s after {it} iterations: "
+                f"|R| {hist[0]:.3e} -> {hist[-1]:.3e} dyn (tolerance {tol:.3e})"
+            )
+        dx = lin.solve(-r, x)
+        x = x + dx
+        v, a = kin(x, s)
+        r = residual(x, v, a)
+        new = float(np.linalg.norm(r))
+        it += 1
+        ratio = new / rn if rn > 0 else 0.0
+        hist.append(new)
+        rn = new
+        slow = ratio > opts.slow_ratio and not lin.contact_changed(x)
+        if rn > tol and (not opts.reuse or slow or it % opts.max_reuse_iters == 0):
+            lin.factor(x)  # at the current iterate: never twice at one point
+            stats.factorizations += 1
+    stats.iterations += it
+    stats.steps += 1
+    stats.max_iterations = max(stats.max_iterations, it)
+    stats.per_step.append(it)
+    if not kinematics:
+        v, a = p.kinematics(x, s)
+    return NewmarkState(s.t + p.dt, x, v, a, s.a)
