@@ -108,13 +108,15 @@ def writing(path: str | Path, what: str = "output"):
     :class:`OutputPathError` (the files written before stay as they were)."""
     try:
         yield
-    except OSError as exc:
-        # h5py reports the operating system's error inside its own message, without errno
+    except (OSError, RuntimeError) as exc:
+        # h5py reports the operating system's error inside its own message (an OSError
+        # without errno, or a RuntimeError when the file is closed)
         text = str(exc)
-        full = exc.errno in _FULL or any(os.strerror(e) in text for e in _FULL)
+        errno_ = getattr(exc, "errno", None)
+        full = errno_ in _FULL or any(os.strerror(e) in text for e in _FULL)
         if not full:
             raise
-        why = exc.strerror if exc.errno in _FULL else next(os.strerror(e) for e in _FULL if os.strerror(e) in text)
+        why = os.strerror(errno_) if errno_ in _FULL else next(os.strerror(e) for e in _FULL if os.strerror(e) in text)
         raise OutputPathError(
             f"writing {what} {str(path)!r} failed: {why}; what was written before is intact: "
             "free space (or raise the limit) and run the same command again to resume"

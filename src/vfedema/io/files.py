@@ -16,12 +16,15 @@ from pathlib import Path
 def atomic_path(path: str | Path):
     """Yield a temporary sibling path; on success it replaces ``path`` atomically, so a
     killed run never leaves a half-written file behind."""
+    from .checked import writing
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        yield tmp
-        os.replace(tmp, path)
+        with writing(path, "output file"):  # a full disk: one clear error, the old file intact
+            yield tmp
+            os.replace(tmp, path)
     finally:
         if tmp.exists():
             tmp.unlink()
@@ -53,9 +56,7 @@ def dumps_json(obj, **kw) -> str:
 
 
 def write_json(path: str | Path, obj) -> None:
-    from .checked import writing
-
-    with writing(path, "JSON file"), atomic_path(path) as tmp:
+    with atomic_path(path) as tmp:
         tmp.write_text(dumps_json(obj, indent=2) + "\n")
 
 

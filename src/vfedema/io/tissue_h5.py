@@ -21,7 +21,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .checked import open_h5, writing
+from .checked import open_h5
 from .files import atomic_path, dumps_json, provenance
 
 # the tissue run's file; runs written before the rename have progress.h5, still read
@@ -72,7 +72,7 @@ class TissueStore:
     ) -> None:
         """A new store: mesh, config, SPL target (Pa), damage measure and the K it runs
         with (cm^3/erg; from the growth-rate analysis when ``tissue.K_from`` is set)."""
-        with writing(self.path, "tissue run store"), atomic_path(self.path) as tmp:
+        with atomic_path(self.path) as tmp:
             with h5py.File(tmp, "w") as f:
                 f["mesh/points"] = mesh.points
                 f["mesh/tets"] = mesh.tets
@@ -92,7 +92,7 @@ class TissueStore:
 
     def append(self, rec: StepRecord, *, status: str = "running") -> int:
         """Add one step atomically; returns its index."""
-        with writing(self.path, "tissue run store"), atomic_path(self.path) as tmp:
+        with atomic_path(self.path) as tmp:
             shutil.copyfile(self.path, tmp)
             with h5py.File(tmp, "a") as f:
                 k = len(f["steps"])
@@ -110,7 +110,7 @@ class TissueStore:
 
     def set_attrs(self, **attrs) -> None:
         """Change file attributes (e.g. ``status``, ``config``) atomically."""
-        with writing(self.path, "tissue run store"), atomic_path(self.path) as tmp:
+        with atomic_path(self.path) as tmp:
             shutil.copyfile(self.path, tmp)
             with h5py.File(tmp, "a") as f:
                 for k, v in attrs.items():
