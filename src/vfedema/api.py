@@ -89,11 +89,15 @@ def run_voicing_case(
     n_steps: int | None = None,
     psub_pa: float | None = None,
     progress: bool = False,
+    figures: bool | None = None,
 ):
     """Run one voicing simulation from a config (preset name, TOML path or Config).
 
     Writes ``out_dir/voicing.h5`` and ``out_dir/summary.json`` if ``out_dir`` is given
-    (also when the run diverges: the history so far is kept, then the error is raised).
+    (also when the run diverges: the history so far is kept, then the error is raised),
+    and then ``voice.wav`` (``output.audio``), ``voicing.xdmf``, ``index.html`` and, if
+    ``figures`` (default: ``output.figures`` is not "never"), the figures and
+    ``mid_section.gif`` (:mod:`vfedema.run_outputs`).
     Returns the :class:`~vfedema.voicing.VoicingResult`.
     """
     enable_x64()
@@ -133,8 +137,12 @@ def run_voicing_case(
     res.summary["mesh_tets"] = mesh.n_cells
     if out_dir is not None:
         out_dir = Path(out_dir)
+        from .run_outputs import figures_wanted, voicing_audio, voicing_products  # issue 17
+
+        res.summary.update(voicing_audio(out_dir, res, settings))
         write_voicing_h5(out_dir / "voicing.h5", res, model, to_toml(cfg))
         write_json(out_dir / "summary.json", res.summary)
+        voicing_products(out_dir, figures=figures_wanted(settings.output) if figures is None else figures)
     if failure is not None:
         raise failure
     return res

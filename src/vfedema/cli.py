@@ -83,6 +83,8 @@ def _cmd_voicing(args) -> int:
             v = s[k]
             print(f"{label:24s} {v:.6g} {unit}" if isinstance(v, float) else f"{label:24s} {v} {unit}")
     print(f"wrote {args.out}/voicing.h5 and {args.out}/summary.json")
+    made = [n for n in ("voice.wav", "voicing.xdmf", "index.html", "mid_section.gif") if (args.out / n).exists()]
+    print(f"and {', '.join(made)} (+ figures *.png; open {args.out}/index.html)")
     return 0
 
 
@@ -154,7 +156,7 @@ def _cmd_config_show(args) -> int:
 def _cmd_plot(args) -> int:
     from .plot import plot_run
 
-    files = plot_run(args.dir)
+    files = plot_run(args.dir, fmt=args.format)
     for f in files:
         print(f)
     return 0
@@ -255,8 +257,9 @@ def build_parser() -> argparse.ArgumentParser:
     cs.add_argument("--set", action="append", metavar="KEY=VALUE")
     cs.set_defaults(func=_cmd_config_show)
 
-    pl = sub.add_parser("plot", help="PNG figures like the paper's from a progress run directory (or sweep.png of a sweep)")
+    pl = sub.add_parser("plot", help="figures of a voicing run directory (voicing.h5) or a tissue run (progress.h5), or sweep.png of a sweep")
     pl.add_argument("dir", type=Path)
+    pl.add_argument("--format", choices=["png", "svg"], default="png", help="figure format (GIFs stay GIF)")
     pl.set_defaults(func=_cmd_plot)
 
     d = sub.add_parser("demo", help="the whole pipeline on a small case: mesh, growth rate, tissue loop, plots")

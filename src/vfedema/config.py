@@ -133,6 +133,8 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "solver.slow_ratio": (1e-3, 1.0),
     "solver.max_reuse_iters": (1, 100),
     "output.field_every": (0, 10_000_000),
+    "output.audio_full_scale_pa": (1e-3, 1e4),
+    "output.audio_seconds": (0.0, 60.0),
     "voicing.psub_pa": (0.0, 5000.0),
     "voicing.psub_ramp_s": (0.0, 0.2),
     "tissue.K": (0.0, 1.0),

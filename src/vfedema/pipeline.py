@@ -396,12 +396,16 @@ def run_progress(
     resume: bool = False,
     evaluator=None,
     progress: bool = False,
+    figures: bool | None = None,
 ) -> Path:
     """The tissue loop (paper Fig. 1): at each tissue step a compensated voicing run
     gives dbar, then forward Euler updates mu (:mod:`vfedema.tissue`), until
     ``tissue.t_final_h``. After every step ``out_dir/progress.h5`` and
     ``out_dir/progress.xdmf`` are rewritten atomically; ``resume=True`` continues from
     the last completed step and ends with the same results as an uninterrupted run.
+    When the run ends (or stops) ``voice_over_time.wav``, ``index.html`` and, if
+    ``figures`` (default: ``output.figures`` is not "never"), the figures and
+    ``swelling_maps.gif`` are written (:func:`vfedema.run_outputs.tissue_products`).
     """
     from .io import ProgressStore, write_progress_xdmf
 
@@ -410,6 +414,11 @@ def run_progress(
     store = ProgressStore(out_dir / "progress.h5")
     xdmf = out_dir / "progress.xdmf"
     tp = cfg.tissue
+    from .run_outputs import figures_wanted, tissue_products  # issue 17: at the end only
+
+    def products():
+        tissue_products(out_dir, figures=figures_wanted(cfg.output) if figures is None else figures)
+
     ev = evaluator if evaluator is not None else VoicingEvaluator(cfg, progress=progress)
     bar = None
     if progress:
@@ -449,6 +458,7 @@ def run_progress(
         if last.dt_h == 0.0:
             if bar:
                 bar.close()
+            products()
             return store.path
         t, mu, psub, slope = last.t_h, last.mu, last.psub_pa, last.slope
         rate, dt = last.rate, last.dt_h
@@ -505,10 +515,12 @@ def run_progress(
     except CompensationError as exc:
         # the steps so far stay in the store; the reason is recorded with them
         store.set_status(f"stopped at t = {t:.6g} h: {exc}")
+        products()
         raise
     finally:
         if pool is not None:
             pool.close()
     if bar:
         bar.close()
+    products()
     return store.path

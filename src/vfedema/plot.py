@@ -220,10 +220,16 @@ def fig_flow_cq(d, path):
     _finish(fig, axes, path)
 
 
-def plot_run(run_dir: str | Path) -> list[Path]:
-    """All figures for ``run_dir/progress.h5`` (or a path to it), or the sweep figure
-    of a sweep directory (``sweep.json``); returns the files."""
+def plot_run(run_dir: str | Path, fmt: str = "png") -> list[Path]:
+    """All figures for ``run_dir/progress.h5`` (or a path to it) and its
+    ``swelling_maps.gif``, the figures of a voicing run directory (``voicing.h5``,
+    :mod:`vfedema.voicing_plots`, with its ``voicing.xdmf`` and ``index.html``), or the
+    sweep figure of a sweep directory (``sweep.json``); returns the files."""
     run_dir = Path(run_dir)
+    if (run_dir / "voicing.h5").exists():  # issue 17: a voicing run's figures
+        from .run_outputs import voicing_products
+
+        return voicing_products(run_dir, figures=True, fmt=fmt)
     if (run_dir / "sweep.json").exists() or run_dir.name == "sweep.json":
         return plot_sweep(run_dir if run_dir.is_dir() else run_dir.parent)
     h5 = run_dir if run_dir.suffix == ".h5" else run_dir / "progress.h5"
@@ -239,9 +245,13 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         ("fig6_medial_surface.png", fig_medial_surface),
         ("fig7_flow_cq.png", fig_flow_cq),
     ):
+        name = name.replace(".png", f".{fmt}")
         fn(d, out / name)
         files.append(out / name)
-    return files
+    from .voicing_plots import animate_swelling  # issue 17: Fig. 3 as a movie
+
+    gif = animate_swelling(out)
+    return files + ([gif] if gif else [])
 
 
 def plot_sweep(sweep_dir: str | Path) -> list[Path]:

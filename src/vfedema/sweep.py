@@ -200,7 +200,9 @@ def _start_progress(cfg, out_dir: Path):
     resume = store.exists()
     if resume and store.n_steps() and store.attrs().get("config") != to_toml(cfg):
         raise ConfigError(f"{store.path} holds a tissue run of another configuration; use a new output directory")
-    run_progress(cfg, out_dir, resume=resume)
+    from .run_outputs import figures_wanted
+
+    run_progress(cfg, out_dir, resume=resume, figures=figures_wanted(cfg.output, in_sweep=True))
 
 
 def run_point(
@@ -230,7 +232,9 @@ def run_point(
             _start_progress(cfg, Path(out_dir))
             summary = _progress_summary(Path(out_dir) / "progress.h5")
         else:
-            summary = run_voicing_case(cfg, out_dir).summary
+            from .run_outputs import figures_wanted  # figures in a sweep: output.figures = "always"
+
+            summary = run_voicing_case(cfg, out_dir, figures=figures_wanted(cfg.output, in_sweep=True)).summary
     except VoicingFailed as exc:  # stopped early: its measures cover only part of the run
         summary = {"steps": exc.partial.summary.get("steps", 0)}
         rec.update(status="failed", message=str(exc))

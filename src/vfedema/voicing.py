@@ -40,10 +40,26 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True)
 class OutputOptions:
     """field_every: store full u, v every N steps (0 = never); probes: node indices whose
-    displacement history is recorded."""
+    displacement history is recorded.
+
+    What a run leaves for people to hear and see (issue 17, :mod:`vfedema.voice_sound`,
+    :mod:`vfedema.voicing_plots`): ``audio`` writes ``voice.wav`` (a tissue run
+    ``voice_over_time.wav``), 32767 = ``audio_full_scale_pa`` Pa at the observation
+    distance for every run (one fixed gain, so loudness differences are kept), each
+    whole-period record repeated to at least ``audio_seconds``; ``figures``: "auto"
+    (figures, animations at the end of a single voicing run or tissue run, not of the
+    runs of a sweep), "always" (also in sweeps) or "never"."""
 
     field_every: int = 100
     probes: tuple[int, ...] = ()
+    audio: bool = True
+    audio_full_scale_pa: float = 5.0
+    audio_seconds: float = 1.0
+    figures: str = "auto"
+
+    def __post_init__(self):
+        if self.figures not in ("auto", "always", "never"):
+            raise ValueError(f"output.figures = {self.figures!r} must be 'auto', 'always' or 'never'")
 
 
 @dataclass(frozen=True)
@@ -281,6 +297,13 @@ class VoicingResult:
     wall_s: float
     status: str = "complete"
     summary: dict = field(default_factory=dict)
+    # cheap per-sample histories for the run's figures (issue 17): minimum channel area
+    # per unit depth per plane (n_samples, n_planes) cm; total contact force (dyn), peak
+    # contact pressure (dyn/cm^2) and contact area (cm^2) over the pressure surface
+    glottal_width: np.ndarray | None = None
+    contact_force: np.ndarray | None = None
+    contact_pmax: np.ndarray | None = None
+    contact_area: np.ndarray | None = None
 
 
 def latter_half_start(n_samples: int) -> int:
@@ -369,6 +392,8 @@ def run_voicing(
     vd_sum = np.zeros(model.disc.mesh.n_cells)
     ser_sum = np.zeros_like(vd_sum)
     cp_sum = np.zeros(model.contact_nodes.size)
+    a_min = np.zeros((n_samples, pl.n_planes))
+    c_force, c_pmax, c_area = np.zeros(n_samples), np.zeros(n_samples), np.zeros(n_samples)
     n_avg = 0
     stats = SolverStats()
     p_now = {"p": None}
@@ -392,9 +417,13 @@ def run_voicing(
             k = field_pos[i]
             field_u[k] = u
             field_v[k] = model.disc.dofmap.expand(s.v)
+        a_min[i] = flow.area[np.arange(pl.n_planes), flow.i_min]
+        cp = contact_pressure(model.contact_y(s.u), model.y_c, st_.contact.k)
+        c_force[i], c_pmax[i] = cp @ model.contact_area, cp.max(initial=0.0)
+        c_area[i] = model.contact_area[cp > 0].sum()
         if i >= i_half:
             model.damage_rates(s.u, s.v, vd_sum, ser_sum)
-            cp_sum[:] += contact_pressure(model.contact_y(s.u), model.y_c, st_.contact.k)
+            cp_sum[:] += cp
             n_avg += 1
 
     ramp = float(st_.psub_ramp_s)
@@ -453,6 +482,10 @@ def run_voicing(
         stats=stats,
         wall_s=time.perf_counter() - t_start,
         status=status,
+        glottal_width=a_min[:keep],
+        contact_force=c_force[:keep],
+        contact_pmax=c_pmax[:keep],
+        contact_area=c_area[:keep],
     )
     res.summary = voice_measures(res, model)
     if message:

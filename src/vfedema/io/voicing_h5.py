@@ -7,6 +7,9 @@ Layout (CGS units in each dataset's ``units`` attribute):
   /contact/{nodes, pressure_mean}
   /state/{u0, u_final, v_final, a_final}   nodal (cm, cm/s, cm/s^2)
   /mesh/{points, tets, cell_region}
+  /history/{glottal_width, contact_force, contact_pmax, contact_area}, /acoustics/{t,
+  p_radiated} (the record eq. 9 is applied to), /xdmf/{u,v}/NNNNN: per-frame virtual
+  views of /fields/{u,v} that voicing.xdmf points at (no copy)
   attrs: summary (JSON), config (TOML), provenance (JSON), status
 """
 
@@ -19,6 +22,7 @@ import h5py
 import numpy as np
 
 from .files import atomic_path, provenance
+from .voicing_xdmf import add_frame_views
 
 UNITS = {
     "history/t": "s",
@@ -39,6 +43,12 @@ UNITS = {
     "state/v_final": "cm/s",
     "state/a_final": "cm/s^2",
     "mesh/points": "cm",
+    "history/glottal_width": "cm",
+    "history/contact_force": "dyn",
+    "history/contact_pmax": "dyn/cm^2",
+    "history/contact_area": "cm^2",
+    "acoustics/t": "s",
+    "acoustics/p_radiated": "dyn/cm^2",
 }
 
 
@@ -69,6 +79,12 @@ def write_voicing_h5(path: str | Path, res, model, config_toml: str = "") -> Pat
         "mesh/surface_nodes": model.planes.surface_nodes,
         "mesh/plane_z": model.planes.z,
     }
+    if res.glottal_width is not None:  # histories for the run's figures (issue 17)
+        for key in ("glottal_width", "contact_force", "contact_pmax", "contact_area"):
+            data[f"history/{key}"] = getattr(res, key)
+    from ..voice_sound import radiated_record
+
+    data["acoustics/t"], data["acoustics/p_radiated"] = radiated_record(res.t, res.flow, res.dt, model.settings.acoustics)
     if fs is not None:
         data.update({"state/u_final": dm.expand(fs.u), "state/v_final": dm.expand(fs.v), "state/a_final": dm.expand(fs.a)})
     with atomic_path(path) as tmp:
@@ -83,6 +99,7 @@ def write_voicing_h5(path: str | Path, res, model, config_toml: str = "") -> Pat
             f.attrs["status"] = res.status
             f.attrs["region_names"] = json.dumps(list(model.disc.mesh.region_names))
             f.attrs["t_final"] = float(fs.t) if fs is not None else 0.0
+            add_frame_views(f)
     return path
 
 
@@ -91,7 +108,7 @@ def read_voicing_h5(path: str | Path) -> dict:
     out: dict = {}
     with h5py.File(path, "r") as f:
         def visit(name, obj):
-            if isinstance(obj, h5py.Dataset):
+            if isinstance(obj, h5py.Dataset) and not obj.is_virtual:
                 out[name] = obj[()]
 
         f.visititems(visit)

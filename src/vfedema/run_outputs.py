@@ -1,0 +1,94 @@
+"""What a finished run leaves for people (issue 17): the hooks the API and the tissue
+loop call once a run's results are saved. Never called inside the time loop.
+
+* :func:`voicing_audio`    ``voice.wav`` (before ``summary.json``, which gets its facts)
+* :func:`voicing_products` ``voicing.xdmf``, figures and ``mid_section.gif`` (if
+  ``figures``), ``index.html``
+* :func:`tissue_products`  ``voice_over_time.wav``, the tissue figures and
+  ``swelling_maps.gif`` (if ``figures``), ``index.html``
+
+``figures`` follows ``output.figures``: "auto" makes them for a single voicing run
+(CLI ``vfedema voicing``, :func:`vfedema.api.run_voicing_case`) and a tissue run, not
+for the runs of a sweep; "always" also there; "never" not at all. The runs inside
+compensation and the growth-rate analysis write no files, so none of this happens there.
+A product that fails is logged, not raised: the run's results are already saved, and
+``vfedema plot DIR`` makes the figures again.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+
+def figures_wanted(output, *, in_sweep: bool = False) -> bool:
+    """Whether a run makes its figures: ``output.figures`` for a single run or a sweep's."""
+    return output.figures == "always" or (output.figures == "auto" and not in_sweep)
+
+
+def voicing_audio(out_dir: str | Path, res, settings) -> dict:
+    """Write ``out_dir/voice.wav`` of a voicing result (if ``output.audio``); returns
+    the ``audio_*`` facts for its summary (empty if none)."""
+    from .voice_sound import radiated_record, write_voice_wav
+
+    if not settings.output.audio:
+        return {}
+    _, p = radiated_record(res.t, res.flow, res.dt, settings.acoustics)
+    if p.size == 0:
+        log.warning("%s: run too short for a sound (%d samples)", out_dir, res.t.size)
+        return {}
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return write_voice_wav(out_dir / "voice.wav", p, res.dt, settings.acoustics, settings.output,
+                           title=f"vfedema voicing run {out_dir.resolve().name}")
+
+
+def _try(what: str, fn, *args, **kw):
+    try:
+        return fn(*args, **kw)
+    except Exception as exc:  # noqa: BLE001 - the run's results are saved; say what is missing
+        log.warning("%s failed (%s: %s); `vfedema plot` remakes it", what, type(exc).__name__, exc)
+        return None
+
+
+def voicing_products(run_dir: str | Path, *, figures: bool = True, fmt: str = "png") -> list[Path]:
+    """``voicing.xdmf``, the figures and animation (if ``figures``) and ``index.html`` of
+    the voicing run saved in ``run_dir``; returns the files written."""
+    from .io.voicing_xdmf import write_voicing_xdmf
+    from .run_page import write_voicing_page
+
+    run_dir = Path(run_dir)
+    files = [write_voicing_xdmf(run_dir / "voicing.h5")]
+    if figures:
+        from .voicing_plots import animate_mid_section, load_run, plot_voicing_figures
+
+        d = load_run(run_dir)
+        files += _try("voicing figures", plot_voicing_figures, run_dir, fmt, d) or []
+        gif = _try("mid_section.gif", animate_mid_section, run_dir, None, d)
+        files += [gif] if gif else []
+    files.append(write_voicing_page(run_dir, fmt))
+    return files
+
+
+def tissue_products(run_dir: str | Path, *, figures: bool = True) -> list[Path]:
+    """``voice_over_time.wav`` (if the run's ``output.audio``), the tissue figures and
+    ``swelling_maps.gif`` (if ``figures``) and ``index.html`` of the tissue run in
+    ``run_dir``; returns the files written."""
+    from .run_page import write_tissue_page
+    from .voice_sound import write_voice_over_time
+
+    run_dir = Path(run_dir)
+    files = []
+    wav = _try("voice_over_time.wav", write_voice_over_time, run_dir)
+    clips = None
+    if wav:
+        files.append(wav[0])
+        clips = wav[1]
+    if figures:
+        from .plot import plot_run  # the tissue figures and, from there, swelling_maps.gif
+
+        files += _try("tissue figures", plot_run, run_dir) or []
+    files.append(write_tissue_page(run_dir, clips))
+    return files

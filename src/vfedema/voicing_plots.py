@@ -1,0 +1,405 @@
+"""Figures and animations of one voicing run, from its ``voicing.h5`` (issue 17).
+
+* ``flow``               glottal flow per unit depth per plane and total flow (latter half)
+* ``radiated_pressure``  radiated pressure at the observation distance (eq. 9)
+* ``spectrum``           its spectrum (dB SPL per harmonic), harmonics and SPL marked
+* ``medial_motion``      the medial probe's displacement; glottal width of the mid plane
+                         and glottal area (width integrated over the fold length)
+* ``contact``            contact force, peak contact pressure and contact area over time
+* ``damage_sections``    both damage measures in coronal sections
+* ``mid_section.gif``    the mid coronal section (both folds: the model's fold and its
+                         mirror image across the symmetry plane) over one cycle
+
+and for a tissue run, ``swelling_maps.gif`` (Fig. 3 as a movie). Figures are PNG (or SVG
+with ``fmt="svg"``), 100 dpi; this module does not pick a matplotlib backend (the CLI
+and :mod:`vfedema.plot` use Agg).
+
+The contact figure uses per-sample histories the recorder keeps since issue 17 (three
+scalars per step); the glottal width is the minimum channel width per plane, also
+recorded per step. Runs written before that show what they have.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+DPI = 100
+FIGURES = ("flow", "radiated_pressure", "spectrum", "medial_motion", "contact", "damage_sections")
+MIN_FRAMES_PER_PERIOD = 8  # fewer stored frames in one period: stroboscopic frames instead
+MAX_GIF_FRAMES = 24
+
+_DATASETS = (
+    "history/t", "history/q", "history/flow", "history/probe_u", "history/glottal_width",
+    "history/contact_force", "history/contact_pmax", "history/contact_area",
+    "acoustics/t", "acoustics/p_radiated", "fields/t", "damage/viscous_dissipation",
+    "damage/strain_energy_rate", "mesh/points", "mesh/tets", "mesh/cell_region", "mesh/plane_z",
+    "state/u0",
+)
+
+
+def load_run(run_dir: str | Path) -> dict:
+    """The datasets of ``run_dir/voicing.h5`` the figures need (not the large surface
+    pressures or nodal fields), plus ``summary``, ``config`` (dict) and ``region_names``."""
+    import tomllib
+
+    path = Path(run_dir) / "voicing.h5"
+    d: dict = {}
+    with h5py.File(path, "r") as f:
+        for key in _DATASETS:
+            if key in f:
+                d[key] = f[key][()]
+        d["summary"] = json.loads(f.attrs["summary"])
+        d["config"] = tomllib.loads(f.attrs["config"]) if f.attrs["config"] else {}
+        d["region_names"] = json.loads(f.attrs.get("region_names", "[]"))
+    return d
+
+
+def _plt():
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"font.size": 10, "axes.titlesize": 10, "axes.labelsize": 10, "legend.fontsize": 8})
+    return plt
+
+
+def _save(fig, path):
+    for ax in fig.axes:
+        if ax.get_label() != "<colorbar>":
+            ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=DPI)
+    _plt().close(fig)
+    return path
+
+
+def _latter(d):
+    n = d["history/t"].size
+    return slice(n // 2, n)
+
+
+def _dt(d) -> float:
+    t = d["history/t"]
+    return float(t[1] - t[0]) if t.size > 1 else float(d["config"].get("time", {}).get("dt", 5e-5))
+
+
+def fig_flow(d, path):
+    plt = _plt()
+    sl = _latter(d)
+    t = d["history/t"][sl] * 1e3
+    z = d["mesh/plane_z"]
+    fig, (a0, a1) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True, layout="constrained")
+    cmap = plt.get_cmap("viridis")
+    for j in range(z.size):
+        a0.plot(t, d["history/q"][sl, j], color=cmap(j / max(z.size - 1, 1)), lw=0.9)
+    sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(z[0], z[-1]))
+    fig.colorbar(sm, ax=a0, label="plane z (cm)")
+    a0.set_ylabel("flow per unit depth q (cm$^2$/s)")
+    a0.set_title("glottal flow per coronal plane (latter half of the run)")
+    a1.plot(t, d["history/flow"][sl], color="k", lw=1.2)
+    s = d["summary"]
+    if "mean_flow_cm3s" in s:
+        a1.set_title(f"total flow Q: mean {s['mean_flow_cm3s']:.1f} cm$^3$/s, AC {s['ac_flow_cm3s']:.1f} cm$^3$/s")
+    a1.set_ylabel("total flow Q (cm$^3$/s)")
+    a1.set_xlabel("time (ms)")
+    return _save(fig, path)
+
+
+def _level_title(d) -> str:
+    s = d["summary"]
+    r = d["config"].get("acoustics", {}).get("r", 100.0)
+    if "spl_db" not in s:
+        return ""
+    return f"F0 = {s['f0_hz']:.1f} Hz, SPL = {s['spl_db']:.1f} dB re 20 $\\mu$Pa at r = {r:g} cm (p$_{{rms}}$ = {s['p_rms_pa']:.3g} Pa)"
+
+
+def fig_pressure(d, path):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 3.4), layout="constrained")
+    t, p = d.get("acoustics/t", np.zeros(0)), d.get("acoustics/p_radiated", np.zeros(0)) / 10.0
+    ax.plot(t * 1e3, p, color="C3", lw=1.0)
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel("radiated pressure (Pa)")
+    ax.set_title("radiated pressure, whole periods of the latter half\n" + _level_title(d))
+    return _save(fig, path)
+
+
+def harmonic_levels(p_dyn: np.ndarray, dt: float, f0: float, n_harmonics: int = 20):
+    """Spectrum of a whole-period record: frequencies (Hz), level per bin (dB re 20 uPa,
+    the RMS of each sinusoid: sqrt(2) |X_k| / N), and the harmonics k F0 below the
+    Nyquist frequency with the level of the bin nearest each."""
+    from .acoustics import P_REF
+
+    n = p_dyn.size
+    X = np.fft.rfft(p_dyn)
+    f = np.fft.rfftfreq(n, dt)
+    amp = np.sqrt(2.0) * np.abs(X) / n
+    level = 20 * np.log10(np.maximum(amp, 1e-12) / P_REF)
+    fh = f0 * np.arange(1, n_harmonics + 1)
+    fh = fh[fh < f[-1]]
+    lh = np.array([level[int(np.argmin(np.abs(f - x)))] for x in fh])
+    return f, level, fh, lh
+
+
+def fig_spectrum(d, path, f_max: float = 5000.0):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
+    p = d.get("acoustics/p_radiated", np.zeros(0))
+    s = d["summary"]
+    if p.size >= 8 and "f0_hz" in s:
+        f, level, fh, lh = harmonic_levels(p, _dt(d), s["f0_hz"])
+        keep = (f > 0) & (f <= f_max)
+        ax.plot(f[keep], level[keep], color="0.4", lw=0.8, label="spectrum")
+        m = fh <= f_max
+        ax.plot(fh[m], lh[m], "o", color="C3", ms=4, label="harmonics k F0")
+        for k, (x, y) in enumerate(zip(fh[m][:6], lh[m][:6]), start=1):
+            ax.annotate(f"H{k}", (x, y), textcoords="offset points", xytext=(0, 5), ha="center", fontsize=8)
+        ax.axhline(s["spl_db"], color="C0", ls="--", lw=1.0, label=f"SPL {s['spl_db']:.1f} dB")
+        top = max(float(np.max(level[keep])), s["spl_db"])
+        ax.set_ylim(top - 70, top + 8)
+        ax.legend(loc="upper right")
+    ax.set_xlim(0, f_max)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("level (dB re 20 $\\mu$Pa)")
+    ax.set_title("spectrum of the radiated pressure\n" + _level_title(d))
+    return _save(fig, path)
+
+
+def _mid_plane(d) -> int:
+    z = d["mesh/plane_z"]
+    return int(np.argmin(np.abs(z - 0.5 * (z[0] + z[-1]))))
+
+
+def fig_medial(d, path):
+    plt = _plt()
+    t = d["history/t"] * 1e3
+    fig, (a0, a1) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True, layout="constrained")
+    pu = d.get("history/probe_u")
+    if pu is not None and pu.ndim == 3 and pu.shape[1]:
+        for c, lab in ((0, "$u_x$ (along the flow)"), (1, "$u_y$ (toward the midline)"), (2, "$u_z$")):
+            a0.plot(t, pu[:, 0, c] * 10.0, lw=0.9, label=lab)
+        a0.legend(loc="upper right", ncol=3)
+    a0.set_ylabel("displacement (mm)")
+    a0.set_title("medial point of the mid plane")
+    gw = d.get("history/glottal_width")
+    if gw is not None:
+        mid = _mid_plane(d)
+        a1.plot(t, gw[:, mid] * 10.0, color="k", lw=1.0, label=f"width, mid plane z = {d['mesh/plane_z'][mid]:.2f} cm")
+        a1.set_ylabel("glottal width (mm)")
+        ax2 = a1.twinx()
+        area = np.trapezoid(gw, d["mesh/plane_z"], axis=1) * 100.0
+        ax2.plot(t, area, color="C2", lw=0.8, alpha=0.8, label="area over the fold length")
+        ax2.set_ylabel("glottal area (mm$^2$)", color="C2")
+        a1.legend(loc="upper left")
+        ax2.legend(loc="upper right")
+        a1.set_title("minimum glottal width (both folds; floored at fluid.area_floor) and area")
+    a1.set_xlabel("time (ms)")
+    return _save(fig, path)
+
+
+def fig_contact(d, path):
+    plt = _plt()
+    fig, (a0, a1) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True, layout="constrained")
+    t = d["history/t"] * 1e3
+    if "history/contact_force" in d:
+        a0.plot(t, d["history/contact_force"], color="C1", lw=0.9)
+        a0.set_ylabel("contact force (dyn)")
+        ax2 = a0.twinx()
+        ax2.plot(t, d["history/contact_area"], color="C0", lw=0.7, alpha=0.7)
+        ax2.set_ylabel("contact area (cm$^2$)", color="C0")
+        a1.plot(t, d["history/contact_pmax"] / 1e4, color="C3", lw=0.9)
+        a1.set_ylabel("peak contact pressure (kPa)")
+        a0.set_title("contact with the symmetry plane (one fold)")
+    else:
+        a0.set_title("contact history not recorded (voicing.h5 written before issue 17)")
+    a1.set_xlabel("time (ms)")
+    return _save(fig, path)
+
+
+def fig_damage_sections(d, path, n_cols: int = 4):
+    from matplotlib.collections import PolyCollection
+
+    from .plot import layer_sections
+
+    plt = _plt()
+    pts, tets, z = d["mesh/points"], d["mesh/tets"], d["mesh/plane_z"]
+    sections = layer_sections(pts, tets, z)
+    n_layers = len(sections)
+    cols = np.unique(np.round(np.linspace(0, n_layers - 1, min(n_cols, n_layers))).astype(int))
+    measures = (("viscous_dissipation", "viscous dissipation"), ("strain_energy_rate", "positive strain energy rate"))
+    fig, axes = plt.subplots(2, cols.size, figsize=(2.6 * cols.size + 1.4, 5.0), squeeze=False, layout="constrained")
+    for i, (key, label) in enumerate(measures):
+        vals_all = d[f"damage/{key}"]
+        vmax = max(float(np.max(vals_all)), 1e-30)
+        for j, L in enumerate(cols):
+            tris, groups = sections[L]
+            vals = np.array([np.mean(vals_all[g]) for g in groups])
+            ax = axes[i, j]
+            pc = PolyCollection(tris, array=vals, cmap="inferno", clim=(0, vmax), edgecolors="none")
+            ax.add_collection(pc)
+            ax.set_xlim(pts[:, 0].min(), pts[:, 0].max())
+            ax.set_ylim(pts[:, 1].min(), pts[:, 1].max() * 1.02)
+            ax.set_aspect("equal")
+            if i == 1:
+                ax.set_xlabel("x (cm)")
+            if j == 0:
+                ax.set_ylabel(f"{label}\ny (cm)")
+            if i == 0:
+                ax.set_title(f"layer z = {0.5 * (z[L] + z[L + 1]):.2f} cm")
+        fig.colorbar(pc, ax=axes[i, :].tolist(), shrink=0.9, label="erg cm$^{-3}$ s$^{-1}$")
+    fig.suptitle("damage rates, latter-half means, in coronal sections")
+    return _save(fig, path)
+
+
+def plot_voicing_figures(run_dir: str | Path, fmt: str = "png", d: dict | None = None) -> list[Path]:
+    """The figures of :data:`FIGURES` as ``run_dir/<name>.<fmt>``; returns the files."""
+    run_dir = Path(run_dir)
+    d = load_run(run_dir) if d is None else d
+    fns = {"flow": fig_flow, "radiated_pressure": fig_pressure, "spectrum": fig_spectrum,
+           "medial_motion": fig_medial, "contact": fig_contact, "damage_sections": fig_damage_sections}
+    return [fns[name](d, run_dir / f"{name}.{fmt}") for name in FIGURES]
+
+
+# ------------------------------------------------------------------------ animations
+def plane_triangles(points: np.ndarray, tets: np.ndarray, z0: float, tol: float = 1e-9):
+    """Tet faces lying in the plane z = z0: (triangles (n, 3) node indices, the cell of
+    each)."""
+    on = np.abs(points[:, 2] - z0) <= tol
+    hits = on[tets]
+    cells = np.flatnonzero(hits.sum(axis=1) == 3)
+    tri = np.array([tets[c][hits[c]] for c in cells]).reshape(-1, 3)
+    tri_sorted = np.sort(tri, axis=1)
+    _, first = np.unique(tri_sorted, axis=0, return_index=True)
+    return tri[first], cells[first]
+
+
+def cycle_frames(t: np.ndarray, f0: float, *, min_frames: int = MIN_FRAMES_PER_PERIOD, max_frames: int = MAX_GIF_FRAMES):
+    """Indices of stored frames (times ``t``, latter half only) showing one cycle, and
+    how: the frames of the last whole period if it holds at least ``min_frames``, else
+    stroboscopic frames (all latter-half frames ordered by their phase t f0 mod 1, as
+    videostroboscopy does), at most ``max_frames`` spread over the phase."""
+    t = np.asarray(t)
+    if t.size == 0 or not (f0 > 0):
+        return np.arange(t.size)[:max_frames], "no F0: stored frames in order"
+    half = np.flatnonzero(t >= t[0] + 0.5 * (t[-1] - t[0])) if t.size > 1 else np.arange(t.size)
+    T = 1.0 / f0
+    last = half[t[half] > t[-1] - T]
+    if last.size >= min_frames:
+        idx = last[np.unique(np.round(np.linspace(0, last.size - 1, min(max_frames, last.size))).astype(int))]
+        return idx, f"{idx.size} stored frames of the last period"
+    phase = np.mod(t[half] * f0, 1.0)
+    order = half[np.argsort(phase)]
+    if order.size > max_frames:
+        order = order[np.unique(np.round(np.linspace(0, order.size - 1, max_frames)).astype(int))]
+    return order, (f"stroboscopic: {order.size} frames from {half.size} stored in the latter half "
+                   f"(only {last.size} per period), ordered by phase")
+
+
+def animate_mid_section(run_dir: str | Path, path: str | Path | None = None, d: dict | None = None) -> Path | None:
+    """``mid_section.gif``: the deformed mid coronal section over one cycle (true scale),
+    the model's fold and its mirror image; None if no nodal fields were stored."""
+    from matplotlib.animation import PillowWriter
+    from matplotlib.collections import PolyCollection
+
+    run_dir = Path(run_dir)
+    d = load_run(run_dir) if d is None else d
+    path = Path(path) if path is not None else run_dir / "mid_section.gif"
+    ft = d.get("fields/t", np.zeros(0))
+    f0 = d["summary"].get("f0_hz", float("nan"))
+    idx, how = cycle_frames(ft, f0)
+    if idx.size == 0:
+        return None
+    pts, tets = d["mesh/points"], d["mesh/tets"]
+    z = d["mesh/plane_z"]
+    tri, cells = plane_triangles(pts, tets, z[_mid_plane(d)])
+    half_gap = d["config"].get("fluid", {}).get("half_gap", 0.03)
+    y_mid = float(pts[:, 1].max() + half_gap)
+    with h5py.File(run_dir / "voicing.h5", "r") as f:
+        U = f["fields/u"][np.sort(idx)]
+    U = U[np.argsort(np.argsort(idx))]  # back in frame order
+    region = d["mesh/cell_region"][cells]
+    colors = np.where(region == (d["region_names"].index("cover") if "cover" in d["region_names"] else -1),
+                      "#e8a0a0", "#c06060")
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(4.8, 4.2), layout="constrained")
+    polys = [PolyCollection([], facecolors=colors, edgecolors="0.3", linewidths=0.2) for _ in range(2)]
+    for pc in polys:
+        ax.add_collection(pc)
+    ax.axhline(y_mid, color="0.5", lw=0.6, ls=":")
+    ax.set_xlim(pts[:, 0].min() - 0.02, pts[:, 0].max() + 0.02)
+    ymin = y_mid - 0.45
+    ax.set_ylim(ymin, 2 * y_mid - ymin)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x, along the flow (cm)")
+    ax.set_ylabel("y (cm)")
+    title = ax.set_title("")
+    fig.text(0.01, 0.005, how, fontsize=6, color="0.3")
+    writer = PillowWriter(fps=8)
+    with writer.saving(fig, str(path), dpi=80):
+        for k, i in enumerate(idx):
+            xy = (pts + U[k])[:, :2]
+            verts = xy[tri]
+            polys[0].set_verts(verts)
+            mirrored = verts.copy()
+            mirrored[..., 1] = 2 * y_mid - mirrored[..., 1]
+            polys[1].set_verts(mirrored)
+            phase = np.mod(ft[i] * f0, 1.0) if f0 > 0 else 0.0
+            title.set_text(f"mid coronal section z = {z[_mid_plane(d)]:.2f} cm\nt = {ft[i] * 1e3:.1f} ms, phase {phase:.2f}")
+            writer.grab_frame()
+    plt.close(fig)
+    return path
+
+
+def animate_swelling(run_dir: str | Path, path: str | Path | None = None, n_cols: int = 4) -> Path | None:
+    """``swelling_maps.gif`` of a tissue run (``progress.h5``): the swelling (percent) in
+    coronal sections at each tissue step (Fig. 3 as a movie); None with fewer than 2 steps."""
+    from matplotlib.animation import PillowWriter
+    from matplotlib.collections import PolyCollection
+
+    from .io import ProgressStore
+    from .plot import layer_sections
+
+    run_dir = Path(run_dir)
+    path = Path(path) if path is not None else run_dir / "swelling_maps.gif"
+    d = ProgressStore(run_dir / "progress.h5").read_all()
+    if len(d["t_h"]) < 2:
+        return None
+    sections = layer_sections(d["points"], d["tets"], d["plane_z"])
+    n_layers = len(sections)
+    cols = np.unique(np.round(np.linspace(0, n_layers - 1, min(n_cols, n_layers))).astype(int))
+    vol = d["volumes"]
+    dmu = 100 * (d["mu"] - 1)
+    vmax = max(float(np.max(dmu)), 1e-6)
+    plt = _plt()
+    fig, axes = plt.subplots(1, cols.size, figsize=(2.6 * cols.size + 1.2, 2.8), squeeze=False, layout="constrained")
+    pcs = []
+    for j, L in enumerate(cols):
+        tris, _ = sections[L]
+        ax = axes[0, j]
+        pc = PolyCollection(tris, array=np.zeros(len(tris)), cmap="viridis", clim=(0, vmax), edgecolors="none")
+        ax.add_collection(pc)
+        pcs.append(pc)
+        ax.set_xlim(d["points"][:, 0].min(), d["points"][:, 0].max())
+        ax.set_ylim(d["points"][:, 1].min(), d["points"][:, 1].max() * 1.02)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (cm)")
+        ax.set_title(f"layer z = {0.5 * (d['plane_z'][L] + d['plane_z'][L + 1]):.2f} cm")
+    axes[0, 0].set_ylabel("y (cm)")
+    fig.colorbar(pcs[-1], ax=axes[0, :].tolist(), shrink=0.9, label="swelling $\\Delta\\mu$ (%)")
+    sup = fig.suptitle("")
+    writer = PillowWriter(fps=3)
+    with writer.saving(fig, str(path), dpi=80):
+        for k in range(len(d["t_h"])):
+            for pc, L in zip(pcs, cols):
+                groups = sections[L][1]
+                pc.set_array(np.array([np.sum(dmu[k, g] * vol[g]) / np.sum(vol[g]) for g in groups]))
+            sup.set_text(f"swelling ({d.get('measure', '')}), tissue step {k}: t = {d['t_h'][k]:.4f} h, "
+                         f"p$_{{sub}}$ = {d['psub_pa'][k]:.1f} Pa")
+            writer.grab_frame()
+    plt.close(fig)
+    return path
