@@ -129,7 +129,7 @@ def write_voice_over_time(run_dir: str | Path, path: str | Path | None = None) -
         return None
     pcm, clipped = to_pcm16(np.concatenate(parts[:-1]), out.audio_full_scale_pa)
     steps = "; ".join(
-        f"{c['start_s']:.2f} s: step {c['step']}, t = {c['t_h']:.4g} h, p_sub = {c['psub_pa']:.5g} Pa, SPL = {c['spl_db']:.2f} dB"
+        f"{c['start_s']:.3f} s: step {c['step']}, t = {c['t_h']:.4g} h, p_sub = {c['psub_pa']:.5g} Pa, SPL = {c['spl_db']:.2f} dB"
         for c in clips
     )
     comment = (

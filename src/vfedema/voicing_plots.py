@@ -68,9 +68,9 @@ def _plt():
     return plt
 
 
-def _save(fig, path):
+def _save(fig, path, grid: bool = True):
     for ax in fig.axes:
-        if ax.get_label() != "<colorbar>":
+        if grid and ax.get_label() != "<colorbar>":
             ax.grid(alpha=0.3)
     fig.savefig(path, dpi=DPI)
     _plt().close(fig)
@@ -253,7 +253,7 @@ def fig_damage_sections(d, path, n_cols: int = 4):
                 ax.set_title(f"layer z = {0.5 * (z[L] + z[L + 1]):.2f} cm")
         fig.colorbar(pc, ax=axes[i, :].tolist(), shrink=0.9, label="erg cm$^{-3}$ s$^{-1}$")
     fig.suptitle("damage rates, latter-half means, in coronal sections")
-    return _save(fig, path)
+    return _save(fig, path, grid=False)
 
 
 def plot_voicing_figures(run_dir: str | Path, fmt: str = "png", d: dict | None = None) -> list[Path]:
