@@ -39,8 +39,8 @@ def test_voice_wav_reads_back(run):
     assert wavfile.read(out / "voice.wav")[0] == AUDIO_RATE  # a standard reader skips the LIST chunk
     assert pcm.size / rate == pytest.approx(s["audio_duration_s"], abs=1e-9)
     assert 1.0 <= s["audio_duration_s"] < 1.0 + s["audio_record_s"] + 0.01
-    # resampling keeps the length in seconds (to a sample per repeat)
-    assert s["audio_duration_s"] == pytest.approx(s["audio_repeats"] * s["audio_record_s"], abs=2.0 / rate)
+    # resampling keeps the record's length to half a sample, each repeat
+    assert s["audio_duration_s"] == pytest.approx(s["audio_repeats"] * s["audio_record_s"], abs=0.5 * s["audio_repeats"] / rate)
     x = pcm.astype(float)
     spec = np.abs(np.fft.rfft(x * np.hanning(x.size)))
     f = np.fft.rfftfreq(x.size, 1.0 / rate)
@@ -51,7 +51,7 @@ def test_voice_wav_reads_back(run):
     assert s["audio_clipped_samples"] == 0
     assert f"p_rms = {s['p_rms_pa']:.6g} Pa" in info["ICMT"]
     assert f"SPL = {s['spl_db']:.2f} dB" in info["ICMT"]
-    assert "full scale (32767) = 5 Pa" in info["ICMT"]
+    assert "full scale (32767) = 0.5 Pa" in info["ICMT"]
     assert info["ISFT"].startswith("vfedema")
 
 
@@ -169,16 +169,16 @@ def test_wav_format_gain_and_clipping(tmp_path):
 
 def test_cycle_frames_stroboscopic():
     """Too few stored frames per period: all latter-half frames ordered by phase."""
-    from vfedema.voicing_plots import cycle_frames
+    from vfedema.voicing_plots import MAX_GIF_FRAMES, cycle_frames
 
     f0 = 123.0
     t = np.arange(0, 0.4, 5e-3)  # 5 ms apart: 1.6 frames per period
     idx, how = cycle_frames(t, f0)
-    assert "stroboscopic" in how and 8 <= idx.size <= 24
+    assert "stroboscopic" in how and 8 <= idx.size <= MAX_GIF_FRAMES
     phase = np.mod(t[idx] * f0, 1.0)
     assert np.all(np.diff(phase) >= 0) and np.all(t[idx] >= 0.2 - 1e-12)
     idx, how = cycle_frames(np.arange(0, 0.4, 1e-4), f0)  # 81 frames per period
-    assert "last period" in how and idx.size == 24
+    assert "last period" in how and idx.size == MAX_GIF_FRAMES
     assert np.ptp(np.arange(0, 0.4, 1e-4)[idx]) < 1 / f0
 
 

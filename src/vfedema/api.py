@@ -237,14 +237,17 @@ def demo(out_dir: str | Path = "runs/demo", *, progress: bool = True) -> str:
               f"with its K_fast to {cfg.tissue.t_final_h} h ...", flush=True)
     from .pipeline import run_progress
 
-    run_progress(cfg, out_dir / "progress", resume=True, progress=progress)
+    run_progress(cfg, out_dir / "progress", resume=True, progress=progress)  # with its figures, sound, page
     g = json.loads((out_dir / "progress" / "growth_rate.json").read_text())
-    files = plot_run(out_dir / "progress")
+    files = sorted((out_dir / "progress").glob("fig*.png")) or plot_run(out_dir / "progress")
     lines = [
         f"demo finished in {time.perf_counter() - t0:.0f} s",
         f"growth rate: D = {g['D']:.4g}, K_c = {g['K_c']:.3g}, K_fast = {g['K_fast']:.3g}, K_slow = {g['K_slow']:.3g} cm^3/erg",
         f"results: {out_dir / 'progress' / 'progress.h5'} (ParaView: {out_dir / 'progress' / 'progress.xdmf'})",
-        f"figures: {out_dir / 'progress'}/fig*.png ({len(files)} files)",
+        f"figures: {out_dir / 'progress'}/fig*.png ({len(files)} files), swelling movie: "
+        f"{out_dir / 'progress' / 'swelling_maps.gif'}",
+        f"sound: {out_dir / 'progress' / 'voice_over_time.wav'} (one clip per tissue step)",
+        f"run page: {out_dir / 'progress' / 'index.html'}",
     ]
     return "\n".join(lines)
 

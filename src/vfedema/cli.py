@@ -83,8 +83,9 @@ def _cmd_voicing(args) -> int:
             v = s[k]
             print(f"{label:24s} {v:.6g} {unit}" if isinstance(v, float) else f"{label:24s} {v} {unit}")
     print(f"wrote {args.out}/voicing.h5 and {args.out}/summary.json")
-    made = [n for n in ("voice.wav", "voicing.xdmf", "index.html", "mid_section.gif") if (args.out / n).exists()]
-    print(f"and {', '.join(made)} (+ figures *.png; open {args.out}/index.html)")
+    made = [n for n in ("voice.wav", "voicing.xdmf", "mid_section.gif") if (args.out / n).exists()]
+    figs = len(list(args.out.glob("*.png")))
+    print(f"and {', '.join(made)}, {figs} figures (PNG); open {args.out}/index.html")
     return 0
 
 
@@ -103,6 +104,9 @@ def _cmd_progress(args) -> int:
 
     path = progress_case(args.config, args.out, overrides=tuple(args.set or ()), resume=args.resume, progress=not args.no_progress)
     print(f"wrote {path} and {path.with_suffix('.xdmf')}")
+    extra = [n for n in ("voice_over_time.wav", "swelling_maps.gif", "index.html") if (path.parent / n).exists()]
+    if extra:
+        print(f"and {', '.join(extra)} in {path.parent}")
     return 0
 
 

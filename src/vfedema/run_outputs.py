@@ -90,5 +90,5 @@ def tissue_products(run_dir: str | Path, *, figures: bool = True) -> list[Path]:
         from .plot import plot_run  # the tissue figures and, from there, swelling_maps.gif
 
         files += _try("tissue figures", plot_run, run_dir) or []
-    files.append(write_tissue_page(run_dir, clips))
-    return files
+    page = _try("index.html", write_tissue_page, run_dir, clips)  # never masks why a run stopped
+    return files + ([page] if page else [])

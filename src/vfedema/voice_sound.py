@@ -7,9 +7,11 @@
 * :func:`write_voice_over_time` - ``voice_over_time.wav`` of a tissue run: one clip
   per tissue step, in order, with a short silence between them.
 
-Gain: 32767 = ``output.audio_full_scale_pa`` Pa for every file (default 5 Pa), one
+Gain: 32767 = ``output.audio_full_scale_pa`` Pa for every file (default 0.5 Pa), one
 fixed gain for all runs of a tissue run, a sweep, or any two runs made with the same
-setting; it is stated in ``summary.json`` and in the WAV's INFO comment.
+setting; it is stated in ``summary.json`` and in the WAV's INFO comment. 0.5 Pa puts
+the paper case (SPL 62 dB at 1 m, peaks 0.04 Pa) 22 dB below full scale and leaves room
+for runs 20 dB louder; samples beyond it are clipped, counted and logged.
 """
 
 from __future__ import annotations
@@ -70,7 +72,7 @@ def write_voice_wav(
         f"radiated pressure at r = {ap.r:g} cm (paper eqs. 9-10), p_rms = {p_rms_pa:.6g} Pa, "
         f"SPL = {spl:.2f} dB re 20 uPa; {gain_text(output.audio_full_scale_pa)}; "
         f"record of {facts['record_s']:.4g} s (whole periods of the latter half, sampled at "
-        f"{1 / dt:g} Hz) played {facts['repeats']}x, resampled to {AUDIO_RATE} Hz, {FADE_S * 1e3:g} ms fades; "
+        f"{1 / dt:g} Hz) played {facts['repeats']}x, resampled to {AUDIO_RATE} Hz (DFT interpolation), {FADE_S * 1e3:g} ms fades; "
         f"{clipped} samples clipped"
     )
     write_wav(path, pcm, AUDIO_RATE, {"INAM": title, "ICMT": comment, "ISFT": _software()})

@@ -53,7 +53,7 @@ class OutputOptions:
     field_every: int = 100
     probes: tuple[int, ...] = ()
     audio: bool = True
-    audio_full_scale_pa: float = 5.0
+    audio_full_scale_pa: float = 0.5
     audio_seconds: float = 1.0
     figures: str = "auto"
 

@@ -33,7 +33,9 @@ log = logging.getLogger(__name__)
 DPI = 100
 FIGURES = ("flow", "radiated_pressure", "spectrum", "medial_motion", "contact", "damage_sections")
 MIN_FRAMES_PER_PERIOD = 8  # fewer stored frames in one period: stroboscopic frames instead
-MAX_GIF_FRAMES = 24
+MAX_GIF_FRAMES = 16
+SHOWN_PERIODS = 5  # radiated pressure figure
+GIF_DPI = 80
 
 _DATASETS = (
     "history/t", "history/q", "history/flow", "history/probe_u", "history/glottal_width",
@@ -72,9 +74,14 @@ def _save(fig, path, grid: bool = True):
     for ax in fig.axes:
         if grid and ax.get_label() != "<colorbar>":
             ax.grid(alpha=0.3)
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, dpi=DPI, **({"pil_kwargs": {"compress_level": 1}} if str(path).endswith(".png") else {}))
     _plt().close(fig)
     return path
+
+
+def _margins(fig, *, left=0.12, right=0.95, top=0.93, bottom=0.09, hspace=0.2, wspace=0.2) -> None:
+    """Fixed margins (a layout engine would cost about as much as drawing the figure)."""
+    fig.subplots_adjust(left=left, right=right, top=top, bottom=bottom, hspace=hspace, wspace=wspace)
 
 
 def _latter(d):
@@ -92,12 +99,13 @@ def fig_flow(d, path):
     sl = _latter(d)
     t = d["history/t"][sl] * 1e3
     z = d["mesh/plane_z"]
-    fig, (a0, a1) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True, layout="constrained")
+    fig, (a0, a1) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True)
+    _margins(fig, right=0.86, hspace=0.3)
     cmap = plt.get_cmap("viridis")
     for j in range(z.size):
         a0.plot(t, d["history/q"][sl, j], color=cmap(j / max(z.size - 1, 1)), lw=0.9)
     sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(z[0], z[-1]))
-    fig.colorbar(sm, ax=a0, label="plane z (cm)")
+    fig.colorbar(sm, cax=fig.add_axes([0.88, 0.56, 0.02, 0.36]), label="plane z (cm)")
     a0.set_ylabel("flow per unit depth q (cm$^2$/s)")
     a0.set_title("glottal flow per coronal plane (latter half of the run)")
     a1.plot(t, d["history/flow"][sl], color="k", lw=1.2)
@@ -119,13 +127,20 @@ def _level_title(d) -> str:
 
 def fig_pressure(d, path):
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 3.4), layout="constrained")
+    fig, ax = plt.subplots(figsize=(7, 3.4))
+    _margins(fig, top=0.84, bottom=0.14)
     t, p = d.get("acoustics/t", np.zeros(0)), d.get("acoustics/p_radiated", np.zeros(0)) / 10.0
+    f0 = d["summary"].get("f0_hz", float("nan"))
+    what = "whole periods of the latter half"
+    if f0 > 0 and t.size and t[-1] - t[0] > SHOWN_PERIODS / f0:  # the last few periods show the shape
+        keep = t >= t[-1] - SHOWN_PERIODS / f0
+        t, p = t[keep], p[keep]
+        what = f"the last {SHOWN_PERIODS} periods (the WAV holds all whole periods of the latter half)"
     ax.plot(t * 1e3, p, color="C3", lw=1.0)
     ax.axhline(0.0, color="k", lw=0.5)
     ax.set_xlabel("time (ms)")
     ax.set_ylabel("radiated pressure (Pa)")
-    ax.set_title("radiated pressure, whole periods of the latter half\n" + _level_title(d))
+    ax.set_title(f"radiated pressure, {what}\n" + _level_title(d))
     return _save(fig, path)
 
 
@@ -148,7 +163,8 @@ def harmonic_levels(p_dyn: np.ndarray, dt: float, f0: float, n_harmonics: int = 
 
 def fig_spectrum(d, path, f_max: float = 5000.0):
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    _margins(fig, top=0.85, bottom=0.13)
     p = d.get("acoustics/p_radiated", np.zeros(0))
     s = d["summary"]
     if p.size >= 8 and "f0_hz" in s:
@@ -178,7 +194,8 @@ def _mid_plane(d) -> int:
 def fig_medial(d, path):
     plt = _plt()
     t = d["history/t"] * 1e3
-    fig, (a0, a1) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True, layout="constrained")
+    fig, (a0, a1) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True)
+    _margins(fig, right=0.88, hspace=0.3)
     pu = d.get("history/probe_u")
     if pu is not None and pu.ndim == 3 and pu.shape[1]:
         for c, lab in ((0, "$u_x$ (along the flow)"), (1, "$u_y$ (toward the midline)"), (2, "$u_z$")):
@@ -195,8 +212,8 @@ def fig_medial(d, path):
         area = np.trapezoid(gw, d["mesh/plane_z"], axis=1) * 100.0
         ax2.plot(t, area, color="C2", lw=0.8, alpha=0.8, label="area over the fold length")
         ax2.set_ylabel("glottal area (mm$^2$)", color="C2")
-        a1.legend(loc="upper left")
-        ax2.legend(loc="upper right")
+        a1.legend(loc="lower left")
+        ax2.legend(loc="lower right")
         a1.set_title("minimum glottal width (both folds; floored at fluid.area_floor) and area")
     a1.set_xlabel("time (ms)")
     return _save(fig, path)
@@ -204,7 +221,8 @@ def fig_medial(d, path):
 
 def fig_contact(d, path):
     plt = _plt()
-    fig, (a0, a1) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True, layout="constrained")
+    fig, (a0, a1) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True)
+    _margins(fig, right=0.88, hspace=0.3)
     t = d["history/t"] * 1e3
     if "history/contact_force" in d:
         a0.plot(t, d["history/contact_force"], color="C1", lw=0.9)
@@ -224,21 +242,20 @@ def fig_contact(d, path):
 def fig_damage_sections(d, path, n_cols: int = 4):
     from matplotlib.collections import PolyCollection
 
-    from .plot import layer_sections
-
     plt = _plt()
     pts, tets, z = d["mesh/points"], d["mesh/tets"], d["mesh/plane_z"]
-    sections = layer_sections(pts, tets, z)
-    n_layers = len(sections)
+    n_layers = z.size - 1
     cols = np.unique(np.round(np.linspace(0, n_layers - 1, min(n_cols, n_layers))).astype(int))
+    sections = dict(zip(cols, coronal_sections(pts, tets, z, cols)))
     measures = (("viscous_dissipation", "viscous dissipation"), ("strain_energy_rate", "positive strain energy rate"))
-    fig, axes = plt.subplots(2, cols.size, figsize=(2.6 * cols.size + 1.4, 5.0), squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(2, cols.size, figsize=(2.6 * cols.size + 1.4, 5.0), squeeze=False, sharex=True, sharey=True)
+    _margins(fig, left=0.09, right=0.86, top=0.88, bottom=0.1, hspace=0.25, wspace=0.08)
     for i, (key, label) in enumerate(measures):
         vals_all = d[f"damage/{key}"]
         vmax = max(float(np.max(vals_all)), 1e-30)
         for j, L in enumerate(cols):
-            tris, groups = sections[L]
-            vals = np.array([np.mean(vals_all[g]) for g in groups])
+            tris, tri_of = sections[L]
+            vals = section_means(vals_all, tri_of, len(tris))
             ax = axes[i, j]
             pc = PolyCollection(tris, array=vals, cmap="inferno", clim=(0, vmax), edgecolors="none")
             ax.add_collection(pc)
@@ -251,9 +268,44 @@ def fig_damage_sections(d, path, n_cols: int = 4):
                 ax.set_ylabel(f"{label}\ny (cm)")
             if i == 0:
                 ax.set_title(f"layer z = {0.5 * (z[L] + z[L + 1]):.2f} cm")
-        fig.colorbar(pc, ax=axes[i, :].tolist(), shrink=0.9, label="erg cm$^{-3}$ s$^{-1}$")
+        box = axes[i, -1].get_position()
+        fig.colorbar(pc, cax=fig.add_axes([0.88, box.y0, 0.015, box.height]), label="erg cm$^{-3}$ s$^{-1}$")
     fig.suptitle("damage rates, latter-half means, in coronal sections")
     return _save(fig, path, grid=False)
+
+
+# ------------------------------------------------------------------ coronal sections
+def coronal_sections(points: np.ndarray, tets: np.ndarray, plane_z: np.ndarray, layers) -> list:
+    """For each element layer in ``layers``: (triangles (n_tri, 3, 2) in x-y, the
+    triangle of each cell of the mesh (-1 if not in the layer or not a prism's tet)).
+    The tets of the extruded mesh project onto the 2D triangles they were cut from;
+    :func:`vfedema.plot.layer_sections` does the same cell by cell, this in a few
+    array operations."""
+    cols, col_of = np.unique(np.round(points[:, :2], 9), axis=0, return_inverse=True)
+    col_of = col_of.ravel()
+    s = np.sort(col_of[tets], axis=1)
+    mid = np.where(s[:, 1] != s[:, 0], s[:, 1], s[:, 2])
+    distinct = 1 + (s[:, 1] != s[:, 0]) + (s[:, 2] != s[:, 1]) + (s[:, 3] != s[:, 2])
+    keys = np.stack([s[:, 0], mid, s[:, 3]], axis=1)
+    cz = points[tets, 2].mean(axis=1)
+    layer = np.clip(np.searchsorted(plane_z, cz) - 1, 0, plane_z.size - 2)
+    out = []
+    for L in layers:
+        cells = np.flatnonzero((layer == L) & (distinct == 3))
+        uniq, inv = np.unique(keys[cells], axis=0, return_inverse=True)
+        tri_of = np.full(tets.shape[0], -1)
+        tri_of[cells] = inv.ravel()
+        out.append((cols[uniq], tri_of))
+    return out
+
+
+def section_means(values: np.ndarray, tri_of: np.ndarray, n_tri: int, weights: np.ndarray | None = None) -> np.ndarray:
+    """(Weighted) mean of a per-cell field over the cells of each section triangle."""
+    keep = tri_of >= 0
+    w = np.ones(values.shape[-1]) if weights is None else weights
+    num = np.bincount(tri_of[keep], weights=(values * w)[keep], minlength=n_tri)
+    den = np.bincount(tri_of[keep], weights=w[keep], minlength=n_tri)
+    return num / np.maximum(den, 1e-300)
 
 
 def plot_voicing_figures(run_dir: str | Path, fmt: str = "png", d: dict | None = None) -> list[Path]:
@@ -266,6 +318,31 @@ def plot_voicing_figures(run_dir: str | Path, fmt: str = "png", d: dict | None =
 
 
 # ------------------------------------------------------------------------ animations
+def _static_background(fig, dynamic, dpi: int) -> None:
+    """Draw what does not change between frames (axes, ticks, labels, colorbars) once,
+    lay the figure out once, and keep it as a background image behind the ``dynamic``
+    artists, which alone are drawn for each frame: text is what costs most in a frame."""
+    fig.set_dpi(dpi)
+    fig.canvas.draw()  # constrained layout, once
+    fig.set_layout_engine("none")
+    for a in dynamic:
+        a.set_visible(False)
+    fig.canvas.draw()
+    bg = np.asarray(fig.canvas.buffer_rgba()).copy()
+    keep = set(map(id, dynamic))
+    for ax in fig.axes:
+        for child in ax.get_children():
+            if id(child) not in keep:
+                child.set_visible(False)
+        ax.set_axis_off()
+    for t in fig.texts:
+        if id(t) not in keep:
+            t.set_visible(False)
+    for a in dynamic:
+        a.set_visible(True)
+    fig.figimage(bg, zorder=-10, origin="upper")
+
+
 def plane_triangles(points: np.ndarray, tets: np.ndarray, z0: float, tol: float = 1e-9):
     """Tet faces lying in the plane z = z0: (triangles (n, 3) node indices, the cell of
     each)."""
@@ -335,12 +412,14 @@ def animate_mid_section(run_dir: str | Path, path: str | Path | None = None, d: 
     ymin = y_mid - 0.45
     ax.set_ylim(ymin, 2 * y_mid - ymin)
     ax.set_aspect("equal")
-    ax.set_xlabel("x, along the flow (cm)")
+    ax.set_xlabel("x, along the flow (cm)\n" + how.replace(", ordered", ",\nordered"), fontsize=8)
     ax.set_ylabel("y (cm)")
-    title = ax.set_title("")
-    fig.text(0.01, 0.005, how, fontsize=6, color="0.3")
+    ax.set_title(f"mid coronal section z = {z[_mid_plane(d)]:.2f} cm")
+    label = ax.text(0.02, 0.5, "", transform=ax.transAxes, va="center", fontsize=9,
+                    bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8})
     writer = PillowWriter(fps=8)
-    with writer.saving(fig, str(path), dpi=80):
+    _static_background(fig, [*polys, label], GIF_DPI)
+    with writer.saving(fig, str(path), dpi=GIF_DPI):
         for k, i in enumerate(idx):
             xy = (pts + U[k])[:, :2]
             verts = xy[tri]
@@ -349,7 +428,7 @@ def animate_mid_section(run_dir: str | Path, path: str | Path | None = None, d: 
             mirrored[..., 1] = 2 * y_mid - mirrored[..., 1]
             polys[1].set_verts(mirrored)
             phase = np.mod(ft[i] * f0, 1.0) if f0 > 0 else 0.0
-            title.set_text(f"mid coronal section z = {z[_mid_plane(d)]:.2f} cm\nt = {ft[i] * 1e3:.1f} ms, phase {phase:.2f}")
+            label.set_text(f"t = {ft[i] * 1e3:.1f} ms\nphase {phase:.2f}")
             writer.grab_frame()
     plt.close(fig)
     return path
@@ -362,16 +441,15 @@ def animate_swelling(run_dir: str | Path, path: str | Path | None = None, n_cols
     from matplotlib.collections import PolyCollection
 
     from .io import ProgressStore
-    from .plot import layer_sections
 
     run_dir = Path(run_dir)
     path = Path(path) if path is not None else run_dir / "swelling_maps.gif"
     d = ProgressStore(run_dir / "progress.h5").read_all()
     if len(d["t_h"]) < 2:
         return None
-    sections = layer_sections(d["points"], d["tets"], d["plane_z"])
-    n_layers = len(sections)
+    n_layers = d["plane_z"].size - 1
     cols = np.unique(np.round(np.linspace(0, n_layers - 1, min(n_cols, n_layers))).astype(int))
+    sections = dict(zip(cols, coronal_sections(d["points"], d["tets"], d["plane_z"], cols)))
     vol = d["volumes"]
     dmu = 100 * (d["mu"] - 1)
     vmax = max(float(np.max(dmu)), 1e-6)
@@ -393,11 +471,12 @@ def animate_swelling(run_dir: str | Path, path: str | Path | None = None, n_cols
     fig.colorbar(pcs[-1], ax=axes[0, :].tolist(), shrink=0.9, label="swelling $\\Delta\\mu$ (%)")
     sup = fig.suptitle("")
     writer = PillowWriter(fps=3)
-    with writer.saving(fig, str(path), dpi=80):
+    _static_background(fig, [*pcs, sup], GIF_DPI)
+    with writer.saving(fig, str(path), dpi=GIF_DPI):
         for k in range(len(d["t_h"])):
             for pc, L in zip(pcs, cols):
-                groups = sections[L][1]
-                pc.set_array(np.array([np.sum(dmu[k, g] * vol[g]) / np.sum(vol[g]) for g in groups]))
+                tris, tri_of = sections[L]
+                pc.set_array(section_means(dmu[k], tri_of, len(tris), vol))
             sup.set_text(f"swelling ({d.get('measure', '')}), tissue step {k}: t = {d['t_h'][k]:.4f} h, "
                          f"p$_{{sub}}$ = {d['psub_pa'][k]:.1f} Pa")
             writer.grab_frame()

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import struct
-from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -24,14 +23,25 @@ INFO_KEYS = ("INAM", "ICMT", "ISFT", "IPRD", "ICRD")  # title, comment, software
 
 
 def resample(x: np.ndarray, dt: float, rate: int = AUDIO_RATE) -> np.ndarray:
-    """``x`` sampled every ``dt`` s resampled to ``rate`` Hz (polyphase FIR,
-    :func:`scipy.signal.resample_poly`; the rational factor is rate * dt to 1e-6)."""
-    from scipy.signal import resample_poly
-
-    ratio = Fraction(rate * dt).limit_denominator(100_000)
-    if ratio == 1:
-        return np.asarray(x, dtype=float)
-    return resample_poly(np.asarray(x, dtype=float), ratio.numerator, ratio.denominator)
+    """A record ``x`` sampled every ``dt`` s, taken as one period of a periodic signal
+    (a whole-period record is), resampled to ``rate`` Hz by band-limited (DFT)
+    interpolation: m = round(n rate dt) samples, so the record's duration changes by
+    less than half a sample and it still repeats without a jump. (Exact for a periodic
+    record, and needs no scipy.signal, whose import alone costs about 1 s.)"""
+    x = np.asarray(x, dtype=float)
+    n = x.size
+    m = max(int(round(n * rate * dt)), 1)
+    if m == n or n < 2:
+        return x.copy()
+    X = np.fft.rfft(x)
+    Y = np.zeros(m // 2 + 1, dtype=complex)
+    k = min(X.size, Y.size)
+    Y[:k] = X[:k]
+    if n % 2 == 0 and m > n:  # the old Nyquist bin is now a +/- pair
+        Y[n // 2] *= 0.5
+    if m % 2 == 0 and m < n:  # the new Nyquist bin must be real
+        Y[m // 2] = Y[m // 2].real
+    return np.fft.irfft(Y, n=m) * (m / n)
 
 
 def fade(x: np.ndarray, rate: int, fade_s: float) -> np.ndarray:
@@ -49,12 +59,12 @@ def pressure_clip(
     p_pa: np.ndarray, dt: float, *, min_seconds: float = 0.0, fade_s: float = 0.01, rate: int = AUDIO_RATE
 ) -> tuple[np.ndarray, dict]:
     """Pressure (Pa) at ``rate`` Hz from a whole-period record ``p_pa`` sampled every
-    ``dt`` s: the record repeated (whole periods join without a jump) until it lasts at
-    least ``min_seconds``, resampled, faded. Returns (samples in Pa, facts)."""
+    ``dt`` s: resampled (:func:`resample`), repeated (whole periods join without a
+    jump) until it lasts at least ``min_seconds``, faded. Returns (samples in Pa, facts)."""
     p = np.asarray(p_pa, dtype=float)
     rec_s = p.size * dt
     repeats = max(1, math.ceil(min_seconds / rec_s)) if rec_s > 0 else 1
-    x = fade(resample(np.tile(p, repeats), dt, rate), rate, fade_s)
+    x = fade(np.tile(resample(p, dt, rate), repeats), rate, fade_s)
     return x, {"record_s": rec_s, "repeats": repeats, "fade_s": fade_s}
 
 
