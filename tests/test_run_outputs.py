@@ -10,11 +10,11 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
+import numpy as np
+import pytest
 
-from vfedema.api import run_voicing_case  # noqa: E402
-from vfedema.io.audio import AUDIO_RATE, read_wav, to_pcm16, write_wav  # noqa: E402
+from vfedema.api import run_voicing_case
+from vfedema.io.audio import AUDIO_RATE, read_wav, to_pcm16, write_wav
 
 STEPS = 1200  # 60 ms on the coarse mesh: about ten cycles, five in the latter half
 
@@ -32,7 +32,7 @@ def test_voice_wav_reads_back(run):
     level at the stated gain is the run's p_rms, and the INFO chunk states both."""
     from scipy.io import wavfile
 
-    out, res = run
+    out, _res = run
     s = json.loads((out / "summary.json").read_text())
     rate, pcm, info = read_wav(out / "voice.wav")
     assert rate == AUDIO_RATE and pcm.dtype == np.int16
@@ -261,10 +261,10 @@ def test_run_page_renders_in_chromium(run, tmp_path):
             "--virtual-time-budget=5000"]
     env = {**os.environ, "HOME": str(tmp_path)}
     try:
-        dom = subprocess.run([*args, "--dump-dom", probe.as_uri()], capture_output=True, text=True, timeout=120, env=env).stdout
+        dom = subprocess.run([*args, "--dump-dom", probe.as_uri()], capture_output=True, text=True, timeout=120, env=env, check=False).stdout
         shot = tmp_path / "page.png"
         subprocess.run([*args, f"--screenshot={shot}", "--window-size=1200,2400", page.as_uri()],
-                       capture_output=True, timeout=120, env=env)
+                       capture_output=True, timeout=120, env=env, check=False)
     finally:
         probe.unlink()
     import re

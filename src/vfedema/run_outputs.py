@@ -87,7 +87,9 @@ def tissue_products(run_dir: str | Path, *, figures: bool = True) -> list[Path]:
         files.append(wav[0])
         clips = wav[1]
     if figures:
-        from .plot import plot_run  # the tissue figures and, from there, swelling_maps.gif
+        from .plot import (
+            plot_run,  # the tissue figures and, from there, swelling_maps.gif
+        )
 
         files += _try("tissue figures", plot_run, run_dir) or []
     page = _try("index.html", write_tissue_page, run_dir, clips)  # never masks why a run stopped

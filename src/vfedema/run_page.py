@@ -138,8 +138,8 @@ def write_tissue_page(run_dir: str | Path, clips: list[dict] | None = None) -> P
 
     run_dir = Path(run_dir)
     d = ProgressStore(run_dir / "progress.h5").read_all()
-    rows = ["<table>", "<tr><th>step</th><th>tissue time t (h)</th><th>p_sub (Pa)</th><th>p_rms (Pa)</th>"
-            "<th>SPL (dB re 20 µPa)</th><th>F0 (Hz)</th><th>max Δμ (%)</th><th>voice_over_time.wav at (s)</th></tr>"]
+    rows = ["<table>", ("<tr><th>step</th><th>tissue time t (h)</th><th>p_sub (Pa)</th><th>p_rms (Pa)</th>"
+            "<th>SPL (dB re 20 µPa)</th><th>F0 (Hz)</th><th>max Δμ (%)</th><th>voice_over_time.wav at (s)</th></tr>")]
     starts = {c["step"]: c["start_s"] for c in (clips or [])}
     for k in range(len(d["t_h"])):
         s = d["summary"][k]
@@ -152,8 +152,8 @@ def write_tissue_page(run_dir: str | Path, clips: list[dict] | None = None) -> P
             f"<td class=v>{at}</td></tr>"
         )
     rows.append("</table>")
-    notes = [f"status: {d.get('status', '')}; damage measure {d.get('measure', '')}, K = {float(d.get('K', float('nan'))):.4g} cm³/erg, "
-             f"SPL target p_rms = {float(d.get('target_p_rms_pa', float('nan'))):.5g} Pa.",
+    notes = [(f"status: {d.get('status', '')}; damage measure {d.get('measure', '')}, K = {float(d.get('K', float('nan'))):.4g} cm³/erg, "
+             f"SPL target p_rms = {float(d.get('target_p_rms_pa', float('nan'))):.5g} Pa."),
              "ParaView: open progress.xdmf (swelling mu per cell over tissue time)."]
     return write_run_page(
         run_dir,
@@ -161,8 +161,8 @@ def write_tissue_page(run_dir: str | Path, clips: list[dict] | None = None) -> P
         table_html="\n".join(rows),
         figures=["swelling_maps.gif", "fig3_swelling_maps.png", "fig4_psub.png", "fig5_swelling.png",
                  "fig6_medial_surface.png", "fig7_flow_cq.png"],
-        audio=[("voice_over_time.wav", "voice_over_time.wav: one clip per tissue step, in order, with short gaps; "
-                "one gain for all steps, so the loudness changes are the model's.")],
+        audio=[("voice_over_time.wav", ("voice_over_time.wav: one clip per tissue step, in order, with short gaps; "
+                "one gain for all steps, so the loudness changes are the model's."))],
         config_toml=d.get("config", ""),
         notes=notes,
         files=["progress.h5", "progress.xdmf", "growth_rate.json", "voice_over_time.wav"],

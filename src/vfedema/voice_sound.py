@@ -114,7 +114,7 @@ def write_voice_over_time(run_dir: str | Path, path: str | Path | None = None) -
     ap, dt = cfg.acoustics, cfg.time.dt
     path = Path(path) if path is not None else run_dir / "voice_over_time.wav"
     parts, clips, pos = [], [], 0
-    gap = np.zeros(int(round(GAP_S * AUDIO_RATE)))
+    gap = np.zeros(round(GAP_S * AUDIO_RATE))
     flows = d["flow_latter"]
     for k in range(len(d["t_h"])):
         Q = np.asarray(flows[k])

@@ -30,7 +30,7 @@ def resample(x: np.ndarray, dt: float, rate: int = AUDIO_RATE) -> np.ndarray:
     record, and needs no scipy.signal, whose import alone costs about 1 s.)"""
     x = np.asarray(x, dtype=float)
     n = x.size
-    m = max(int(round(n * rate * dt)), 1)
+    m = max(round(n * rate * dt), 1)
     if m == n or n < 2:
         return x.copy()
     X = np.fft.rfft(x)
@@ -47,7 +47,7 @@ def resample(x: np.ndarray, dt: float, rate: int = AUDIO_RATE) -> np.ndarray:
 def fade(x: np.ndarray, rate: int, fade_s: float) -> np.ndarray:
     """Raised-cosine fade in and out over ``fade_s`` s at each end (at most a third)."""
     x = np.array(x, dtype=float)
-    n = min(int(round(fade_s * rate)), x.size // 3)
+    n = min(round(fade_s * rate), x.size // 3)
     if n > 0:
         w = 0.5 - 0.5 * np.cos(np.pi * np.arange(n) / n)
         x[:n] *= w
