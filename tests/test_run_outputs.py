@@ -275,3 +275,15 @@ def test_run_page_renders_in_chromium(run, tmp_path):
     assert n_images >= 7 and n_bad == 0, m.group(3)
     img = np.asarray(Image.open(shot).convert("L"), dtype=float)
     assert img.std() > 10  # not a blank page
+
+
+def test_figures_policy():
+    """output.figures: "auto" makes figures for single runs and tissue runs, not for the
+    runs of a sweep (opt in there with "always"); "never" nowhere."""
+    from vfedema.run_outputs import figures_wanted
+    from vfedema.voicing import OutputOptions
+
+    auto, always, never = OutputOptions(), OutputOptions(figures="always"), OutputOptions(figures="never")
+    assert figures_wanted(auto) and not figures_wanted(auto, in_sweep=True)
+    assert figures_wanted(always) and figures_wanted(always, in_sweep=True)
+    assert not figures_wanted(never) and not figures_wanted(never, in_sweep=True)
