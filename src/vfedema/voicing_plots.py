@@ -198,7 +198,7 @@ def fig_medial(d, path):
     _margins(fig, right=0.88, hspace=0.3)
     pu = d.get("history/probe_u")
     if pu is not None and pu.ndim == 3 and pu.shape[1]:
-        for c, lab in ((0, "$u_x$ (along the flow)"), (1, "$u_y$ (toward the midline)"), (2, "$u_z$")):
+        for c, lab in ((0, "$u_x$ (inferior→superior)"), (1, "$u_y$ (lateral→medial)"), (2, "$u_z$ (along the fold)")):
             a0.plot(t, pu[:, 0, c] * 10.0, lw=0.9, label=lab)
         a0.legend(loc="upper right", ncol=3)
     a0.set_ylabel("displacement (mm)")
@@ -412,7 +412,7 @@ def animate_mid_section(run_dir: str | Path, path: str | Path | None = None, d: 
     ymin = y_mid - 0.45
     ax.set_ylim(ymin, 2 * y_mid - ymin)
     ax.set_aspect("equal")
-    ax.set_xlabel("x, along the flow (cm)\n" + how.replace(", ordered", ",\nordered"), fontsize=8)
+    ax.set_xlabel("x, inferior → superior (cm)\n" + how.replace(", ordered", ",\nordered"), fontsize=8)
     ax.set_ylabel("y (cm)")
     ax.set_title(f"mid coronal section z = {z[_mid_plane(d)]:.2f} cm")
     label = ax.text(0.02, 0.5, "", transform=ax.transAxes, va="center", fontsize=9,
