@@ -169,7 +169,7 @@ def test_wav_format_gain_and_clipping(tmp_path):
 
 def test_cycle_frames_stroboscopic():
     """Too few stored frames per period: all latter-half frames ordered by phase."""
-    from vfedema.voicing_plots import MAX_GIF_FRAMES, cycle_frames
+    from vfedema.animations import MAX_GIF_FRAMES, cycle_frames
 
     f0 = 123.0
     t = np.arange(0, 0.4, 5e-3)  # 5 ms apart: 1.6 frames per period

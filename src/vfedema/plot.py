@@ -248,7 +248,7 @@ def plot_run(run_dir: str | Path, fmt: str = "png") -> list[Path]:
         name = name.replace(".png", f".{fmt}")
         fn(d, out / name)
         files.append(out / name)
-    from .voicing_plots import animate_swelling  # issue 17: Fig. 3 as a movie
+    from .animations import animate_swelling  # issue 17: Fig. 3 as a movie
 
     gif = animate_swelling(out)
     return files + ([gif] if gif else [])

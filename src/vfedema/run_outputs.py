@@ -62,7 +62,8 @@ def voicing_products(run_dir: str | Path, *, figures: bool = True, fmt: str = "p
     run_dir = Path(run_dir)
     files = [write_voicing_xdmf(run_dir / "voicing.h5")]
     if figures:
-        from .voicing_plots import animate_mid_section, load_run, plot_voicing_figures
+        from .animations import animate_mid_section
+        from .voicing_plots import load_run, plot_voicing_figures
 
         d = load_run(run_dir)
         files += _try("voicing figures", plot_voicing_figures, run_dir, fmt, d) or []
