@@ -244,11 +244,12 @@ def demo(out_dir: str | Path = "runs/demo", *, progress: bool = True) -> str:
         f"demo finished in {time.perf_counter() - t0:.0f} s",
         f"growth rate: D = {g['D']:.4g}, K_c = {g['K_c']:.3g}, K_fast = {g['K_fast']:.3g}, K_slow = {g['K_slow']:.3g} cm^3/erg",
         f"results: {out_dir / 'progress' / 'progress.h5'} (ParaView: {out_dir / 'progress' / 'progress.xdmf'})",
-        f"figures: {out_dir / 'progress'}/fig*.png ({len(files)} files), swelling movie: "
-        f"{out_dir / 'progress' / 'swelling_maps.gif'}",
-        f"sound: {out_dir / 'progress' / 'voice_over_time.wav'} (one clip per tissue step)",
-        f"run page: {out_dir / 'progress' / 'index.html'}",
+        f"figures: {out_dir / 'progress'}/fig*.png ({len(files)} files)",
     ]
+    for name, what in (("swelling_maps.gif", "swelling movie"), ("voice_over_time.wav", "sound, a clip per tissue step"),
+                       ("index.html", "run page")):
+        if (out_dir / "progress" / name).exists():
+            lines.append(f"{what}: {out_dir / 'progress' / name}")
     return "\n".join(lines)
 
 
