@@ -22,8 +22,16 @@ def _rates(Hu, Gv, mu=1.0, m=0.0, form="paper"):
     """Both measures for displacement gradient Hu and velocity gradient Gv (affine)."""
     u, v = X @ Hu.T, X @ Gv.T
     vd, ser = damage.damage_rates(
-        u, v, TETS, DN[None], np.array([LAM]), np.array([G]), np.array([mu]), np.array([m]),
-        np.array([ETA]), ser_form=form,
+        u,
+        v,
+        TETS,
+        DN[None],
+        np.array([LAM]),
+        np.array([G]),
+        np.array([mu]),
+        np.array([m]),
+        np.array([ETA]),
+        ser_form=form,
     )
     return float(vd[0]), float(ser[0])
 

@@ -26,7 +26,9 @@ def test_rigid_converging_diverging_channel():
     i_sep = cand[np.argmin(np.abs(area[cand] - 1.2 * a_min))]
     assert st.i_sep[0] == i_sep
     up = np.arange(s.size) < i_sep
-    np.testing.assert_allclose(st.p[0, up], PSUB - 0.5 * FP.rho_air * q**2 / area[up] ** 2, rtol=1e-12, atol=1e-9 * PSUB)
+    np.testing.assert_allclose(
+        st.p[0, up], PSUB - 0.5 * FP.rho_air * q**2 / area[up] ** 2, rtol=1e-12, atol=1e-9 * PSUB
+    )
     np.testing.assert_allclose(st.p[0, ~up], FP.p_sup)
     # at the minimum the pressure is below p_sup: p = p_sub - 1.44 (p_sub - p_sup)
     assert st.p[0, i_min] == pytest.approx(PSUB - 1.44 * PSUB, rel=1e-12)

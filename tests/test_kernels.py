@@ -61,8 +61,17 @@ def test_damage_and_det_match_reference(swollen_block, ser_form):
     kernels.damage_rates(x, v, model.edof, disc.dN, model.lam, model.g, *model.swell, model.eta, code, vd, ser, 2)
     lam, g = lame(f.e, f.nu)
     rvd, rser = damage.damage_rates(
-        disc.dofmap.expand(x), disc.dofmap.expand(v), mesh.tets, disc.dN, lam, g, f.mu, f.m, f.eta,
-        law=model.law, ser_form=ser_form,
+        disc.dofmap.expand(x),
+        disc.dofmap.expand(v),
+        mesh.tets,
+        disc.dN,
+        lam,
+        g,
+        f.mu,
+        f.m,
+        f.eta,
+        law=model.law,
+        ser_form=ser_form,
     )
     assert np.allclose(vd, np.asarray(rvd), rtol=1e-12, atol=0)
     assert np.allclose(ser, np.asarray(rser), rtol=1e-12, atol=1e-12 * np.max(rser))

@@ -33,8 +33,14 @@ def _medial_slope(mesh, glottal_angle_deg: float) -> float:
 def test_profile_reproduces_reference_points():
     outer, body = m5_profile(3.0, 0.05)["outer"], m5_profile(3.0, 0.05)["body"]
     want_outer = [(0, 0), (0.36579, 0.43593), (0.47285, 0.48931), (0.67683, 0.5), (0.78070, 0.40144), (0.78070, 0)]
-    want_body = [(0.06527, 0), (0.40409, 0.40379), (0.47546, 0.43938), (0.67945, 0.45007), (0.73070, 0.40144),
-                 (0.73070, 0)]
+    want_body = [
+        (0.06527, 0),
+        (0.40409, 0.40379),
+        (0.47546, 0.43938),
+        (0.67945, 0.45007),
+        (0.73070, 0.40144),
+        (0.73070, 0),
+    ]
     for chain, want in ((outer, want_outer), (body, want_body)):
         got = [chain[0][1]] + [seg[-1] for seg in chain]
         np.testing.assert_allclose(got, want, atol=1e-4)

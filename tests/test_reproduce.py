@@ -21,7 +21,13 @@ def test_paper_values_load_and_every_value_has_a_source():
             assert e["precision"] > 0, e["id"]
     ids = {e["id"] for e in values}
     # the paper's headline numbers are all there
-    assert {"table2_vd_K_fast", "table2_ser_K_fast", "fig4_psub_015", "fig5c_volume_above_5_015", "fig9_peak_037"} <= ids
+    assert {
+        "table2_vd_K_fast",
+        "table2_ser_K_fast",
+        "fig4_psub_015",
+        "fig5c_volume_above_5_015",
+        "fig9_peak_037",
+    } <= ids
     by_id = {e["id"]: e for e in values}
     assert by_id["table2_vd_K_fast"]["value"] == 1.2e-5 and by_id["table2_ser_K_slow"]["value"] == 5.2e-10
 
@@ -29,16 +35,31 @@ def test_paper_values_load_and_every_value_has_a_source():
 @pytest.mark.parametrize(
     "bad, match",
     [
-        ('id = "x"\nfigure = "Fig. 4"\ncases = ["paper-vd-fast"]\nmeasure = "peak_dmu_pct"\nvalue = 1.0\n'
-         'precision = 0.1\nunit = "%"\nnote = "n"', "no 'source'"),
-        ('id = "x"\nfigure = "Fig. 4"\ncases = ["paper-vd-fast"]\nmeasure = "peak_dmu_pct"\nvalue = 1.0\n'
-         'unit = "%"\nsource = "s"\nnote = "n"', "precision"),
-        ('id = "x"\nfigure = "Fig. 4"\ncases = ["nope"]\nmeasure = "peak_dmu_pct"\nclaim = "> 0"\n'
-         'unit = "%"\nsource = "s"\nnote = "n"', "unknown case"),
-        ('id = "x"\nfigure = "Fig. 4"\ncases = ["paper-vd-fast"]\nmeasure = "wobble"\nclaim = "> 0"\n'
-         'unit = "%"\nsource = "s"\nnote = "n"', "unknown measure"),
-        ('id = "x"\nfigure = "T"\ncases = ["table2-paper"]\nmeasure = "viscous_dissipation.K_median"\nclaim = "> 0"\n'
-         'unit = "%"\nsource = "s"\nnote = "n"', "is not"),
+        (
+            'id = "x"\nfigure = "Fig. 4"\ncases = ["paper-vd-fast"]\nmeasure = "peak_dmu_pct"\nvalue = 1.0\n'
+            'precision = 0.1\nunit = "%"\nnote = "n"',
+            "no 'source'",
+        ),
+        (
+            'id = "x"\nfigure = "Fig. 4"\ncases = ["paper-vd-fast"]\nmeasure = "peak_dmu_pct"\nvalue = 1.0\n'
+            'unit = "%"\nsource = "s"\nnote = "n"',
+            "precision",
+        ),
+        (
+            'id = "x"\nfigure = "Fig. 4"\ncases = ["nope"]\nmeasure = "peak_dmu_pct"\nclaim = "> 0"\n'
+            'unit = "%"\nsource = "s"\nnote = "n"',
+            "unknown case",
+        ),
+        (
+            'id = "x"\nfigure = "Fig. 4"\ncases = ["paper-vd-fast"]\nmeasure = "wobble"\nclaim = "> 0"\n'
+            'unit = "%"\nsource = "s"\nnote = "n"',
+            "unknown measure",
+        ),
+        (
+            'id = "x"\nfigure = "T"\ncases = ["table2-paper"]\nmeasure = "viscous_dissipation.K_median"\nclaim = "> 0"\n'
+            'unit = "%"\nsource = "s"\nnote = "n"',
+            "is not",
+        ),
     ],
 )
 def test_paper_values_checked(bad, match):

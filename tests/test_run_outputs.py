@@ -40,7 +40,9 @@ def test_voice_wav_reads_back(run):
     assert pcm.size / rate == pytest.approx(s["audio_duration_s"], abs=1e-9)
     assert 1.0 <= s["audio_duration_s"] < 1.0 + s["audio_record_s"] + 0.01
     # resampling keeps the record's length to half a sample, each repeat
-    assert s["audio_duration_s"] == pytest.approx(s["audio_repeats"] * s["audio_record_s"], abs=0.5 * s["audio_repeats"] / rate)
+    assert s["audio_duration_s"] == pytest.approx(
+        s["audio_repeats"] * s["audio_record_s"], abs=0.5 * s["audio_repeats"] / rate
+    )
     x = pcm.astype(float)
     spec = np.abs(np.fft.rfft(x * np.hanning(x.size)))
     f = np.fft.rfftfreq(x.size, 1.0 / rate)
@@ -91,7 +93,7 @@ def test_histories_and_radiated_pressure_stored(run):
     for key in ("contact_force", "contact_pmax", "contact_area"):
         assert d[f"history/{key}"].shape == (n,) and np.all(d[f"history/{key}"] >= 0)
     # contact in the latter half shows in both the mean and the history
-    assert (d["history/contact_pmax"][n // 2:].max() > 0) == (res.contact_pressure_mean.max() > 0)
+    assert (d["history/contact_pmax"][n // 2 :].max() > 0) == (res.contact_pressure_mean.max() > 0)
     p = d["acoustics/p_radiated"]
     assert np.sqrt(np.mean(p**2)) / 10 == pytest.approx(res.summary["p_rms_pa"], rel=1e-12)
     assert not any(k.startswith("xdmf/") for k in d)  # the views are not read twice
@@ -200,12 +202,30 @@ def _fake_tissue_run(out, steps=3):
         flow = 200 + amp * np.maximum(np.sin(2 * np.pi * 150 * tt), 0) ** 2
         mu = 1 + 0.05 * k * mesh.region_mask("cover")
         z = np.zeros(mesh.n_cells)
-        store.append(StepRecord(
-            t_h=0.01 * k, dt_h=0.0 if k == steps - 1 else 0.01, psub_pa=400 + 10 * k, p_rms_pa=0.02, slope=np.nan,
-            runs=1, mu=mu, rate=z, dbar_viscous_dissipation=z, dbar_strain_energy_rate=z,
-            u_static=np.zeros((mesh.n_nodes, 3)), q_mid_latter=flow / 1.5, flow_latter=flow,
-            summary={"spl_db": 60.0 + k, "f0_hz": 150.0, "mean_q_mid_cm2s": 1.0, "mean_flow_cm3s": 1.0,
-                     "closed_quotient": 0.3}))
+        store.append(
+            StepRecord(
+                t_h=0.01 * k,
+                dt_h=0.0 if k == steps - 1 else 0.01,
+                psub_pa=400 + 10 * k,
+                p_rms_pa=0.02,
+                slope=np.nan,
+                runs=1,
+                mu=mu,
+                rate=z,
+                dbar_viscous_dissipation=z,
+                dbar_strain_energy_rate=z,
+                u_static=np.zeros((mesh.n_nodes, 3)),
+                q_mid_latter=flow / 1.5,
+                flow_latter=flow,
+                summary={
+                    "spl_db": 60.0 + k,
+                    "f0_hz": 150.0,
+                    "mean_q_mid_cm2s": 1.0,
+                    "mean_flow_cm3s": 1.0,
+                    "closed_quotient": 0.3,
+                },
+            )
+        )
     return cfg
 
 
@@ -226,9 +246,9 @@ def test_tissue_products(tmp_path):
     clip = starts[1] - GAP_S
     assert clip >= 1.0  # each step's record repeated to >= output.audio_seconds
     assert pcm.size / rate == pytest.approx(3 * clip + 2 * GAP_S, abs=2e-3)  # starts stated to 1 ms
-    levels = [np.sqrt(np.mean(pcm[int(s * rate): int((s + clip) * rate)].astype(float) ** 2)) for s in starts]
+    levels = [np.sqrt(np.mean(pcm[int(s * rate) : int((s + clip) * rate)].astype(float) ** 2)) for s in starts]
     assert levels[0] < levels[1] < levels[2]  # the fixed gain keeps the loudness change
-    gap = pcm[int((starts[0] + clip) * rate) + 5: int(starts[1] * rate) - 5]
+    gap = pcm[int((starts[0] + clip) * rate) + 5 : int(starts[1] * rate) - 5]
     assert gap.size > 0 and np.all(gap == 0)
     assert Image.open(tmp_path / "swelling_maps.gif").n_frames == 3
     assert (tmp_path / "fig3_swelling_maps.png").exists() and (tmp_path / "index.html") in files
@@ -255,16 +275,33 @@ def test_run_page_renders_in_chromium(run, tmp_path):
         "'data-images', document.images.length + ':' + bad.length + ':' + bad.join(','));});</script>"
     )
     probe.write_text(page.read_text().replace("</body>", script + "</body>"))
-    args = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-            "--disable-background-networking", "--disable-component-update", "--disable-sync",
-            f"--user-data-dir={tmp_path / 'profile'}", "--allow-file-access-from-files",
-            "--virtual-time-budget=5000"]
+    args = [
+        exe,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={tmp_path / 'profile'}",
+        "--allow-file-access-from-files",
+        "--virtual-time-budget=5000",
+    ]
     env = {**os.environ, "HOME": str(tmp_path)}
     try:
-        dom = subprocess.run([*args, "--dump-dom", probe.as_uri()], capture_output=True, text=True, timeout=120, env=env, check=False).stdout
+        dom = subprocess.run(
+            [*args, "--dump-dom", probe.as_uri()], capture_output=True, text=True, timeout=120, env=env, check=False
+        ).stdout
         shot = tmp_path / "page.png"
-        subprocess.run([*args, f"--screenshot={shot}", "--window-size=1200,2400", page.as_uri()],
-                       capture_output=True, timeout=120, env=env, check=False)
+        subprocess.run(
+            [*args, f"--screenshot={shot}", "--window-size=1200,2400", page.as_uri()],
+            capture_output=True,
+            timeout=120,
+            env=env,
+            check=False,
+        )
     finally:
         probe.unlink()
     import re

@@ -35,7 +35,12 @@ def test_bad_swelling_field_is_refused_before_any_run(tmp_path):
 
     np.save(tmp_path / "short.npy", np.ones(10))
     with pytest.raises(ValueError, match="10 values for a mesh of"):
-        run_sweep("coarse", [parse_axis("solid.nu=0.4,0.45")], tmp_path / "s", overrides=(f"swelling.file={tmp_path / 'short.npy'}",))
+        run_sweep(
+            "coarse",
+            [parse_axis("solid.nu=0.4,0.45")],
+            tmp_path / "s",
+            overrides=(f"swelling.file={tmp_path / 'short.npy'}",),
+        )
     assert not (tmp_path / "s" / "points").exists()
 
 
@@ -101,7 +106,9 @@ def test_sweep_resumes_only_missing_points(swept):
 
 def test_cli_sweep_and_plot(swept, capsys):
     out, _ = swept
-    assert main(["sweep", "coarse", "--vary", "voicing.psub_pa=300,500,3000", "--set", SHORT[0], "--out", str(out)]) == 0
+    assert (
+        main(["sweep", "coarse", "--vary", "voicing.psub_pa=300,500,3000", "--set", SHORT[0], "--out", str(out)]) == 0
+    )
     text = capsys.readouterr().out
     assert "0 runs now" in text and "inverted element" in text
     assert (out / "sweep.png").stat().st_size > 10_000
@@ -128,8 +135,13 @@ def test_growth_rate_sweep_matches_the_analysis(tmp_path):
         run_sweep("coarse", [parse_axis("solid.nu=0.45")], tmp_path / "s", overrides=SHORT)
 
 
-TISSUE = ("time.n_steps=400", "output.field_every=0", "tissue.dmu_max=0.003", "tissue.t_final_h=0.01",
-          "compensation.tol_pa=1e-3")
+TISSUE = (
+    "time.n_steps=400",
+    "output.field_every=0",
+    "tissue.dmu_max=0.003",
+    "tissue.t_final_h=0.01",
+    "compensation.tol_pa=1e-3",
+)
 
 
 @pytest.mark.slow
@@ -154,8 +166,13 @@ def test_progress_sweep_runs_stops_and_resumes(tmp_path):
     again = run_sweep("coarse", axes, out, overrides=TISSUE, analysis="progress")
     assert again["ran_now"] == 1 and again["points"][1]["summary"] == hi
     # p_sub may not rise above 401 Pa: the first tissue step cannot restore the SPL
-    stop = run_sweep("coarse", [parse_axis("tissue.K=1e-3")], tmp_path / "stop", analysis="progress",
-                     overrides=(*TISSUE[:2], "tissue.dmu_max=0.01", "compensation.psub_max_pa=401"))
+    stop = run_sweep(
+        "coarse",
+        [parse_axis("tissue.K=1e-3")],
+        tmp_path / "stop",
+        analysis="progress",
+        overrides=(*TISSUE[:2], "tissue.dmu_max=0.01", "compensation.psub_max_pa=401"),
+    )
     (p,) = stop["points"]
     assert p["status"] == "stopped" and "compensation" in p["message"]
     assert p["summary"]["t_reached_h"] == 0.0 and p["summary"]["voicing_runs"] == 1

@@ -65,7 +65,9 @@ def test_compensation_recovers_known_psub():
     assert res.psub_pa == pytest.approx(true_p, rel=1e-5)
     assert res.result["p"] == res.psub_pa
     # reusing the slope of the solution makes the next solve cheaper
-    res2 = compensate(evaluate, a * 530.0**1.5, res.psub_pa, CompensationOptions(tol_pa=1e-7), slope0=res.slope_pa_per_pa)
+    res2 = compensate(
+        evaluate, a * 530.0**1.5, res.psub_pa, CompensationOptions(tol_pa=1e-7), slope0=res.slope_pa_per_pa
+    )
     assert res2.runs < res.runs
     with pytest.raises(CompensationError, match="did not converge"):
         compensate(evaluate, a * 900**1.5, 400.0, CompensationOptions(tol_pa=1e-12, max_iter=2))
@@ -122,11 +124,15 @@ class SyntheticEvaluator:
         dbar = self.shape * (psub_pa / 400.0) ** 2 * (1 + 3 * (mu - 1))
         prms = 0.024 * (psub_pa / 400.0) ** 1.5 * (1 - 2 * s)
         n = self.mesh.n_nodes
-        return VoicingOutcome(psub_pa, prms, dbar, 0.5 * dbar, {"p_rms_pa": prms}, np.zeros((n, 3)), np.zeros(4), np.zeros(4))
+        return VoicingOutcome(
+            psub_pa, prms, dbar, 0.5 * dbar, {"p_rms_pa": prms}, np.zeros((n, 3)), np.zeros(4), np.zeros(4)
+        )
 
 
 def _cfg(**tissue):
-    return config_from_dict({"tissue": {"K": 2e-5, "t_final_h": 0.2, **tissue}, "compensation": {"tol_pa": 1e-8}}, Config())
+    return config_from_dict(
+        {"tissue": {"K": 2e-5, "t_final_h": 0.2, **tissue}, "compensation": {"tol_pa": 1e-8}}, Config()
+    )
 
 
 def test_progress_runs_and_resume_equals_uninterrupted(tmp_path):
@@ -188,8 +194,15 @@ def test_resume_with_the_real_model_is_bitwise_identical(tmp_path):
 
     cfg = load_config(
         "coarse",
-        ["time.n_steps=400", "output.field_every=0", "tissue.K=1e-4", "tissue.dmu_max=0.003", "tissue.t_final_h=0.02", "compensation.tol_pa=1e-3",
-         "compensation.workers=1"],
+        [
+            "time.n_steps=400",
+            "output.field_every=0",
+            "tissue.K=1e-4",
+            "tissue.dmu_max=0.003",
+            "tissue.t_final_h=0.02",
+            "compensation.tol_pa=1e-3",
+            "compensation.workers=1",
+        ],
     )
 
     class Killed(VoicingEvaluator):
@@ -252,7 +265,9 @@ def test_parallel_compensation_after_an_overshoot():
         return 0.026077 + 1.6e-5 * (min(p, 508.0) - 500.0) + 5e-5 * max(p - 508.0, 0.0) - 5e-5 * max(500.0 - p, 0.0)
 
     target = 0.027005
-    res = compensate_parallel(lambda ps: [(prms(p), p) for p in ps], target, 500.157, CompensationOptions(), 4.9e-5, 7.618)
+    res = compensate_parallel(
+        lambda ps: [(prms(p), p) for p in ps], target, 500.157, CompensationOptions(), 4.9e-5, 7.618
+    )
     assert abs(res.p_rms_pa - target) <= 1e-4
     assert res.runs <= 8
 
@@ -266,10 +281,14 @@ def test_parallel_compensation_reports_an_unreachable_target():
         return 0.0262 - 4e-7 * (p - 510.0) ** 2
 
     with pytest.raises(CompensationError, match="not reachable.*local maximum"):
-        compensate_parallel(lambda ps: [(prms(p), p) for p in ps], 0.027005, 500.157, CompensationOptions(), 4.9e-5, 7.618)
+        compensate_parallel(
+            lambda ps: [(prms(p), p) for p in ps], 0.027005, 500.157, CompensationOptions(), 4.9e-5, 7.618
+        )
     # a peak just above the target is found (parabola vertex) and the root below it taken
     high = lambda p: 0.02710 - 4e-7 * (p - 510.0) ** 2  # noqa: E731
-    res = compensate_parallel(lambda ps: [(high(p), p) for p in ps], 0.027005, 500.157, CompensationOptions(), 4.9e-5, 7.618)
+    res = compensate_parallel(
+        lambda ps: [(high(p), p) for p in ps], 0.027005, 500.157, CompensationOptions(), 4.9e-5, 7.618
+    )
     assert abs(res.p_rms_pa - 0.027005) <= 1e-4
 
 
@@ -285,7 +304,9 @@ def test_parallel_compensation_from_past_the_loudest_psub(guess):
 
     def solve(peak):
         f = lambda p: peak - 4e-7 * (p - 495.0) ** 2  # noqa: E731
-        res = compensate_parallel(lambda ps: [(f(p), p) for p in ps], target, guess, CompensationOptions(), 4.9e-5, 23.0)
+        res = compensate_parallel(
+            lambda ps: [(f(p), p) for p in ps], target, guess, CompensationOptions(), 4.9e-5, 23.0
+        )
         assert abs(res.p_rms_pa - target) <= 1e-4 and res.runs <= 10
         return res
 
@@ -299,7 +320,9 @@ def test_parallel_compensation_on_a_falling_curve_stops_at_the_bound():
     from vfedema.compensation import compensate_parallel
 
     with pytest.raises(CompensationError, match="falls as p_sub rises down to the lower bound 50 Pa"):
-        compensate_parallel(lambda ps: [(0.03 - 1e-5 * p, p) for p in ps], 0.04, 400.0, CompensationOptions(), 4.9e-5, 20.0)
+        compensate_parallel(
+            lambda ps: [(0.03 - 1e-5 * p, p) for p in ps], 0.04, 400.0, CompensationOptions(), 4.9e-5, 20.0
+        )
 
 
 @pytest.mark.slow
@@ -310,8 +333,15 @@ def test_parallel_tissue_steps_on_coarse_mesh(tmp_path):
 
     cfg = load_config(
         "coarse",
-        ["time.n_steps=400", "output.field_every=0", "tissue.K=1e-4", "tissue.dmu_max=0.003",
-         "tissue.t_final_h=0.01", "compensation.tol_pa=1e-3", "compensation.workers=2"],
+        [
+            "time.n_steps=400",
+            "output.field_every=0",
+            "tissue.K=1e-4",
+            "tissue.dmu_max=0.003",
+            "tissue.t_final_h=0.01",
+            "compensation.tol_pa=1e-3",
+            "compensation.workers=2",
+        ],
     )
     store = ProgressStore(run_progress(cfg, tmp_path / "par"))
     res = store.read_all()
@@ -379,8 +409,15 @@ def test_K_from_growth_rate_analysis_and_resume(tmp_path, monkeypatch):
 
     cfg = load_config(
         "coarse",
-        ["time.n_steps=400", "output.field_every=0", "tissue.K_from=fast", "tissue.dmu_max=0.003", "solid.nu=0.4",
-         "tissue.t_final_h=0.0", "compensation.workers=1"],
+        [
+            "time.n_steps=400",
+            "output.field_every=0",
+            "tissue.K_from=fast",
+            "tissue.dmu_max=0.003",
+            "solid.nu=0.4",
+            "tissue.t_final_h=0.0",
+            "compensation.workers=1",
+        ],
     )
     store = ProgressStore(run_progress(cfg, tmp_path / "a"))
     report = json.loads((tmp_path / "a" / "growth_rate.json").read_text())
@@ -433,8 +470,16 @@ def test_central_difference_cancels_the_quadratic_term():
     fwd = growth_rate_terms(*args, lin, 0.024, 0.0246, 0.024 - 0.05 * s, 10.0)
     quad = d0 + 3e3 * dmu + 4e5 * dmu**2
     quad_minus = d0 - 3e3 * dmu + 4e5 * dmu**2
-    cen = growth_rate_terms(*args, quad, 0.024, 0.0246, 0.024 - 0.05 * s + 7 * s**2, 10.0,
-                            dbar_minus=quad_minus, prms_minus=0.024 + 0.05 * s + 7 * s**2)
+    cen = growth_rate_terms(
+        *args,
+        quad,
+        0.024,
+        0.0246,
+        0.024 - 0.05 * s + 7 * s**2,
+        10.0,
+        dbar_minus=quad_minus,
+        prms_minus=0.024 + 0.05 * s + 7 * s**2,
+    )
     for k in ("d_dbar_dmu", "dprms_dmu", "dpsub_dmu", "D", "K_fast"):
         assert getattr(cen, k) == pytest.approx(getattr(fwd, k), rel=1e-10)
     # the forward difference of the quadratic data is off

@@ -131,7 +131,9 @@ def test_contact_in_step_jacobian_and_solver(distribution):
     from vfedema.solid import Discretization, cell_fields
     from vfedema.voicing import VoicingModel
 
-    cfg = load_config("coarse", (f"contact.distribution={distribution}", "solver.linear_solver=lu", "solver.precision=double"))
+    cfg = load_config(
+        "coarse", (f"contact.distribution={distribution}", "solver.linear_solver=lu", "solver.precision=double")
+    )
     mesh = mesh_from_config(cfg.mesh)
     st = voicing_settings(cfg)
     disc = Discretization.build(mesh)
@@ -166,7 +168,9 @@ def test_psub_ramp():
     2 * 0.03 cm, the glottal gap) carry the rigid-channel flow 1.2 * 0.06 * sqrt(2 p(t) /
     rho) of the ramped pressure."""
     ramp, steps = 0.004, 120  # 6 ms
-    res = run_voicing_case("coarse", None, n_steps=steps, overrides=(f"voicing.psub_ramp_s={ramp}", "output.field_every=0"))
+    res = run_voicing_case(
+        "coarse", None, n_steps=steps, overrides=(f"voicing.psub_ramp_s={ramp}", "output.field_every=0")
+    )
     q_end = res.q[:, 0]
     p = 4000.0 * np.minimum(res.t / ramp, 1.0)
     np.testing.assert_allclose(q_end, 1.2 * 0.06 * np.sqrt(2 * p / 1.2e-3), rtol=1e-9, atol=1e-9)
@@ -188,4 +192,9 @@ def test_every_shipped_preset_loads():
     for case in ("vd-fast", "vd-slow", "ser-fast", "ser-slow"):
         p, r = load_config(f"paper-{case}", ()), load_config(f"reference-{case}", ())
         assert r.tissue == dataclasses.replace(p.tissue, K_from="")
-        assert (r.solid.nu, r.solid.m_cover, r.solid.density_swelling, r.acoustics.window) == (0.45, 0.0, False, "tukey")
+        assert (r.solid.nu, r.solid.m_cover, r.solid.density_swelling, r.acoustics.window) == (
+            0.45,
+            0.0,
+            False,
+            "tukey",
+        )

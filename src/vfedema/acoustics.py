@@ -49,7 +49,7 @@ def whole_periods(x: np.ndarray, dt: float, f0: float) -> np.ndarray:
     if not np.isfinite(n_periods) or n_periods < 1:
         return x
     n = int(round(n_periods / (f0 * dt)))
-    return x[-min(n, x.size):]
+    return x[-min(n, x.size) :]
 
 
 def radiated_pressure(flow: np.ndarray, dt: float, ap: AcousticParameters) -> np.ndarray:

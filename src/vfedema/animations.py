@@ -63,7 +63,9 @@ def plane_triangles(points: np.ndarray, tets: np.ndarray, z0: float, tol: float 
     return tri[first], cells[first]
 
 
-def cycle_frames(t: np.ndarray, f0: float, *, min_frames: int = MIN_FRAMES_PER_PERIOD, max_frames: int = MAX_GIF_FRAMES):
+def cycle_frames(
+    t: np.ndarray, f0: float, *, min_frames: int = MIN_FRAMES_PER_PERIOD, max_frames: int = MAX_GIF_FRAMES
+):
     """Indices of stored frames (times ``t``, latter half only) showing one cycle, and
     how: the frames of the last whole period if it holds at least ``min_frames``, else
     stroboscopic frames (all latter-half frames ordered by their phase t f0 mod 1, as
@@ -81,8 +83,10 @@ def cycle_frames(t: np.ndarray, f0: float, *, min_frames: int = MIN_FRAMES_PER_P
     order = half[np.argsort(phase)]
     if order.size > max_frames:
         order = order[np.unique(np.round(np.linspace(0, order.size - 1, max_frames)).astype(int))]
-    return order, (f"stroboscopic: {order.size} frames from {half.size} stored in the latter half "
-                   f"(only {last.size} per period), ordered by phase")
+    return order, (
+        f"stroboscopic: {order.size} frames from {half.size} stored in the latter half "
+        f"(only {last.size} per period), ordered by phase"
+    )
 
 
 def animate_mid_section(run_dir: str | Path, path: str | Path | None = None, d: dict | None = None) -> Path | None:
@@ -108,8 +112,9 @@ def animate_mid_section(run_dir: str | Path, path: str | Path | None = None, d: 
         U = f["fields/u"][np.sort(idx)]
     U = U[np.argsort(np.argsort(idx))]  # back in frame order
     region = d["mesh/cell_region"][cells]
-    colors = np.where(region == (d["region_names"].index("cover") if "cover" in d["region_names"] else -1),
-                      "#e8a0a0", "#c06060")
+    colors = np.where(
+        region == (d["region_names"].index("cover") if "cover" in d["region_names"] else -1), "#e8a0a0", "#c06060"
+    )
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(4.8, 4.2), layout="constrained")
     polys = [PolyCollection([], facecolors=colors, edgecolors="0.3", linewidths=0.2) for _ in range(2)]
@@ -123,8 +128,15 @@ def animate_mid_section(run_dir: str | Path, path: str | Path | None = None, d: 
     ax.set_xlabel("x, inferior → superior (cm)\n" + how.replace(", ordered", ",\nordered"), fontsize=8)
     ax.set_ylabel("y (cm)")
     ax.set_title(f"mid coronal section z = {z[mid_plane_index(d)]:.2f} cm")
-    label = ax.text(0.02, 0.5, "", transform=ax.transAxes, va="center", fontsize=9,
-                    bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8})
+    label = ax.text(
+        0.02,
+        0.5,
+        "",
+        transform=ax.transAxes,
+        va="center",
+        fontsize=9,
+        bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8},
+    )
     writer = PillowWriter(fps=8)
     _static_background(fig, [*polys, label], GIF_DPI)
     with writer.saving(fig, str(path), dpi=GIF_DPI):
@@ -185,8 +197,10 @@ def animate_swelling(run_dir: str | Path, path: str | Path | None = None, n_cols
             for pc, L in zip(pcs, cols):
                 tris, tri_of = sections[L]
                 pc.set_array(section_means(dmu[k], tri_of, len(tris), vol))
-            sup.set_text(f"swelling ({d.get('measure', '')}), tissue step {k}: t = {d['t_h'][k]:.4f} h, "
-                         f"p$_{{sub}}$ = {d['psub_pa'][k]:.1f} Pa")
+            sup.set_text(
+                f"swelling ({d.get('measure', '')}), tissue step {k}: t = {d['t_h'][k]:.4f} h, "
+                f"p$_{{sub}}$ = {d['psub_pa'][k]:.1f} Pa"
+            )
             writer.grab_frame()
     plt.close(fig)
     return path

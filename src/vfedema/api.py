@@ -191,7 +191,9 @@ def write_growth_h5(path: Path, outcomes: dict) -> None:
                 g.attrs["p_rms_pa"] = o.p_rms_pa
 
 
-def progress_case(config="paper-vd-fast", out_dir="runs/progress", *, overrides=(), resume=False, progress=False) -> Path:
+def progress_case(
+    config="paper-vd-fast", out_dir="runs/progress", *, overrides=(), resume=False, progress=False
+) -> Path:
     """The tissue loop for a config; see :func:`vfedema.pipeline.run_progress`."""
     enable_x64()
     from .config import Config, load_config
@@ -233,8 +235,11 @@ def demo(out_dir: str | Path = "runs/demo", *, progress: bool = True) -> str:
     t0 = time.perf_counter()
     cfg = load_config("demo")
     if progress:
-        print("demo: growth-rate analysis (4 voicing runs, 2 at a time), then the tissue loop "
-              f"with its K_fast to {cfg.tissue.t_final_h} h ...", flush=True)
+        print(
+            "demo: growth-rate analysis (4 voicing runs, 2 at a time), then the tissue loop "
+            f"with its K_fast to {cfg.tissue.t_final_h} h ...",
+            flush=True,
+        )
     from .pipeline import run_progress
 
     run_progress(cfg, out_dir / "progress", resume=True, progress=progress)  # with its figures, sound, page
@@ -246,8 +251,11 @@ def demo(out_dir: str | Path = "runs/demo", *, progress: bool = True) -> str:
         f"results: {out_dir / 'progress' / 'progress.h5'} (ParaView: {out_dir / 'progress' / 'progress.xdmf'})",
         f"figures: {out_dir / 'progress'}/fig*.png ({len(files)} files)",
     ]
-    for name, what in (("swelling_maps.gif", "swelling movie"), ("voice_over_time.wav", "sound, a clip per tissue step"),
-                       ("index.html", "run page")):
+    for name, what in (
+        ("swelling_maps.gif", "swelling movie"),
+        ("voice_over_time.wav", "sound, a clip per tissue step"),
+        ("index.html", "run page"),
+    ):
         if (out_dir / "progress" / name).exists():
             lines.append(f"{what}: {out_dir / 'progress' / name}")
     return "\n".join(lines)

@@ -94,7 +94,9 @@ def _cmd_growth_rate(args) -> int:
 
     out = growth_rate_case(args.config, args.out, overrides=tuple(args.set or ()), workers=args.workers)
     for measure, g in out["measures"].items():
-        print(f"{measure}: D = {g['D']:.4g}  K_c = {g['K_c']:.3g}  K_fast = {g['K_fast']:.3g}  K_slow = {g['K_slow']:.3g} cm^3/erg")
+        print(
+            f"{measure}: D = {g['D']:.4g}  K_c = {g['K_c']:.3g}  K_fast = {g['K_fast']:.3g}  K_slow = {g['K_slow']:.3g} cm^3/erg"
+        )
     print(f"wrote {args.out}/growth_rate.json ({out['wall_s']:.0f} s)")
     return 0
 
@@ -102,7 +104,9 @@ def _cmd_growth_rate(args) -> int:
 def _cmd_progress(args) -> int:
     from .api import progress_case
 
-    path = progress_case(args.config, args.out, overrides=tuple(args.set or ()), resume=args.resume, progress=not args.no_progress)
+    path = progress_case(
+        args.config, args.out, overrides=tuple(args.set or ()), resume=args.resume, progress=not args.no_progress
+    )
     print(f"wrote {path} and {path.with_suffix('.xdmf')}")
     extra = [n for n in ("voice_over_time.wav", "swelling_maps.gif", "index.html") if (path.parent / n).exists()]
     if extra:
@@ -115,29 +119,54 @@ def _cmd_sweep(args) -> int:
     from .plot import plot_sweep
 
     out = sweep_case(
-        args.config, tuple(args.vary), args.out, overrides=tuple(args.set or ()), analysis=args.analysis,
-        workers=args.workers, progress=not args.no_progress,
+        args.config,
+        tuple(args.vary),
+        args.out,
+        overrides=tuple(args.set or ()),
+        analysis=args.analysis,
+        workers=args.workers,
+        progress=not args.no_progress,
     )
     keys = list(out["axes"])
     if args.analysis == "progress":
-        cols = [("t_reached_h", "t h", ".4f"), ("psub_increase_pct", "dp_sub %", ".2f"), ("peak_dmu_pct", "peak %", ".2f"),
-                ("mean_dmu_pct", "mean %", ".3f"), ("volume_above_5_pct", ">5% vol %", ".2f")]
+        cols = [
+            ("t_reached_h", "t h", ".4f"),
+            ("psub_increase_pct", "dp_sub %", ".2f"),
+            ("peak_dmu_pct", "peak %", ".2f"),
+            ("mean_dmu_pct", "mean %", ".3f"),
+            ("volume_above_5_pct", ">5% vol %", ".2f"),
+        ]
     elif args.analysis == "growth-rate":
-        cols = [("spl_db", "SPL dB", ".2f"), ("vd_D", "vd D", ".4g"), ("vd_K_c", "vd K_c", ".3g"),
-                ("vd_K_fast", "vd K_fast", ".3g"), ("ser_K_c", "ser K_c", ".3g"), ("ser_K_fast", "ser K_fast", ".3g")]
+        cols = [
+            ("spl_db", "SPL dB", ".2f"),
+            ("vd_D", "vd D", ".4g"),
+            ("vd_K_c", "vd K_c", ".3g"),
+            ("vd_K_fast", "vd K_fast", ".3g"),
+            ("ser_K_c", "ser K_c", ".3g"),
+            ("ser_K_fast", "ser K_fast", ".3g"),
+        ]
     else:
-        cols = [("f0_hz", "F0 Hz", ".2f"), ("spl_db", "SPL dB", ".2f"), ("mean_flow_cm3s", "flow cm3/s", ".1f"),
-                ("closed_quotient", "CQ", ".3f"), ("max_abs_u_cm", "max|u| cm", ".4f")]
+        cols = [
+            ("f0_hz", "F0 Hz", ".2f"),
+            ("spl_db", "SPL dB", ".2f"),
+            ("mean_flow_cm3s", "flow cm3/s", ".1f"),
+            ("closed_quotient", "CQ", ".3f"),
+            ("max_abs_u_cm", "max|u| cm", ".4f"),
+        ]
     print("  ".join([*(f"{k:>14s}" for k in keys), *(f"{c[1]:>11s}" for c in cols), "status"]))
     for r in out["points"]:
         vals = [f"{r['values'][k]!s:>14s}" for k in keys]
         if r["status"] in ("complete", "stopped"):
-            vals += [f"{r['summary'][m]:>11{fmt}}" for m, _, fmt in cols] + ["ok" if r["status"] == "complete" else r["message"][:160]]
+            vals += [f"{r['summary'][m]:>11{fmt}}" for m, _, fmt in cols] + [
+                "ok" if r["status"] == "complete" else r["message"][:160]
+            ]
         else:
             vals += [f"{'':>11s}"] * len(cols) + [r["message"]]
         print("  ".join(vals))
     plot_sweep(args.out)
-    print(f"wrote {args.out}/sweep.csv, sweep.json, sweep.png and points/NNNN/ ({out['ran_now']} runs now, {out['wall_s']:.0f} s)")
+    print(
+        f"wrote {args.out}/sweep.csv, sweep.json, sweep.png and points/NNNN/ ({out['ran_now']} runs now, {out['wall_s']:.0f} s)"
+    )
     return 0
 
 
@@ -218,7 +247,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.set_defaults(func=_cmd_growth_rate)
 
     r = sub.add_parser("progress", help="the tissue loop: compensated voicing -> damage -> swelling")
-    r.add_argument("config", help="a TOML config or a preset (paper-vd-fast, paper-vd-slow, paper-ser-fast, paper-ser-slow, demo)")
+    r.add_argument(
+        "config", help="a TOML config or a preset (paper-vd-fast, paper-vd-slow, paper-ser-fast, paper-ser-slow, demo)"
+    )
     r.add_argument("--out", required=True, type=Path)
     r.add_argument("--resume", action="store_true", help="continue from the last completed tissue step")
     r.add_argument("--set", action="append", metavar="KEY=VALUE")
@@ -227,17 +258,32 @@ def build_parser() -> argparse.ArgumentParser:
 
     w = sub.add_parser("sweep", help="voicing runs (or growth-rate analyses) over a grid of configuration values")
     w.add_argument("config", help="a TOML config or a preset name (the base of every point)")
-    w.add_argument("--vary", action="append", required=True, metavar="KEY=V1,V2,...",
-                   help="a swept key: comma-separated values or start:stop:step, e.g. voicing.psub_pa=300:700:100 "
-                        "(repeat for a grid)")
-    w.add_argument("--out", required=True, type=Path, help="output directory; a re-run there runs only the missing points")
+    w.add_argument(
+        "--vary",
+        action="append",
+        required=True,
+        metavar="KEY=V1,V2,...",
+        help="a swept key: comma-separated values or start:stop:step, e.g. voicing.psub_pa=300:700:100 "
+        "(repeat for a grid)",
+    )
+    w.add_argument(
+        "--out", required=True, type=Path, help="output directory; a re-run there runs only the missing points"
+    )
     w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key for every point")
-    w.add_argument("--analysis", choices=["voicing", "growth-rate", "progress"], default="voicing",
-                   help="what each point runs: one voicing run; the growth-rate analysis (K_c, K_fast, K_slow "
-                        "in cm^3/erg for both damage measures; 4 runs per point); or a tissue run to "
-                        "tissue.t_final_h (its measures at the last step; resumes part-way)")
-    w.add_argument("--workers", type=int, default=None,
-                   help="runs side by side (default: cores); for progress use --set compensation.workers=N")
+    w.add_argument(
+        "--analysis",
+        choices=["voicing", "growth-rate", "progress"],
+        default="voicing",
+        help="what each point runs: one voicing run; the growth-rate analysis (K_c, K_fast, K_slow "
+        "in cm^3/erg for both damage measures; 4 runs per point); or a tissue run to "
+        "tissue.t_final_h (its measures at the last step; resumes part-way)",
+    )
+    w.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="runs side by side (default: cores); for progress use --set compensation.workers=N",
+    )
     w.add_argument("--no-progress", action="store_true")
     w.set_defaults(func=_cmd_sweep)
 
@@ -246,10 +292,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="the paper's analyses (Table II, Figs. 3-9) and a report of the paper's numbers against ours",
     )
     rp.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="output directory; a re-run resumes there")
-    rp.add_argument("--only", action="append", metavar="CASE,...",
-                    help="run only these cases (table2-paper, table2-reference, paper-vd-fast, reference-vd-fast, "
-                         "paper-ser-fast, reference-ser-fast, paper-vd-slow, reference-vd-slow, paper-ser-slow, "
-                         "reference-ser-slow)")
+    rp.add_argument(
+        "--only",
+        action="append",
+        metavar="CASE,...",
+        help="run only these cases (table2-paper, table2-reference, paper-vd-fast, reference-vd-fast, "
+        "paper-ser-fast, reference-ser-fast, paper-vd-slow, reference-vd-slow, paper-ser-slow, "
+        "reference-ser-slow)",
+    )
     rp.add_argument("--workers", type=int, default=None, help="parallel voicing runs of a growth-rate analysis")
     rp.add_argument("--no-progress", action="store_true")
     rp.set_defaults(func=_cmd_reproduce)
@@ -261,7 +311,10 @@ def build_parser() -> argparse.ArgumentParser:
     cs.add_argument("--set", action="append", metavar="KEY=VALUE")
     cs.set_defaults(func=_cmd_config_show)
 
-    pl = sub.add_parser("plot", help="figures of a voicing run directory (voicing.h5) or a tissue run (progress.h5), or sweep.png of a sweep")
+    pl = sub.add_parser(
+        "plot",
+        help="figures of a voicing run directory (voicing.h5) or a tissue run (progress.h5), or sweep.png of a sweep",
+    )
     pl.add_argument("dir", type=Path)
     pl.add_argument("--format", choices=["png", "svg"], default="png", help="figure format (GIFs stay GIF)")
     pl.set_defaults(func=_cmd_plot)
@@ -275,7 +328,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s"
+    )
     from . import enable_x64
 
     enable_x64()

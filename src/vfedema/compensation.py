@@ -89,7 +89,11 @@ class _Failures:
         f_min = self.lowest()
         why = next(w for p, w in self.runs if p == f_min)
         good = [h for h in hist if h[0] < f_min]
-        top = f"the highest p_sub that runs, {max(good)[0]:.6g} Pa, gives p_rms {max(good)[1]:.6g} Pa" if good else "no p_sub ran"
+        top = (
+            f"the highest p_sub that runs, {max(good)[0]:.6g} Pa, gives p_rms {max(good)[1]:.6g} Pa"
+            if good
+            else "no p_sub ran"
+        )
         return CompensationError(
             f"compensation: the target p_rms {self.target:.6g} Pa is not reachable{reason}: the voicing run fails "
             f"at p_sub = {f_min:.6g} Pa ({why}) and {top}; history {hist}, failed at {[p for p, _ in self.runs]}"

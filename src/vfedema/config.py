@@ -177,7 +177,9 @@ def _coerce(section: str, f: dataclasses.Field, value):
         if not isinstance(value, str):
             raise ConfigError(f"{key} = {value!r} must be a string")
     elif origin is tuple:
-        if not isinstance(value, (list, tuple)) or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+        if not isinstance(value, (list, tuple)) or not all(
+            isinstance(v, int) and not isinstance(v, bool) for v in value
+        ):
             raise ConfigError(f"{key} = {value!r} must be a list of integers")
         value = tuple(value)
     if key in RANGES and isinstance(value, (int, float)):
@@ -204,7 +206,9 @@ def config_from_dict(data: dict, base: Config | None = None) -> Config:
         allowed = {f.name: f for f in fields(cls)}
         bad = [k for k in values if k not in allowed]
         if bad:
-            raise ConfigError(f"unknown key(s) {[f'{section}.{k}' for k in bad]}; allowed in [{section}]: {sorted(allowed)}")
+            raise ConfigError(
+                f"unknown key(s) {[f'{section}.{k}' for k in bad]}; allowed in [{section}]: {sorted(allowed)}"
+            )
         kw = {k: _coerce(section, allowed[k], v) for k, v in values.items()}
         try:
             new[section] = replace(getattr(base, section), **kw)
@@ -272,7 +276,10 @@ def show_config(source: str | Path = "paper", overrides: list[str] | tuple[str, 
     ``overrides``), headed by the explanations of the files it was built from. The text
     loads back (:func:`load_config`) to the same configuration."""
     cfg = load_config(source, overrides)
-    lines = [f"# vfedema configuration resolved from {str(source)!r}" + (f" with --set {' '.join(overrides)}" if overrides else "")]
+    lines = [
+        f"# vfedema configuration resolved from {str(source)!r}"
+        + (f" with --set {' '.join(overrides)}" if overrides else "")
+    ]
     src: str | Path | None = source
     while src:
         data, text = _read_toml(src)

@@ -87,7 +87,12 @@ class VoicingEvaluator:
         if self.progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=self.settings.n_steps, desc=f"voicing run {self.runs + 1} ({psub_pa:.1f} Pa)", unit="step", leave=False)
+            bar = tqdm(
+                total=self.settings.n_steps,
+                desc=f"voicing run {self.runs + 1} ({psub_pa:.1f} Pa)",
+                unit="step",
+                leave=False,
+            )
         try:
             res = run_voicing(model, psub=psub_pa * 10.0, u0=self._static[key], progress=bar.update if bar else None)
         finally:
@@ -247,7 +252,9 @@ def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[di
     outcomes = {"base": (mu1, base), "psub_plus": (mu1, plus)}
     measures = MEASURES
     central = cfg.growth.difference == "central"
-    dmus = {m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, cfg.growth.cover_volume_increase) for m in measures}
+    dmus = {
+        m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, cfg.growth.cover_volume_increase) for m in measures
+    }
     jobs = [(mu1 + dmus[m], p0) for m in measures] + ([(mu1 - dmus[m], p0) for m in measures] if central else [])
     done = run_parallel(cfg, jobs, workers)
     for k, measure in enumerate(measures):
@@ -424,7 +431,12 @@ def run_progress(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=tp.t_final_h, desc="tissue time (h)", unit="h", bar_format="{l_bar}{bar}| {n:.4f}/{total:.4f} h [{elapsed}<{remaining}]")
+        bar = tqdm(
+            total=tp.t_final_h,
+            desc="tissue time (h)",
+            unit="h",
+            bar_format="{l_bar}{bar}| {n:.4f}/{total:.4f} h [{elapsed}<{remaining}]",
+        )
 
     def step_done(rec):
         k = store.append(rec, status="complete" if rec.dt_h == 0.0 else "running")
@@ -433,7 +445,9 @@ def run_progress(
             bar.n = min(rec.t_h, tp.t_final_h)
             bar.set_postfix(step=k, psub_pa=f"{rec.psub_pa:.1f}", dmu_max=f"{np.max(rec.mu) - 1:.4f}")
             bar.refresh()
-        log.info("tissue step %d: t = %.5g h, p_sub = %.6g Pa, max dmu = %.4g", k, rec.t_h, rec.psub_pa, rec.mu.max() - 1)
+        log.info(
+            "tissue step %d: t = %.5g h, p_sub = %.6g Pa, max dmu = %.4g", k, rec.t_h, rec.psub_pa, rec.mu.max() - 1
+        )
 
     def finish(rate, dt, t):
         return dt == 0.0 or t >= tp.t_final_h * (1 - 1e-12)
@@ -443,7 +457,9 @@ def run_progress(
             raise ProgressError(f"{store.path} exists: pass --resume to continue it, or choose another --out")
         attrs = store.attrs()
         if attrs.get("measure") != tp.measure:
-            raise ProgressError(f"{store.path} was run with measure {attrs.get('measure')!r}, config has {tp.measure!r}")
+            raise ProgressError(
+                f"{store.path} was run with measure {attrs.get('measure')!r}, config has {tp.measure!r}"
+            )
         if store.n_steps() == 0:
             raise ProgressError(f"{store.path} has no completed step; delete it and start again")
         last = store.read_step(-1)
@@ -497,7 +513,12 @@ def run_progress(
                 # correction (its likely error), then bracket roots with hedges
                 comp = compensate_parallel(
                     lambda ps: [_prms_and_result(o) for o in pool.run_many([(mu, p) for p in ps])],
-                    target, guess, cfg.compensation, slope, correction, width=pool.workers,
+                    target,
+                    guess,
+                    cfg.compensation,
+                    slope,
+                    correction,
+                    width=pool.workers,
                 )
             else:
                 comp = compensate(

@@ -74,7 +74,11 @@ def fig_swelling_maps(d, path, n_rows=4, n_cols=4):
     dmu = 100 * (d["mu"] - 1)
     vmax = max(float(np.max(dmu)), 1e-6)
     fig, axes = plt.subplots(
-        len(rows), len(cols), figsize=(2.8 * len(cols) + 1.2, 2.3 * len(rows) + 0.6), squeeze=False, layout="constrained"
+        len(rows),
+        len(cols),
+        figsize=(2.8 * len(cols) + 1.2, 2.3 * len(rows) + 0.6),
+        squeeze=False,
+        layout="constrained",
     )
     for i, k in enumerate(rows):
         for j, L in enumerate(cols):
@@ -305,8 +309,15 @@ def plot_sweep(sweep_dir: str | Path) -> list[Path]:
         for ax, (m, ylabel) in zip(axes.ravel(), panels):
             (line,) = ax.plot([r["values"][x_key] for r in ok], [r["summary"][m] for r in ok], "o-", ms=4, label=label)
             if bad:
-                ax.plot([r["values"][x_key] for r in bad], [0.0] * len(bad), "x", color=line.get_color(), ms=8,
-                        clip_on=False, transform=ax.get_xaxis_transform())
+                ax.plot(
+                    [r["values"][x_key] for r in bad],
+                    [0.0] * len(bad),
+                    "x",
+                    color=line.get_color(),
+                    ms=8,
+                    clip_on=False,
+                    transform=ax.get_xaxis_transform(),
+                )
             ax.set_ylabel(ylabel)
     if others:
         axes[0, 0].legend(fontsize=8)

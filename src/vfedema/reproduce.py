@@ -181,7 +181,12 @@ def run_case(case: Case, out_dir: Path, index: int, *, workers: int | None = Non
 
 
 def run_cases(
-    out_dir: str | Path, only=(), *, workers: int | None = None, on_start=None, on_case=None,
+    out_dir: str | Path,
+    only=(),
+    *,
+    workers: int | None = None,
+    on_start=None,
+    on_case=None,
     cases: tuple[Case, ...] = CASES,
 ) -> dict[str, dict]:
     """Run every selected case not yet done in ``out_dir``, one at a time (each with its
@@ -386,9 +391,7 @@ def _status(ctx: dict) -> str:
     return rec["status"] + (f": {rec['message']}" if rec.get("message") else "")
 
 
-def report_blocks(
-    out_dir: str | Path, provenance: dict | None = None, cases: tuple[Case, ...] = CASES
-) -> list[tuple]:
+def report_blocks(out_dir: str | Path, provenance: dict | None = None, cases: tuple[Case, ...] = CASES) -> list[tuple]:
     """The report as blocks (heading, paragraph, table, image, details), rendered to
     Markdown and HTML by :func:`render_markdown` and :func:`render_html`."""
     out_dir = Path(out_dir)
@@ -396,16 +399,29 @@ def report_blocks(
     ctxs = _contexts(out_dir, cases)
     B: list[tuple] = [("h1", "vfedema: the paper reproduced")]
     total = sum(c.get("wall_s", 0.0) for c in ctxs.values())
-    B.append(("p", f"Cases run in `{out_dir}`; total wall time {total / 60:.1f} min over the cases run so far "
-                   "(summed over the invocations that worked on each). Paper values: `vfedema/paper_values.toml` "
-                   "(each with its source and the precision it can be read to). Δ is (here − paper)/paper."))
+    B.append(
+        (
+            "p",
+            f"Cases run in `{out_dir}`; total wall time {total / 60:.1f} min over the cases run so far "
+            "(summed over the invocations that worked on each). Paper values: `vfedema/paper_values.toml` "
+            "(each with its source and the precision it can be read to). Δ is (here − paper)/paper.",
+        )
+    )
     rows = []
     for case in cases:
         ctx = ctxs.get(case.name, {})
         d = ctx.get("d")
         reached = f"{float(d['t_h'][-1]):.4g} h, {len(d['t_h']) - 1} steps" if d is not None else "—"
-        rows.append([case.name, case.preset, case.analysis, _status(ctx)[:300], reached,
-                     f"{ctx['wall_s'] / 60:.1f}" if "wall_s" in ctx else "—"])
+        rows.append(
+            [
+                case.name,
+                case.preset,
+                case.analysis,
+                _status(ctx)[:300],
+                reached,
+                f"{ctx['wall_s'] / 60:.1f}" if "wall_s" in ctx else "—",
+            ]
+        )
     B.append(("h2", "Cases"))
     B.append(("table", ["case", "preset", "analysis", "status", "tissue time reached", "wall (min)"], rows))
 
@@ -427,7 +443,9 @@ def report_blocks(
         rows = []
         for e in entries:
             t = "" if e.get("t_h") is None else f"{e['t_h']:g}"
-            paper = _fmt(e["value"], e["unit"]) + f" ± {_fmt(e['precision'], e['unit'])}" if "value" in e else e["claim"]
+            paper = (
+                _fmt(e["value"], e["unit"]) + f" ± {_fmt(e['precision'], e['unit'])}" if "value" in e else e["claim"]
+            )
             row = [e["figure"], f"{e['measure']} ({e['unit'] or '-'})", t, paper]
             for name in e["cases"]:
                 ctx = ctxs.get(name, {})
@@ -492,11 +510,13 @@ def render_markdown(blocks: list[tuple]) -> str:
 
 def render_html(blocks: list[tuple]) -> str:
     e = html.escape
-    out = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>vfedema: the paper reproduced</title>",
-           "<style>body{font-family:sans-serif;max-width:1400px;margin:auto;padding:1em}"
-           "table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #bbb;padding:3px 6px;"
-           "vertical-align:top}th{background:#eee}img{max-width:100%}figure{margin:1em 0}"
-           "pre{background:#f6f6f6;padding:0.5em;overflow:auto}</style></head><body>"]
+    out = [
+        "<!DOCTYPE html><html><head><meta charset='utf-8'><title>vfedema: the paper reproduced</title>",
+        "<style>body{font-family:sans-serif;max-width:1400px;margin:auto;padding:1em}"
+        "table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #bbb;padding:3px 6px;"
+        "vertical-align:top}th{background:#eee}img{max-width:100%}figure{margin:1em 0}"
+        "pre{background:#f6f6f6;padding:0.5em;overflow:auto}</style></head><body>",
+    ]
     for b in blocks:
         kind = b[0]
         if kind in ("h1", "h2"):

@@ -41,8 +41,14 @@ def voicing_audio(out_dir: str | Path, res, settings) -> dict:
         return {}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    return write_voice_wav(out_dir / "voice.wav", p, res.dt, settings.acoustics, settings.output,
-                           title=f"vfedema voicing run {out_dir.resolve().name}")
+    return write_voice_wav(
+        out_dir / "voice.wav",
+        p,
+        res.dt,
+        settings.acoustics,
+        settings.output,
+        title=f"vfedema voicing run {out_dir.resolve().name}",
+    )
 
 
 def _try(what: str, fn, *args, **kw):

@@ -51,7 +51,9 @@ def summary_table(summary: dict, rows=VOICING_ROWS) -> str:
     out = ["<table>", "<tr><th>quantity</th><th>value</th><th>unit</th></tr>"]
     for key, label, unit in rows:
         if key in summary:
-            out.append(f"<tr><td>{html.escape(label)}</td><td class=v>{_fmt(summary[key])}</td><td>{html.escape(unit)}</td></tr>")
+            out.append(
+                f"<tr><td>{html.escape(label)}</td><td class=v>{_fmt(summary[key])}</td><td>{html.escape(unit)}</td></tr>"
+            )
     out.append("</table>")
     return "\n".join(out)
 
@@ -72,25 +74,35 @@ def write_run_page(
     run_dir = Path(run_dir)
     present = [f for f in figures if (run_dir / f).exists()]
     parts = [
-        "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
         f"<title>{html.escape(title)}</title><style>{CSS}</style></head><body>",
         f"<h1>{html.escape(title)}</h1>",
         *(f"<p>{html.escape(n)}</p>" for n in notes),
-        "<h2>Summary</h2>", table_html,
+        "<h2>Summary</h2>",
+        table_html,
     ]
     for name, caption in audio:
         if (run_dir / name).exists():
-            parts += [f"<h2>Sound</h2><p>{html.escape(caption)}</p>",
-                      f'<audio controls preload="metadata" src="{html.escape(name)}"></audio>',
-                      f' <a href="{html.escape(name)}">{html.escape(name)}</a>']
+            parts += [
+                f"<h2>Sound</h2><p>{html.escape(caption)}</p>",
+                f'<audio controls preload="metadata" src="{html.escape(name)}"></audio>',
+                f' <a href="{html.escape(name)}">{html.escape(name)}</a>',
+            ]
     if present:
         parts.append("<h2>Figures</h2>")
         for f in present:
-            parts.append(f'<figure><a href="{html.escape(f)}"><img src="{html.escape(f)}" alt="{html.escape(f)}"></a>'
-                         f"<figcaption>{html.escape(f)}</figcaption></figure>")
+            parts.append(
+                f'<figure><a href="{html.escape(f)}"><img src="{html.escape(f)}" alt="{html.escape(f)}"></a>'
+                f"<figcaption>{html.escape(f)}</figcaption></figure>"
+            )
     links = [f for f in files if (run_dir / f).exists()]
     if links:
-        parts.append("<h2>Files</h2><ul>" + "".join(f'<li><a href="{html.escape(f)}">{html.escape(f)}</a></li>' for f in links) + "</ul>")
+        parts.append(
+            "<h2>Files</h2><ul>"
+            + "".join(f'<li><a href="{html.escape(f)}">{html.escape(f)}</a></li>' for f in links)
+            + "</ul>"
+        )
     if config_toml:
         parts += ["<h2>Configuration</h2>", f"<pre>{html.escape(config_toml)}</pre>"]
     parts.append("</body></html>\n")
@@ -114,9 +126,11 @@ def write_voicing_page(run_dir: str | Path, fmt: str = "png") -> Path:
         summary = json.loads((run_dir / "summary.json").read_text())
     caption = ""
     if "audio_full_scale_pa" in summary:
-        caption = (f"voice.wav: the radiated pressure ({summary.get('audio_record_s', 0):.3g} s of whole periods "
-                   f"played {summary.get('audio_repeats', 1)}x) at SPL {summary.get('spl_db', float('nan')):.1f} dB; "
-                   f"gain: full scale = {summary['audio_full_scale_pa']:g} Pa, the same for every run with this setting.")
+        caption = (
+            f"voice.wav: the radiated pressure ({summary.get('audio_record_s', 0):.3g} s of whole periods "
+            f"played {summary.get('audio_repeats', 1)}x) at SPL {summary.get('spl_db', float('nan')):.1f} dB; "
+            f"gain: full scale = {summary['audio_full_scale_pa']:g} Pa, the same for every run with this setting."
+        )
     return write_run_page(
         run_dir,
         title=f"vfedema voicing run: {run_dir.resolve().name}",
@@ -138,8 +152,13 @@ def write_tissue_page(run_dir: str | Path, clips: list[dict] | None = None) -> P
 
     run_dir = Path(run_dir)
     d = ProgressStore(run_dir / "progress.h5").read_all()
-    rows = ["<table>", ("<tr><th>step</th><th>tissue time t (h)</th><th>p_sub (Pa)</th><th>p_rms (Pa)</th>"
-            "<th>SPL (dB re 20 µPa)</th><th>F0 (Hz)</th><th>max Δμ (%)</th><th>voice_over_time.wav at (s)</th></tr>")]
+    rows = [
+        "<table>",
+        (
+            "<tr><th>step</th><th>tissue time t (h)</th><th>p_sub (Pa)</th><th>p_rms (Pa)</th>"
+            "<th>SPL (dB re 20 µPa)</th><th>F0 (Hz)</th><th>max Δμ (%)</th><th>voice_over_time.wav at (s)</th></tr>"
+        ),
+    ]
     starts = {c["step"]: c["start_s"] for c in (clips or [])}
     for k in range(len(d["t_h"])):
         s = d["summary"][k]
@@ -152,17 +171,34 @@ def write_tissue_page(run_dir: str | Path, clips: list[dict] | None = None) -> P
             f"<td class=v>{at}</td></tr>"
         )
     rows.append("</table>")
-    notes = [(f"status: {d.get('status', '')}; damage measure {d.get('measure', '')}, K = {float(d.get('K', float('nan'))):.4g} cm³/erg, "
-             f"SPL target p_rms = {float(d.get('target_p_rms_pa', float('nan'))):.5g} Pa."),
-             "ParaView: open progress.xdmf (swelling mu per cell over tissue time)."]
+    notes = [
+        (
+            f"status: {d.get('status', '')}; damage measure {d.get('measure', '')}, K = {float(d.get('K', float('nan'))):.4g} cm³/erg, "
+            f"SPL target p_rms = {float(d.get('target_p_rms_pa', float('nan'))):.5g} Pa."
+        ),
+        "ParaView: open progress.xdmf (swelling mu per cell over tissue time).",
+    ]
     return write_run_page(
         run_dir,
         title=f"vfedema tissue run: {run_dir.resolve().name}",
         table_html="\n".join(rows),
-        figures=["swelling_maps.gif", "fig3_swelling_maps.png", "fig4_psub.png", "fig5_swelling.png",
-                 "fig6_medial_surface.png", "fig7_flow_cq.png"],
-        audio=[("voice_over_time.wav", ("voice_over_time.wav: one clip per tissue step, in order, with short gaps; "
-                "one gain for all steps, so the loudness changes are the model's."))],
+        figures=[
+            "swelling_maps.gif",
+            "fig3_swelling_maps.png",
+            "fig4_psub.png",
+            "fig5_swelling.png",
+            "fig6_medial_surface.png",
+            "fig7_flow_cq.png",
+        ],
+        audio=[
+            (
+                "voice_over_time.wav",
+                (
+                    "voice_over_time.wav: one clip per tissue step, in order, with short gaps; "
+                    "one gain for all steps, so the loudness changes are the model's."
+                ),
+            )
+        ],
         config_toml=d.get("config", ""),
         notes=notes,
         files=["progress.h5", "progress.xdmf", "growth_rate.json", "voice_over_time.wav"],

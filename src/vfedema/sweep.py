@@ -327,7 +327,9 @@ def run_sweep(
             from .pipeline import threads_per_worker, worker_setup
 
             pool = ProcessPoolExecutor(
-                max_workers=workers, mp_context=mp.get_context("spawn"), initializer=worker_setup,
+                max_workers=workers,
+                mp_context=mp.get_context("spawn"),
+                initializer=worker_setup,
                 initargs=(threads_per_worker(workers), os.getpid()),
             )
             try:
@@ -371,7 +373,13 @@ def write_table(path: Path, keys: list[str], columns: list[str], records: list[d
             for r in records:
                 s = r["summary"]
                 w.writerow(
-                    [r["index"], *(r["values"][k] for k in keys), r["status"], *(s.get(m, "") for m in columns), r["message"]]
+                    [
+                        r["index"],
+                        *(r["values"][k] for k in keys),
+                        r["status"],
+                        *(s.get(m, "") for m in columns),
+                        r["message"],
+                    ]
                 )
 
 

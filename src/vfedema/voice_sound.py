@@ -31,7 +31,9 @@ GAP_S = 0.3  # silence between the clips of a tissue run (s)
 FADE_S = 0.01  # fade in and out of each clip (s)
 
 
-def radiated_record(t: np.ndarray, flow: np.ndarray, dt: float, ap: AcousticParameters) -> tuple[np.ndarray, np.ndarray]:
+def radiated_record(
+    t: np.ndarray, flow: np.ndarray, dt: float, ap: AcousticParameters
+) -> tuple[np.ndarray, np.ndarray]:
     """(times (s), radiated pressure (dyn/cm^2)) of the latter half of a total-flow
     history ``flow`` (cm^3/s) by eq. (9), as :func:`vfedema.voicing.voice_measures`
     computes p_rms; empty arrays if the latter half is too short."""
@@ -57,7 +59,13 @@ def gain_text(full_scale_pa: float) -> str:
 
 
 def write_voice_wav(
-    path: str | Path, p_dyn: np.ndarray, dt: float, ap: AcousticParameters, output, *, title: str = "vfedema voicing run"
+    path: str | Path,
+    p_dyn: np.ndarray,
+    dt: float,
+    ap: AcousticParameters,
+    output,
+    *,
+    title: str = "vfedema voicing run",
 ) -> dict:
     """``voice.wav`` from a radiated-pressure record ``p_dyn`` (dyn/cm^2, whole periods,
     sampled every ``dt`` s); ``output`` the run's :class:`~vfedema.voicing.OutputOptions`.
@@ -123,8 +131,16 @@ def write_voice_over_time(run_dir: str | Path, path: str | Path | None = None) -
         p = acoustics.radiated_pressure(Q, dt, ap)
         x, _ = pressure_clip(p / 10.0, dt, min_seconds=out.audio_seconds, fade_s=FADE_S)
         p_rms_pa, spl = _level_text(p, ap)
-        clips.append({"step": k, "t_h": float(d["t_h"][k]), "psub_pa": float(d["psub_pa"][k]),
-                      "p_rms_pa": p_rms_pa, "spl_db": spl, "start_s": pos / AUDIO_RATE})
+        clips.append(
+            {
+                "step": k,
+                "t_h": float(d["t_h"][k]),
+                "psub_pa": float(d["psub_pa"][k]),
+                "p_rms_pa": p_rms_pa,
+                "spl_db": spl,
+                "start_s": pos / AUDIO_RATE,
+            }
+        )
         parts += [x, gap]
         pos += x.size + gap.size
     if not parts:
@@ -138,6 +154,10 @@ def write_voice_over_time(run_dir: str | Path, path: str | Path | None = None) -
         f"tissue run, one clip per tissue step ({GAP_S:g} s gaps), radiated pressure at r = {ap.r:g} cm; "
         f"{gain_text(out.audio_full_scale_pa)}; {clipped} samples clipped; {steps}"
     )
-    write_wav(path, pcm, AUDIO_RATE, {"INAM": "vfedema tissue run: voice over tissue time", "ICMT": comment,
-                                      "ISFT": _software()})
+    write_wav(
+        path,
+        pcm,
+        AUDIO_RATE,
+        {"INAM": "vfedema tissue run: voice over tissue time", "ICMT": comment, "ISFT": _software()},
+    )
     return path, clips

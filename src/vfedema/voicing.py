@@ -245,9 +245,18 @@ class VoicingModel:
         ser = np.zeros(n) if ser is None else ser
         s = self.solid
         kernels.damage_rates(
-            np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(v, dtype=float),
-            s.edof, self.disc.dN, s.lam, s.g, *s.swell, s.eta, SER_FORMS[self.settings.damage.ser_form],
-            vd, ser, kernels.threads(),
+            np.ascontiguousarray(x, dtype=float),
+            np.ascontiguousarray(v, dtype=float),
+            s.edof,
+            self.disc.dN,
+            s.lam,
+            s.g,
+            *s.swell,
+            s.eta,
+            SER_FORMS[self.settings.damage.ser_form],
+            vd,
+            ser,
+            kernels.threads(),
         )
         return vd, ser
 
@@ -440,7 +449,12 @@ def run_voicing(
             p_now["p"] = p_nodal
             offset = model.step_offset(state)
             state = newmark_newton_step(
-                state, nm, opts, lambda x, v, a: model.step_residual(x, offset, p_nodal), lin, stats,
+                state,
+                nm,
+                opts,
+                lambda x, v, a: model.step_residual(x, offset, p_nodal),
+                lin,
+                stats,
                 kinematics=False,
             )
             if not np.all(np.isfinite(state.u)):

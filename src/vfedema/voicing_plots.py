@@ -33,10 +33,23 @@ FIGURES = ("flow", "radiated_pressure", "spectrum", "medial_motion", "contact", 
 SHOWN_PERIODS = 5  # radiated pressure figure
 
 _DATASETS = (
-    "history/t", "history/q", "history/flow", "history/probe_u", "history/glottal_width",
-    "history/contact_force", "history/contact_pmax", "history/contact_area",
-    "acoustics/t", "acoustics/p_radiated", "fields/t", "damage/viscous_dissipation",
-    "damage/strain_energy_rate", "mesh/points", "mesh/tets", "mesh/cell_region", "mesh/plane_z",
+    "history/t",
+    "history/q",
+    "history/flow",
+    "history/probe_u",
+    "history/glottal_width",
+    "history/contact_force",
+    "history/contact_pmax",
+    "history/contact_area",
+    "acoustics/t",
+    "acoustics/p_radiated",
+    "fields/t",
+    "damage/viscous_dissipation",
+    "damage/strain_energy_rate",
+    "mesh/points",
+    "mesh/tets",
+    "mesh/cell_region",
+    "mesh/plane_z",
     "state/u0",
 )
 
@@ -243,7 +256,9 @@ def fig_damage_sections(d, path, n_cols: int = 4):
     cols = np.unique(np.round(np.linspace(0, n_layers - 1, min(n_cols, n_layers))).astype(int))
     sections = dict(zip(cols, coronal_sections(pts, tets, z, cols)))
     measures = (("viscous_dissipation", "viscous dissipation"), ("strain_energy_rate", "positive strain energy rate"))
-    fig, axes = plt.subplots(2, cols.size, figsize=(2.6 * cols.size + 1.4, 5.0), squeeze=False, sharex=True, sharey=True)
+    fig, axes = plt.subplots(
+        2, cols.size, figsize=(2.6 * cols.size + 1.4, 5.0), squeeze=False, sharex=True, sharey=True
+    )
     _margins(fig, left=0.09, right=0.86, top=0.88, bottom=0.1, hspace=0.25, wspace=0.08)
     for i, (key, label) in enumerate(measures):
         vals_all = d[f"damage/{key}"]
@@ -307,6 +322,12 @@ def plot_voicing_figures(run_dir: str | Path, fmt: str = "png", d: dict | None =
     """The figures of :data:`FIGURES` as ``run_dir/<name>.<fmt>``; returns the files."""
     run_dir = Path(run_dir)
     d = load_run(run_dir) if d is None else d
-    fns = {"flow": fig_flow, "radiated_pressure": fig_pressure, "spectrum": fig_spectrum,
-           "medial_motion": fig_medial, "contact": fig_contact, "damage_sections": fig_damage_sections}
+    fns = {
+        "flow": fig_flow,
+        "radiated_pressure": fig_pressure,
+        "spectrum": fig_spectrum,
+        "medial_motion": fig_medial,
+        "contact": fig_contact,
+        "damage_sections": fig_damage_sections,
+    }
     return [fns[name](d, run_dir / f"{name}.{fmt}") for name in FIGURES]

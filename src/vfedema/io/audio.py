@@ -86,7 +86,9 @@ def _info_chunk(info: dict[str, str]) -> bytes:
     return b"LIST" + struct.pack("<I", len(body)) + body
 
 
-def write_wav(path: str | Path, samples: np.ndarray, rate: int = AUDIO_RATE, info: dict[str, str] | None = None) -> Path:
+def write_wav(
+    path: str | Path, samples: np.ndarray, rate: int = AUDIO_RATE, info: dict[str, str] | None = None
+) -> Path:
     """A mono 16-bit PCM WAV (atomically) with a ``LIST/INFO`` chunk of ``info``."""
     pcm = np.asarray(samples, dtype="<i2").tobytes()
     fmt = struct.pack("<HHIIHH", 1, 1, rate, 2 * rate, 2, 16)

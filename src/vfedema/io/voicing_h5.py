@@ -84,9 +84,13 @@ def write_voicing_h5(path: str | Path, res, model, config_toml: str = "") -> Pat
             data[f"history/{key}"] = getattr(res, key)
     from ..voice_sound import radiated_record
 
-    data["acoustics/t"], data["acoustics/p_radiated"] = radiated_record(res.t, res.flow, res.dt, model.settings.acoustics)
+    data["acoustics/t"], data["acoustics/p_radiated"] = radiated_record(
+        res.t, res.flow, res.dt, model.settings.acoustics
+    )
     if fs is not None:
-        data.update({"state/u_final": dm.expand(fs.u), "state/v_final": dm.expand(fs.v), "state/a_final": dm.expand(fs.a)})
+        data.update(
+            {"state/u_final": dm.expand(fs.u), "state/v_final": dm.expand(fs.v), "state/a_final": dm.expand(fs.a)}
+        )
     with atomic_path(path) as tmp:
         with h5py.File(tmp, "w") as f:
             for key, arr in data.items():
@@ -107,6 +111,7 @@ def read_voicing_h5(path: str | Path) -> dict:
     """All datasets as arrays plus ``summary``, ``config``, ``provenance``, ``status``."""
     out: dict = {}
     with h5py.File(path, "r") as f:
+
         def visit(name, obj):
             if isinstance(obj, h5py.Dataset) and not obj.is_virtual:
                 out[name] = obj[()]

@@ -55,9 +55,11 @@ def write_voicing_xdmf(h5_path: str | Path, xdmf_path: str | Path | None = None)
         "<Domain>",
         '<Grid Name="voicing" GridType="Collection" CollectionType="Temporal">',
     ]
-    cell = [("viscous_dissipation", "/damage/viscous_dissipation", "Float"),
-            ("strain_energy_rate", "/damage/strain_energy_rate", "Float"),
-            ("region", "/mesh/cell_region", "Int")]
+    cell = [
+        ("viscous_dissipation", "/damage/viscous_dissipation", "Float"),
+        ("strain_energy_rate", "/damage/strain_energy_rate", "Float"),
+        ("region", "/mesh/cell_region", "Int"),
+    ]
     for k, (t, u, v) in enumerate(frames):
         lines += [
             f'<Grid Name="frame {k}" GridType="Uniform">',
@@ -71,11 +73,17 @@ def write_voicing_xdmf(h5_path: str | Path, xdmf_path: str | Path | None = None)
         ]
         for label, path in (("u", u), ("v", v)):
             if path is not None:
-                lines += [f'<Attribute Name="{label}" AttributeType="Vector" Center="Node">',
-                          _item(name, path, f"{n_nodes} 3"), "</Attribute>"]
+                lines += [
+                    f'<Attribute Name="{label}" AttributeType="Vector" Center="Node">',
+                    _item(name, path, f"{n_nodes} 3"),
+                    "</Attribute>",
+                ]
         for label, path, kind in cell:
-            lines += [f'<Attribute Name="{label}" AttributeType="Scalar" Center="Cell">',
-                      _item(name, path, f"{n_cells}", kind), "</Attribute>"]
+            lines += [
+                f'<Attribute Name="{label}" AttributeType="Scalar" Center="Cell">',
+                _item(name, path, f"{n_cells}", kind),
+                "</Attribute>",
+            ]
         lines.append("</Grid>")
     lines += ["</Grid>", "</Domain>", "</Xdmf>", ""]
     with atomic_path(xdmf_path) as tmp:

@@ -5,4 +5,14 @@ from .box import box_mesh
 from .io import read_msh
 from .m5 import generate_m5, m5_profile
 
-__all__ = ["box_mesh", "CoronalPlanes", "Mesh", "MeshError", "generate_m5", "m5_profile", "make_mesh", "read_msh", "tet_volumes"]
+__all__ = [
+    "box_mesh",
+    "CoronalPlanes",
+    "Mesh",
+    "MeshError",
+    "generate_m5",
+    "m5_profile",
+    "make_mesh",
+    "read_msh",
+    "tet_volumes",
+]

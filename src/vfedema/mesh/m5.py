@@ -72,8 +72,13 @@ def m5_profile(glottal_angle_deg: float = 3.0, cover_thickness: float = 0.05) ->
         p5 = np.array([X_MAX - t, 0.0])
         pts = [tuple(float(v) for v in p) for p in (p0, p1, p2, p3, p4, p5)]
         ci, cs = tuple(float(v) for v in c_inf), tuple(float(v) for v in c_sup)
-        return [("line", pts[0], pts[1]), ("arc", pts[1], ci, pts[2]), ("line", pts[2], pts[3]),
-                ("arc", pts[3], cs, pts[4]), ("line", pts[4], pts[5])]
+        return [
+            ("line", pts[0], pts[1]),
+            ("arc", pts[1], ci, pts[2]),
+            ("line", pts[2], pts[3]),
+            ("arc", pts[3], cs, pts[4]),
+            ("line", pts[4], pts[5]),
+        ]
 
     outer, body = chain(0.0), chain(cover_thickness)
     if not outer[2][2][0] - outer[2][1][0] > 0.02 or not body[2][2][0] - body[2][1][0] > 0.02:
@@ -123,8 +128,11 @@ def _curves_spanning(p, q, z0: float, z1: float, tol: float = 1e-5) -> list[int]
     """Tags of the model curves whose bounding box is that of the segment p-q, z in [z0, z1]."""
     lo, hi = np.minimum(p, q), np.maximum(p, q)
     want = np.array([lo[0], lo[1], z0, hi[0], hi[1], z1])
-    return [c for _, c in gmsh.model.getEntities(1)
-            if np.all(np.abs(np.array(gmsh.model.getBoundingBox(1, c)) - want) < tol)]
+    return [
+        c
+        for _, c in gmsh.model.getEntities(1)
+        if np.all(np.abs(np.array(gmsh.model.getBoundingBox(1, c)) - want) < tol)
+    ]
 
 
 def _add_groups(cover_vol: int, body_vol: int, length: float, profile: dict[str, list[tuple]]) -> None:
@@ -138,11 +146,18 @@ def _add_groups(cover_vol: int, body_vol: int, length: float, profile: dict[str,
         elif len(model.getAdjacencies(2, s)[0]) == 1:  # airway side, only the cover touches it
             pressure.append(s)
     med_sup, sup_end = profile["outer"][2][2], profile["outer"][3][3]
-    lines = {"separation-inf": _curves_spanning(med_sup, med_sup, 0.0, length),
-             "separation-sup": _curves_spanning(sup_end, sup_end, 0.0, length)}
-    for name, dim, ents in (("body", 3, [body_vol]), ("cover", 3, [cover_vol]), ("pressure", 2, pressure),
-                            ("fixed", 2, fixed), ("separation-inf", 1, lines["separation-inf"]),
-                            ("separation-sup", 1, lines["separation-sup"])):
+    lines = {
+        "separation-inf": _curves_spanning(med_sup, med_sup, 0.0, length),
+        "separation-sup": _curves_spanning(sup_end, sup_end, 0.0, length),
+    }
+    for name, dim, ents in (
+        ("body", 3, [body_vol]),
+        ("cover", 3, [cover_vol]),
+        ("pressure", 2, pressure),
+        ("fixed", 2, fixed),
+        ("separation-inf", 1, lines["separation-inf"]),
+        ("separation-sup", 1, lines["separation-sup"]),
+    ):
         model.addPhysicalGroup(dim, ents, tag=TAGS[name], name=name)
 
 
@@ -158,14 +173,27 @@ def _size_field(medial_curves: list[int], size_factor: float) -> None:
     field.setNumbers(dist, "CurvesList", medial_curves)
     field.setNumber(dist, "Sampling", 100)
     thr = field.add("Threshold")
-    for name, value in (("InField", dist), ("SizeMin", H_MIN * size_factor), ("SizeMax", H_MAX * size_factor),
-                        ("DistMin", 0.0), ("DistMax", DIST_MAX)):
+    for name, value in (
+        ("InField", dist),
+        ("SizeMin", H_MIN * size_factor),
+        ("SizeMax", H_MAX * size_factor),
+        ("DistMin", 0.0),
+        ("DistMax", DIST_MAX),
+    ):
         field.setNumber(thr, name, value)
     field.setAsBackgroundMesh(thr)
 
 
-def generate_m5(path, *, size_factor: float = 0.75, nz: int = 15, glottal_angle_deg: float = 3.0,
-                length: float = 1.5, cover_thickness: float = 0.05, msh_version: float = 2.2) -> Path:
+def generate_m5(
+    path,
+    *,
+    size_factor: float = 0.75,
+    nz: int = 15,
+    glottal_angle_deg: float = 3.0,
+    length: float = 1.5,
+    cover_thickness: float = 0.05,
+    msh_version: float = 2.2,
+) -> Path:
     """Write the extruded M5 body-cover vocal-fold tetrahedral mesh to ``path`` (gmsh ASCII).
 
     Parameters (lengths in cm)
@@ -201,9 +229,17 @@ def generate_m5(path, *, size_factor: float = 0.75, nz: int = 15, glottal_angle_
     profile = m5_profile(float(glottal_angle_deg), float(cover_thickness))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    options = {"General.Terminal": 0, "Mesh.MeshSizeFromPoints": 0, "Mesh.MeshSizeFromCurvature": 0,
-               "Mesh.MeshSizeExtendFromBoundary": 1, "Mesh.MeshSizeFactor": 1, "Mesh.Algorithm": 6,
-               "Mesh.SaveAll": 0, "Mesh.Binary": 0, "Mesh.MshFileVersion": float(msh_version)}
+    options = {
+        "General.Terminal": 0,
+        "Mesh.MeshSizeFromPoints": 0,
+        "Mesh.MeshSizeFromCurvature": 0,
+        "Mesh.MeshSizeExtendFromBoundary": 1,
+        "Mesh.MeshSizeFactor": 1,
+        "Mesh.Algorithm": 6,
+        "Mesh.SaveAll": 0,
+        "Mesh.Binary": 0,
+        "Mesh.MshFileVersion": float(msh_version),
+    }
     own = not gmsh.isInitialized()  # a caller's session is left running, its options restored
     if own:
         gmsh.initialize(interruptible=False)

@@ -205,7 +205,9 @@ def _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, ser_form, lo, hi
             _stress(Fv, lam[e], g[e], sa[e], sb[e], sc[e], law, Sv)
             for i in range(3):
                 for j in range(3):
-                    ev = 0.5 * (Fv[0, i] * Fv[0, j] + Fv[1, i] * Fv[1, j] + Fv[2, i] * Fv[2, j] - (1.0 if i == j else 0.0))
+                    ev = 0.5 * (
+                        Fv[0, i] * Fv[0, j] + Fv[1, i] * Fv[1, j] + Fv[2, i] * Fv[2, j] - (1.0 if i == j else 0.0)
+                    )
                     eu = 0.5 * (F[0, i] * F[0, j] + F[1, i] * F[1, j] + F[2, i] * F[2, j] - (1.0 if i == j else 0.0))
                     w += S[i, j] * ev + Sv[i, j] * eu
         else:
@@ -213,8 +215,12 @@ def _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, ser_form, lo, hi
                 for j in range(3):
                     # E_dot_ij = sym(F^T Gv)_ij, eq. (8)
                     ed = 0.5 * (
-                        F[0, i] * Gv[0, j] + F[1, i] * Gv[1, j] + F[2, i] * Gv[2, j]
-                        + Gv[0, i] * F[0, j] + Gv[1, i] * F[1, j] + Gv[2, i] * F[2, j]
+                        F[0, i] * Gv[0, j]
+                        + F[1, i] * Gv[1, j]
+                        + F[2, i] * Gv[2, j]
+                        + Gv[0, i] * F[0, j]
+                        + Gv[1, i] * F[1, j]
+                        + Gv[2, i] * F[2, j]
                     )
                     w += S[i, j] * ed
         vd[e] += eta[e] * d

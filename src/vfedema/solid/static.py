@@ -38,7 +38,9 @@ class StaticResult:
     wall_s: float
 
 
-def newton(residual, tangent, x0: np.ndarray, opts: NewtonOptions, *, what: str = "Newton") -> tuple[np.ndarray, int, float]:
+def newton(
+    residual, tangent, x0: np.ndarray, opts: NewtonOptions, *, what: str = "Newton"
+) -> tuple[np.ndarray, int, float]:
     """Full Newton with exact tangent and sparse LU. Returns (x, iterations, ||R||)."""
     x = x0.copy()
     r = residual(x)
@@ -90,7 +92,11 @@ def solve_static(
         model = SolidModel(disc, fields.with_mu(start + (target - start) * f_new), params)
         try:
             xn, it, rn = newton(
-                model.static_residual, model.static_tangent, x, opts, what=f"static solve at {100 * f_new:.1f}% swelling"
+                model.static_residual,
+                model.static_tangent,
+                x,
+                opts,
+                what=f"static solve at {100 * f_new:.1f}% swelling",
             )
         except NewtonError as exc:
             cuts += 1
