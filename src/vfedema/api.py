@@ -23,7 +23,7 @@ from .solid.static import static_swollen
 from .sweep import Axis, parse_axis, run_sweep
 from .tissue.growth import growth_rate_case
 from .tissue.loop import run_tissue
-from .voicing.case import run_voicing_case
+from .voicing.case import run_voicing_case as _run_voicing_case
 
 __all__ = [
     "demo",
@@ -42,11 +42,40 @@ __all__ = [
 ]
 
 
-def tissue_case(config="paper-vd-fast", out_dir="runs/tissue", *, overrides=(), resume=False, progress=None) -> Path:
-    """The tissue run for a config; see :func:`vfedema.tissue.loop.run_tissue`."""
+def run_voicing_case(config="paper", out_dir=None, *, figures: bool | None = None, **kw):
+    """One voicing run (:func:`vfedema.voicing.case.run_voicing_case`: ``voicing.h5``,
+    ``summary.json``, ``voice.wav``, ``voicing.xdmf``), then its ``index.html`` and, if
+    ``figures`` (default: ``output.figures`` is not "never"), its figures and
+    ``mid_section.gif`` (:mod:`vfedema.plot.products`). Returns the result."""
+    from .plot.products import figures_wanted, voicing_products
+
+    res = _run_voicing_case(config, out_dir, **kw)
+    if out_dir is not None:
+        cfg = config if isinstance(config, Config) else load_config(config, kw.get("overrides", ()))
+        voicing_products(out_dir, figures=figures_wanted(cfg.output) if figures is None else figures)
+    return res
+
+
+def tissue_case(
+    config="paper-vd-fast", out_dir="runs/tissue", *, overrides=(), resume=False, progress=None, figures=None
+) -> Path:
+    """The tissue run for a config (:func:`vfedema.tissue.loop.run_tissue`), then, when
+    it ends or stops, its ``voice_over_time.wav``, ``index.html`` and, if ``figures``
+    (default: ``output.figures`` is not "never"), its figures and ``swelling_maps.gif``."""
+    from .plot.products import figures_wanted, tissue_products
+    from .tissue.compensation import CompensationError
+
     enable_x64()
     cfg = config if isinstance(config, Config) else load_config(config, overrides)
-    return run_tissue(cfg, prepare_out_dir(out_dir), resume=resume, progress=progress)
+    out_dir = prepare_out_dir(out_dir)
+    want = figures_wanted(cfg.output) if figures is None else figures
+    try:
+        path = run_tissue(cfg, out_dir, resume=resume, progress=progress)
+    except CompensationError:  # a run that stopped: its steps so far are results to see and hear
+        tissue_products(out_dir, figures=want)
+        raise
+    tissue_products(out_dir, figures=want)
+    return path
 
 
 def progress_case(*args, **kwargs) -> Path:
@@ -96,15 +125,22 @@ def demo(out_dir: str | Path = "runs/demo", *, progress: Progress | None = None)
     run = out_dir / "tissue"
     if (out_dir / "progress" / "progress.h5").exists() and not run.exists():
         run = out_dir / "progress"  # a demo started before the rename goes on where it is
-    path = run_tissue(load_config("demo"), run, resume=True, progress=progress)
+    path = tissue_case("demo", run, resume=True, progress=progress)  # with its figures, sound and page
     g = json.loads((run / "growth_rate.json").read_text())
-    files = plot_run(run)
+    files = sorted(run.glob("fig*.png")) or plot_run(run)
     lines = [
         f"demo finished in {time.perf_counter() - t0:.0f} s",
         f"growth rate: D = {g['D']:.4g}, K_c = {g['K_c']:.3g}, K_fast = {g['K_fast']:.3g}, K_slow = {g['K_slow']:.3g} cm^3/erg",
         f"results: {path} (ParaView: {path.with_suffix('.xdmf')})",
         f"figures: {run}/fig*.png ({len(files)} files)",
     ]
+    for name, what in (
+        ("swelling_maps.gif", "swelling movie"),
+        ("voice_over_time.wav", "sound, a clip per tissue step"),
+        ("index.html", "run page"),
+    ):
+        if (run / name).exists():
+            lines.append(f"{what}: {run / name}")
     return "\n".join(lines)
 
 

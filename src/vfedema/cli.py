@@ -152,6 +152,9 @@ def _cmd_voicing(args) -> int:
     if s.get("voice", "oscillating") != "oscillating":
         print(f"voice                    {s['voice']}: {s['undefined']['f0_hz']}")
     print(f"wrote {args.out}/voicing.h5 and {args.out}/summary.json")
+    made = [n for n in ("voice.wav", "voicing.xdmf", "mid_section.gif") if (args.out / n).exists()]
+    figs = len(list(args.out.glob("*.png")))
+    print(f"and {', '.join(made)}, {figs} figures (PNG); open {args.out}/index.html")
     return 0
 
 
@@ -179,6 +182,9 @@ def _cmd_tissue(args) -> int:
             args.config, args.out, overrides=tuple(args.set or ()), resume=args.resume, progress=progress
         )
     print(f"wrote {path} and {path.with_suffix('.xdmf')}")
+    extra = [n for n in ("voice_over_time.wav", "swelling_maps.gif", "index.html") if (path.parent / n).exists()]
+    if extra:
+        print(f"and {', '.join(extra)} in {path.parent}")
     return 0
 
 
@@ -259,7 +265,7 @@ def _cmd_config_show(args) -> int:
 def _cmd_plot(args) -> int:
     from .plot import plot_run
 
-    files = plot_run(args.dir)
+    files = plot_run(args.dir, fmt=args.format)
     for f in files:
         print(f)
     return 0
@@ -396,6 +402,7 @@ def build_parser() -> argparse.ArgumentParser:
         "plot", help="PNG figures like the paper's from a tissue run directory (or sweep.png of a sweep)"
     )
     pl.add_argument("dir", type=Path)
+    pl.add_argument("--format", choices=["png", "svg"], default="png", help="figure format (GIFs stay GIF)")
     pl.set_defaults(func=_cmd_plot)
 
     d = sub.add_parser("demo", help="the whole pipeline on a small case: mesh, growth rate, tissue run, plots")

@@ -1,10 +1,20 @@
-"""Figures: a tissue run's (Figs. 3-9, :mod:`.tissue`) and a sweep's (:mod:`.sweep`).
+"""Figures: a tissue run's (Figs. 3-9, :mod:`.tissue`), a sweep's (:mod:`.sweep`), a
+voicing run's (:mod:`.voicing`, :mod:`.animations`), and the run pages (:mod:`.page`);
+:mod:`.products` makes what a finished run leaves for people to see and hear.
 
 Importing it does not choose matplotlib's backend: the CLI chooses Agg.
 """
 
+from .products import plot_run
 from .sweep import plot_sweep
-from .tissue import fig_flow_cq, fig_medial_surface, fig_psub, fig_swelling, fig_swelling_maps, plot_run
+from .tissue import (
+    fig_flow_cq,
+    fig_medial_surface,
+    fig_psub,
+    fig_swelling,
+    fig_swelling_maps,
+    plot_tissue_run,
+)
 
 __all__ = [
     "fig_flow_cq",
@@ -13,5 +23,6 @@ __all__ = [
     "fig_swelling",
     "fig_swelling_maps",
     "plot_run",
+    "plot_tissue_run",
     "plot_sweep",
 ]

@@ -155,9 +155,11 @@ def fig_flow_cq(d, path):
     _finish(fig, axes, path)
 
 
-def plot_run(run_dir: str | Path) -> list[Path]:
-    """All figures for ``run_dir/tissue.h5`` (or ``progress.h5``, or a path to either),
-    or the sweep figure of a sweep directory (``sweep.json``); returns the files."""
+def plot_tissue_run(run_dir: str | Path, fmt: str = "png") -> list[Path]:
+    """All figures for ``run_dir/tissue.h5`` (or ``progress.h5``, or a path to either)
+    and its ``swelling_maps.gif``, the figures of a voicing run directory (``voicing.h5``,
+    :mod:`.voicing`, with its ``voicing.xdmf`` and ``index.html``), or the sweep figure of
+    a sweep directory (``sweep.json``); ``fmt``: "png" or "svg"; returns the files."""
     from ..errors import InputFileError, MissingFileError
 
     run_dir = Path(run_dir)
@@ -180,6 +182,10 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         ("fig6_medial_surface.png", fig_medial_surface),
         ("fig7_flow_cq.png", fig_flow_cq),
     ):
+        name = name.replace(".png", f".{fmt}")
         fn(d, out / name)
         files.append(out / name)
-    return files
+    from .animations import animate_swelling  # Fig. 3 as a movie
+
+    gif = animate_swelling(out)
+    return files + ([gif] if gif else [])

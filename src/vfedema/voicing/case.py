@@ -11,10 +11,12 @@ from .. import enable_x64
 from ..config import Config, ConfigError, apply_overrides, load_config, to_toml, voicing_settings
 from ..io import write_json, write_voicing_h5
 from ..io.checked import prepare_out_dir
+from ..io.voicing_xdmf import write_voicing_xdmf
 from ..mesh.from_config import medial_node, mesh_from_config, swelling_from_config
 from ..progress import Progress, step_counter
 from ..solid import Discretization, cell_fields
 from .run import VoicingFailed, VoicingModel, run_voicing
+from .sound import radiated_record, voicing_audio
 
 VOICING_TASK = "voicing"
 
@@ -64,12 +66,16 @@ def run_voicing_case(
     except VoicingFailed as exc:
         res, failure = exc.partial, exc
     summary = {**res.summary, "wall_s_total": time.perf_counter() - t0, "mesh_tets": mesh.n_cells}
+    if out_dir is not None:  # the sound first: its level and gain go into the summary
+        summary.update(voicing_audio(out_dir, res, settings))
     res = dataclasses.replace(res, summary=summary)
     if failure is not None:
         failure = VoicingFailed(str(failure), res)
     if out_dir is not None:
-        write_voicing_h5(out_dir / "voicing.h5", res, model, to_toml(cfg))
+        radiated = radiated_record(res.t, res.flow, res.dt, settings.acoustics)
+        write_voicing_h5(out_dir / "voicing.h5", res, model, to_toml(cfg), radiated)
         write_json(out_dir / "summary.json", res.summary)
+        write_voicing_xdmf(out_dir / "voicing.h5")  # ParaView: the stored frames and the damage fields
     if failure is not None:
         raise failure
     return res

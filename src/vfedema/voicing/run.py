@@ -258,6 +258,13 @@ class VoicingResult:
     wall_s: float
     status: str = "complete"
     summary: dict = field(default_factory=dict)
+    # cheap per-sample histories for the run's figures (issue 17): minimum channel area
+    # per unit depth per plane (n_samples, n_planes) cm; total contact force (dyn), peak
+    # contact pressure (dyn/cm^2) and contact area (cm^2) over the pressure surface
+    glottal_width: np.ndarray | None = None
+    contact_force: np.ndarray | None = None
+    contact_pmax: np.ndarray | None = None
+    contact_area: np.ndarray | None = None
 
 
 def latter_half_start(n_samples: int) -> int:
@@ -366,6 +373,8 @@ def run_voicing(  # noqa: C901 (to split: issue 12 follow-up)
     vd_sum = np.zeros(model.disc.mesh.n_cells)
     ser_sum = np.zeros_like(vd_sum)
     cp_sum = np.zeros(model.contact_nodes.size)
+    a_min = np.zeros((n_samples, pl.n_planes))
+    c_force, c_pmax, c_area = np.zeros(n_samples), np.zeros(n_samples), np.zeros(n_samples)
     n_avg = 0
     stats = SolverStats()
     p_now = {"p": None}
@@ -389,9 +398,13 @@ def run_voicing(  # noqa: C901 (to split: issue 12 follow-up)
             k = field_pos[i]
             field_u[k] = u
             field_v[k] = model.disc.dofmap.expand(s.v)
+        a_min[i] = flow.area[np.arange(pl.n_planes), flow.i_min]
+        cp = contact_pressure(model.contact_y(s.u), model.y_c, st_.contact.k)
+        c_force[i], c_pmax[i] = cp @ model.contact_area, cp.max(initial=0.0)
+        c_area[i] = model.contact_area[cp > 0].sum()
         if i >= i_half:
             model.damage_rates(s.u, s.v, vd_sum, ser_sum)
-            cp_sum[:] += contact_pressure(model.contact_y(s.u), model.y_c, st_.contact.k)
+            cp_sum[:] += cp
             n_avg += 1
 
     ramp = float(st_.psub_ramp_s)
@@ -455,6 +468,10 @@ def run_voicing(  # noqa: C901 (to split: issue 12 follow-up)
         stats=stats,
         wall_s=time.perf_counter() - t_start,
         status=status,
+        glottal_width=a_min[:keep],
+        contact_force=c_force[:keep],
+        contact_pmax=c_pmax[:keep],
+        contact_area=c_area[:keep],
     )
     res.summary = voice_measures(res, model)
     if message:

@@ -206,10 +206,26 @@ class SolverOptions:
 @dataclass(frozen=True)
 class OutputOptions:
     """field_every: store full u, v every N steps (0 = never); probes: node indices whose
-    displacement history is recorded."""
+    displacement history is recorded.
+
+    What a run leaves for people to hear and see (:mod:`vfedema.voicing.sound`,
+    :mod:`vfedema.plot.products`): ``audio`` writes ``voice.wav`` (a tissue run
+    ``voice_over_time.wav``), 32767 = ``audio_full_scale_pa`` Pa at the observation
+    distance for every run (one fixed gain, so loudness differences are kept), each
+    whole-period record repeated to at least ``audio_seconds``; ``figures``: "auto"
+    (figures, animations at the end of a single voicing run or tissue run, not of the
+    runs of a sweep), "always" or "never"."""
 
     field_every: int = 100
     probes: tuple[int, ...] = ()
+    audio: bool = True
+    audio_full_scale_pa: float = 0.5
+    audio_seconds: float = 1.0
+    figures: str = "auto"
+
+    def __post_init__(self):
+        if self.figures not in ("auto", "always", "never"):
+            raise ParameterError(f"output.figures = {self.figures!r} must be 'auto', 'always' or 'never'")
 
 
 # damage.ser_form -> the code the compiled damage loop takes (see :mod:`.damage`)
