@@ -127,7 +127,200 @@ def _falling_at(run, hist) -> bool:
     return (run[1] - gq) / (run[0] - q) <= 0
 
 
-def compensate_parallel(  # noqa: C901 (to split: issue 12 follow-up)
+def _first_round(p0: float, spread: float, slope: float | None, width: int, dp_fd: float) -> list[float]:
+    """Round 1's trial p_sub values: the guess ``p0`` and ``width - 1`` points spread
+    evenly up to ``p0 + spread``; with ``width`` 1, the guess alone if a ``slope`` is
+    known, else the guess and a finite-difference run at ``p0 + dp_fd``."""
+    if width > 1:
+        return [p0 + spread * k / (width - 1) for k in range(width)]
+    return [p0] if slope is not None else [p0, p0 + dp_fd]
+
+
+def _spread(spread_pa: float | None, dp_fd: float) -> float:
+    """The spread of round 1: ``spread_pa`` if finite and nonzero (else ``dp_fd``), at
+    least 1e-3 ``dp_fd`` in size, keeping its sign."""
+    spread = spread_pa if spread_pa is not None and math.isfinite(spread_pa) and abs(spread_pa) > 0 else dp_fd
+    if abs(spread) < 1e-3 * dp_fd:
+        spread = math.copysign(1e-3 * dp_fd, spread)
+    return spread
+
+
+def _usable_slope(slope: float | None) -> float | None:
+    """A given slope if finite and positive (p_rms rising with p_sub), else None."""
+    return slope if slope is not None and math.isfinite(slope) and slope > 0 else None
+
+
+def _bracket_candidates(bracket, target: float, width: int) -> list[float]:
+    """The regula-falsi root of a rising ``bracket`` ((p_a, g_a), (p_b, g_b)), then
+    ``width - 1`` points from it toward the wider end of the bracket (hedges)."""
+    (pa, ga), (pb, gb) = bracket
+    root = pa + (target - ga) * (pb - pa) / (gb - ga)
+    wide = pb if pb - root > root - pa else pa
+    return [root] + [root + (wide - root) * k / (2 * width) for k in range(1, width)]
+
+
+def _turns_at(best, lower, higher, target: float) -> bool:
+    """Whether p_rms turns around at the ``best`` run: its nearest runs below and above
+    in p_sub (from ``lower``, ``higher``) both lie farther from the ``target`` on the same
+    side as it."""
+    if not (lower and higher):
+        return False
+    prms = best[1]
+    side = (lambda g: g <= prms) if prms < target else (lambda g: g >= prms)
+    return side(max(lower)[1]) and side(min(higher)[1])
+
+
+def _parabola_vertex(left, mid, right) -> tuple[float, float]:
+    """(x, y) of the extremum of the parabola through three runs (p_sub, p_rms) with
+    distinct p_sub; the middle point's x if the three lie on a line."""
+    (x0, y0), (p, prms), (x2, y2) = left, mid, right
+    den = (x0 - p) * (x0 - x2) * (p - x2)
+    A = (x2 * (prms - y0) + p * (y0 - y2) + x0 * (y2 - prms)) / den
+    B = (x2 * x2 * (y0 - prms) + p * p * (y2 - y0) + x0 * x0 * (prms - y2)) / den
+    xv = -B / (2 * A) if A != 0 else p
+    yv = prms + A * (xv * xv - p * p) + B * (xv - p)
+    return xv, yv
+
+
+def _turning_candidates(best, left, right, target: float, tol: float, width: int, tried, hist) -> list[float]:
+    """p_rms turns around between the best run's neighbours ``left`` and ``right``: the
+    vertex of the parabola through the three runs, then points from it toward
+    ``right``. Raises :class:`CompensationError` if the vertex too misses the target
+    (by more than ``tol``), lies outside the neighbours or was ``tried`` already."""
+    xv, yv = _parabola_vertex(left, best, right)
+    p, prms = best
+    reach = yv >= target - tol if prms < target else yv <= target + tol
+    if not reach or not left[0] < xv < right[0] or tried(xv):
+        kind = "maximum" if prms < target else "minimum"
+        raise CompensationError(
+            f"compensation: the target p_rms {target:.6g} Pa is not reachable by p_sub: p_rms has a "
+            f"local {kind} of about {yv:.6g} Pa near p_sub = {xv:.6g} Pa (runs at {left[0]:.6g}, {p:.6g}, "
+            f"{right[0]:.6g} Pa); history {hist}"
+        )
+    return [xv] + [xv + (right[0] - xv) * k / (2 * width) for k in range(1, width)]
+
+
+def _falling_candidates(hist, target: float, lo: float, dp_fd: float, width: int) -> list[float]:
+    """Past the loudest p_sub (p_rms falls as p_sub rises): ``width`` steps down from the
+    lowest run, of the span searched so far (at least ``dp_fd``) each, not below ``lo``.
+    Raises :class:`CompensationError` if the lowest run is at ``lo`` already."""
+    ps = sorted(h[0] for h in hist)
+    if ps[0] <= lo:
+        raise CompensationError(
+            f"compensation: p_rms falls as p_sub rises down to the lower bound {lo:.6g} Pa, so the target "
+            f"p_rms {target:.6g} Pa is not reachable on a rising branch; history {hist}"
+        )
+    d = max(dp_fd, ps[-1] - ps[0])
+    return [max(lo, ps[0] - d * k) for k in range(1, width + 1)]
+
+
+def _newton_candidates(best, hist, target: float, slope: float | None, width: int) -> tuple[list[float], float]:
+    """The Newton step from the ``best`` run, with the secant slope to its nearest run
+    in p_sub (``slope`` if it is the only run), then points 0.1, 0.2, ... steps beyond;
+    and the slope used. Raises :class:`CompensationError` unless the slope is > 0."""
+    p, prms = best
+    others = [h for h in hist if h[0] != p]
+    if others:
+        q, gq = min(others, key=lambda h: abs(h[0] - p))
+        slope = (prms - gq) / (p - q)
+    if slope is None or not slope > 0:
+        raise CompensationError(
+            f"compensation: SPL does not increase with p_sub near {p:.6g} Pa (slope {slope}); history {hist}"
+        )
+    step = -(prms - target) / slope
+    root = p + step
+    return [root] + [root + 0.1 * step * k for k in range(1, width)], slope
+
+
+def _final_slope(hist, p: float, slope: float | None) -> float:
+    """d p_rms / d p_sub at the solution ``p``: the secant of the two runs nearest to it
+    if positive, else ``slope`` (NaN if None)."""
+    near = sorted(hist, key=lambda h: abs(h[0] - p))[:2]
+    if len(near) == 2 and near[1][0] != near[0][0]:
+        s_ = (near[1][1] - near[0][1]) / (near[1][0] - near[0][0])
+        slope = s_ if s_ > 0 else slope
+    return slope if slope is not None else math.nan
+
+
+class _Runs:
+    """The voicing runs of one compensation: the history (p_sub, p_rms) of those that
+    ran, their results and the failures; trial p_sub values are clamped to the bounds
+    and each is run once."""
+
+    def __init__(self, evaluate_many, target_pa: float, opts: CompensationOptions):
+        self.evaluate_many = evaluate_many
+        self.target = target_pa
+        self.opts = opts
+        self.hist: list[tuple[float, float]] = []
+        self.results: dict[float, Any] = {}
+        self.fails = _Failures(target_pa, opts.fail_gap_pa)
+
+    def clamp(self, p) -> float:
+        return min(max(float(p), self.opts.psub_min_pa), self.opts.psub_max_pa)
+
+    def n(self) -> int:
+        return self.fails.n_runs(self.hist)
+
+    def run(self, ps) -> None:
+        """Runs the clamped ``ps`` not tried before, in one call of ``evaluate_many``."""
+        tried = set(self.results) | {p for p, _ in self.fails.runs}
+        ps = [p for p in dict.fromkeys(self.clamp(p) for p in ps) if p not in tried]
+        for p, (prms, res) in zip(ps, self.evaluate_many(ps)):
+            if not math.isfinite(prms):
+                self.fails.add(p, res)
+                continue
+            self.hist.append((p, prms))
+            self.results[p] = res
+            log.info("compensation: p_sub %.6g Pa -> p_rms %.6g Pa (target %.6g)", p, prms, self.target)
+
+    def ran(self, p: float) -> bool:
+        """Whether the clamped ``p`` has a result."""
+        return self.clamp(p) in self.results
+
+    def best(self) -> tuple[float, float]:
+        return min(self.hist, key=lambda h: abs(h[1] - self.target))
+
+    def converged(self) -> bool:
+        return abs(self.best()[1] - self.target) <= self.opts.tol_pa
+
+    def check_budget(self) -> None:
+        """Raises :class:`CompensationError` once ``max_iter`` voicing runs are spent."""
+        if self.n() < self.opts.max_iter:
+            return
+        if self.fails.runs:
+            raise self.fails.error(self.hist, f" within {self.opts.max_iter} voicing runs")
+        p, prms = self.best()
+        raise CompensationError(
+            f"compensation did not converge in {len(self.hist)} voicing runs: best p_sub = {p:.6g} Pa gives "
+            f"p_rms {prms:.6g} Pa vs target {self.target:.6g} Pa (|error| {abs(prms - self.target):.3g} > "
+            f"{self.opts.tol_pa} Pa); history {self.hist}"
+        )
+
+
+def _next_candidates(runs: _Runs, slope: float | None, width: int) -> tuple[list[float], float | None]:
+    """The next round's trial p_sub values (before clamping and moving off failures),
+    and the slope carried on: a rising bracket's root, else the parabola's vertex where
+    p_rms turns, else steps down past the loudest p_sub, else the Newton step."""
+    hist, target, opts = runs.hist, runs.target, runs.opts
+    below = [h for h in hist if h[1] < target]
+    above = [h for h in hist if h[1] > target]
+    bracket = _rising_bracket(below, above)
+    best = runs.best()
+    lower = [h for h in hist if h[0] < best[0]]
+    higher = [h for h in hist if h[0] > best[0]]
+    if bracket is not None:
+        return _bracket_candidates(bracket, target, width), slope
+    if _turns_at(best, lower, higher, target):
+        return _turning_candidates(best, max(lower), min(higher), target, opts.tol_pa, width, runs.ran, hist), slope
+    if (below and above) or _falling_at(best, hist):
+        # past the loudest p_sub: the runs cross the target only where p_rms falls as
+        # p_sub rises, or it falls next to the best run. The root a speaker reaches by
+        # pushing harder lies on the rising branch, below every run so far.
+        return _falling_candidates(hist, target, opts.psub_min_pa, opts.dp_fd_pa, width), slope
+    return _newton_candidates(best, hist, target, slope, width)
+
+
+def compensate_parallel(
     evaluate_many: Callable[[list[float]], list[tuple[float, Any]]],
     target_pa: float,
     psub0_pa: float,
@@ -151,120 +344,19 @@ def compensate_parallel(  # noqa: C901 (to split: issue 12 follow-up)
     p_rms comes from a voicing run at that p_sub, and the result is the run within
     ``tol_pa``. ``evaluate_many(ps) -> [(p_rms_pa, result), ...]``.
     """
-    hist: list[tuple[float, float]] = []
-    results: dict[float, Any] = {}
-    lo, hi = opts.psub_min_pa, opts.psub_max_pa
-
-    def clamp(p):
-        return min(max(float(p), lo), hi)
-
-    fails = _Failures(target_pa, opts.fail_gap_pa)
-
-    def ev(ps):
-        tried = set(results) | {p for p, _ in fails.runs}
-        ps = [p for p in dict.fromkeys(clamp(p) for p in ps) if p not in tried]
-        for p, (prms, res) in zip(ps, evaluate_many(ps)):
-            if not math.isfinite(prms):
-                fails.add(p, res)
-                continue
-            hist.append((p, prms))
-            results[p] = res
-            log.info("compensation: p_sub %.6g Pa -> p_rms %.6g Pa (target %.6g)", p, prms, target_pa)
-
-    def best():
-        return min(hist, key=lambda h: abs(h[1] - target_pa))
-
-    spread = spread_pa if spread_pa is not None and math.isfinite(spread_pa) and abs(spread_pa) > 0 else opts.dp_fd_pa
-    if abs(spread) < 1e-3 * opts.dp_fd_pa:
-        spread = math.copysign(1e-3 * opts.dp_fd_pa, spread)
-    p0 = clamp(psub0_pa)
-    slope = slope0 if slope0 is not None and math.isfinite(slope0) and slope0 > 0 else None
-    if width > 1:
-        first = [p0 + spread * k / (width - 1) for k in range(width)]
-    else:  # one run per round: a finite-difference run for the first slope if none is given
-        first = [p0] if slope is not None else [p0, p0 + opts.dp_fd_pa]
-    ev(first)
-    if not hist:
-        raise fails.error(hist, " from the first guesses")
-    while abs(best()[1] - target_pa) > opts.tol_pa:
-        if fails.n_runs(hist) >= opts.max_iter:
-            if fails.runs:
-                raise fails.error(hist, f" within {opts.max_iter} voicing runs")
-            p, prms = best()
-            raise CompensationError(
-                f"compensation did not converge in {len(hist)} voicing runs: best p_sub = {p:.6g} Pa gives "
-                f"p_rms {prms:.6g} Pa vs target {target_pa:.6g} Pa (|error| {abs(prms - target_pa):.3g} > "
-                f"{opts.tol_pa} Pa); history {hist}"
-            )
-        below = [h for h in hist if h[1] < target_pa]
-        above = [h for h in hist if h[1] > target_pa]
-        bracket = _rising_bracket(below, above)
-        p, prms = best()
-        lower = [h for h in hist if h[0] < p]
-        higher = [h for h in hist if h[0] > p]
-        side = (lambda g: g <= prms) if prms < target_pa else (lambda g: g >= prms)  # noqa: B023 (called within this iteration)
-        if bracket is not None:
-            # a bracket on the rising branch: its regula-falsi root, hedged toward the
-            # wider side of the bracket
-            (pa, ga), (pb, gb) = bracket
-            root = pa + (target_pa - ga) * (pb - pa) / (gb - ga)
-            wide = pb if pb - root > root - pa else pa
-            cands = [root] + [root + (wide - root) * k / (2 * width) for k in range(1, width)]
-        elif lower and higher and side(max(lower)[1]) and side(min(higher)[1]):
-            # p_rms turns around between the best run's neighbours: the parabola through
-            # the three runs estimates the extremum; try it unless it too misses the target
-            (x0, y0), (x2, y2) = max(lower), min(higher)
-            den = (x0 - p) * (x0 - x2) * (p - x2)
-            A = (x2 * (prms - y0) + p * (y0 - y2) + x0 * (y2 - prms)) / den
-            B = (x2 * x2 * (y0 - prms) + p * p * (y2 - y0) + x0 * x0 * (prms - y2)) / den
-            xv = -B / (2 * A) if A != 0 else p
-            yv = prms + A * (xv * xv - p * p) + B * (xv - p)
-            reach = yv >= target_pa - opts.tol_pa if prms < target_pa else yv <= target_pa + opts.tol_pa
-            if not reach or not x0 < xv < x2 or clamp(xv) in results:
-                kind = "maximum" if prms < target_pa else "minimum"
-                raise CompensationError(
-                    f"compensation: the target p_rms {target_pa:.6g} Pa is not reachable by p_sub: p_rms has a "
-                    f"local {kind} of about {yv:.6g} Pa near p_sub = {xv:.6g} Pa (runs at {x0:.6g}, {p:.6g}, "
-                    f"{x2:.6g} Pa); history {hist}"
-                )
-            cands = [xv] + [xv + (x2 - xv) * k / (2 * width) for k in range(1, width)]
-        elif (below and above) or _falling_at((p, prms), hist):
-            # past the loudest p_sub: the runs cross the target only where p_rms falls as
-            # p_sub rises, or it falls next to the best run. The root a speaker reaches
-            # by pushing harder lies on the rising branch, below every run so far.
-            # Steps down grow with the span searched so far (a bracket in few rounds).
-            ps = sorted(h[0] for h in hist)
-            if ps[0] <= lo:
-                raise CompensationError(
-                    f"compensation: p_rms falls as p_sub rises down to the lower bound {lo:.6g} Pa, so the target "
-                    f"p_rms {target_pa:.6g} Pa is not reachable on a rising branch; history {hist}"
-                )
-            d = max(opts.dp_fd_pa, ps[-1] - ps[0])
-            cands = [max(lo, ps[0] - d * k) for k in range(1, width + 1)]
-        else:
-            # Newton from the best run with the slope to its nearest neighbour in p_sub
-            # (rising there), or the given slope if it is the only run
-            others = [h for h in hist if h[0] != p]
-            if others:
-                q, gq = min(others, key=lambda h: abs(h[0] - p))
-                slope = (prms - gq) / (p - q)
-            if slope is None or not slope > 0:
-                raise CompensationError(
-                    f"compensation: SPL does not increase with p_sub near {p:.6g} Pa (slope {slope}); history {hist}"
-                )
-            step = -(prms - target_pa) / slope
-            root = p + step
-            cands = [root] + [root + 0.1 * step * k for k in range(1, width)]
-        if fails.runs:
-            cands = fails.fix(cands, hist)
-        n_before = fails.n_runs(hist)
-        ev(cands)
-        if fails.n_runs(hist) == n_before:
-            raise CompensationError(f"compensation: no new p_sub to try (stuck at the bounds?); history {hist}")
-    p, prms = best()
-    # slope at the solution from the two runs nearest to it
-    near = sorted(hist, key=lambda h: abs(h[0] - p))[:2]
-    if len(near) == 2 and near[1][0] != near[0][0]:
-        s_ = (near[1][1] - near[0][1]) / (near[1][0] - near[0][0])
-        slope = s_ if s_ > 0 else slope
-    return CompensationResult(p, results[p], prms, slope if slope is not None else math.nan, fails.n_runs(hist), hist)
+    runs = _Runs(evaluate_many, target_pa, opts)
+    slope = _usable_slope(slope0)
+    runs.run(_first_round(runs.clamp(psub0_pa), _spread(spread_pa, opts.dp_fd_pa), slope, width, opts.dp_fd_pa))
+    if not runs.hist:
+        raise runs.fails.error(runs.hist, " from the first guesses")
+    while not runs.converged():
+        runs.check_budget()
+        cands, slope = _next_candidates(runs, slope, width)
+        if runs.fails.runs:
+            cands = runs.fails.fix(cands, runs.hist)
+        n_before = runs.n()
+        runs.run(cands)
+        if runs.n() == n_before:
+            raise CompensationError(f"compensation: no new p_sub to try (stuck at the bounds?); history {runs.hist}")
+    p, prms = runs.best()
+    return CompensationResult(p, runs.results[p], prms, _final_slope(runs.hist, p, slope), runs.n(), runs.hist)
