@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +15,7 @@ import numpy as np
 from ..config import Config, to_toml
 from ..errors import ResumeError
 from ..progress import TISSUE_TASK, Progress
-from .compensation import CompensationError, compensate, compensate_parallel
+from .compensation import CompensationError, CompensationResult, compensate, compensate_parallel
 from .evaluator import VoicingEvaluator, VoicingOutcome, VoicingPool, _prms_and_result, _run_or_failure
 from .growth import growth_analysis_key, growth_rate_analysis, growth_rate_report
 from .ode import K_FROM, euler_step_size, euler_update, swelling_rate
@@ -95,7 +97,8 @@ def _check_resume(store, attrs: dict, cfg: Config) -> None:
         store.set_attrs(config=to_toml(cfg))
 
 
-def _record(t_h, out: VoicingOutcome, comp_runs, slope, rate, dt_h, mu):
+def _record(t_h, out: VoicingOutcome, comp_runs, slope, rate, dt_h, mu, summary=None):
+    """The stored record of a tissue step; ``summary`` (default: the voicing run's) as given."""
     from ..io import StepRecord
 
     return StepRecord(
@@ -112,7 +115,7 @@ def _record(t_h, out: VoicingOutcome, comp_runs, slope, rate, dt_h, mu):
         u_static=out.u_static,
         q_mid_latter=out.q_mid_latter,
         flow_latter=out.flow_latter,
-        summary=out.summary,
+        summary=out.summary if summary is None else summary,
     )
 
 
@@ -125,7 +128,138 @@ def _extrapolate_psub(history: list[tuple[float, float]], t: float) -> float:
     return p1 + (p1 - p0) * (t - t1) / (t1 - t0) if t1 > t0 else p1
 
 
-def run_tissue(  # noqa: C901 (to split: issue 12 follow-up)
+@dataclass
+class _Stand:
+    """Where a tissue run stands after a completed step: time (h), swelling, its rate
+    and the next step's size (h; 0 at the end), the compensation slope (None if
+    unknown), the last one or two steps' (t_h, p_sub_pa) and the last step's p_sub
+    minus its first guess (Pa; None if unknown)."""
+
+    t: float
+    mu: np.ndarray
+    rate: np.ndarray
+    dt: float
+    slope: float | None
+    history: list[tuple[float, float]]
+    correction: float | None
+
+    def finished(self, t_final_h: float) -> bool:
+        return self.dt == 0.0 or self.t >= t_final_h * (1 - 1e-12)
+
+
+# (mu, target_pa, guess_pa, slope, correction_pa) -> the compensated voicing run at mu
+Compensator = Callable[[np.ndarray, float, float, "float | None", "float | None"], CompensationResult]
+
+
+def _compensator(cfg: Config, ev, pool: VoicingPool | None) -> Compensator:
+    """Compensation with the evaluator ``ev``, one run per round, or with ``pool``'s
+    side-by-side runs: the guess and the guess moved by the last step's correction (its
+    likely error), then bracket roots with hedges."""
+    if pool is not None:
+
+        def side_by_side(mu, target, guess, slope, correction):
+            def many(ps):
+                return [_prms_and_result(o) for o in pool.run_many([(mu, p) for p in ps])]
+
+            return compensate_parallel(many, target, guess, cfg.compensation, slope, correction, width=pool.workers)
+
+        return side_by_side
+
+    def one_by_one(mu, target, guess, slope, correction):
+        return compensate(
+            lambda p: _prms_and_result(_run_or_failure(ev, mu, p)), target, guess, cfg.compensation, slope
+        )
+
+    return one_by_one
+
+
+def _tissue_step(s: _Stand, compensator: Compensator, target: float, K: float, tp) -> tuple[_Stand, object]:
+    """One tissue step from ``s``: forward Euler on mu, the compensated voicing run at
+    the new swelling (from the extrapolated p_sub), the new rate and step size; the new
+    stand and the step's record (its summary with the compensation's history and guess)."""
+    mu = euler_update(s.mu, s.rate, s.dt)
+    t = s.t + s.dt
+    guess = _extrapolate_psub(s.history, t)
+    comp = compensator(mu, target, guess, s.slope, s.correction)
+    out = comp.result
+    rate = swelling_rate(mu, out.damage(tp.measure), K, tp.H)
+    dt = euler_step_size(rate, tp, t)
+    summary = {**out.summary, "compensation_history_pa": comp.history, "compensation_guess_pa": guess}
+    rec = _record(t, out, comp.runs, comp.slope_pa_per_pa, rate, dt, mu, summary)
+    history = [s.history[-1], (t, comp.psub_pa)]
+    return _Stand(t, mu, rate, dt, comp.slope_pa_per_pa, history, comp.psub_pa - guess), rec
+
+
+class _Output:
+    """The tissue run's files and progress reports: each completed step appended to
+    the store, the XDMF rewritten, the tissue time reported."""
+
+    def __init__(self, store, progress: Progress | None, t_final_h: float):
+        self.store = store
+        self.xdmf = store.path.with_suffix(".xdmf")
+        self.progress = progress
+        self.t_final_h = t_final_h
+
+    def report(self, t_h: float) -> None:
+        if self.progress is not None:
+            self.progress(TISSUE_TASK, min(t_h, self.t_final_h), self.t_final_h)
+
+    def step_done(self, rec) -> None:
+        from ..io import write_tissue_xdmf
+
+        k = self.store.append(rec, status="complete" if rec.dt_h == 0.0 else "running")
+        write_tissue_xdmf(self.store.path, self.xdmf)
+        self.report(rec.t_h)
+        log.info(
+            "tissue step %d: t = %.5g h, p_sub = %.6g Pa, max dmu = %.4g", k, rec.t_h, rec.psub_pa, rec.mu.max() - 1
+        )
+
+
+def _start(cfg: Config, out_dir: Path, ev, output: _Output) -> tuple[float, float, _Stand]:
+    """A new tissue run: its K, then step 0, the unswollen fold at the nominal p_sub,
+    which sets the SPL target; (K, target_pa, stand), step 0 stored."""
+    tp = cfg.tissue
+    K = damage_sensitivity(cfg, out_dir, workers=cfg.compensation.workers or None)
+    mu0 = ev.unswollen_mu()
+    psub = cfg.voicing.psub_pa
+    out = ev.run(mu0, psub)
+    target = out.p_rms_pa
+    output.store.create(ev.mesh, ev.volumes, to_toml(cfg), target, tp.measure, K)
+    rate = swelling_rate(mu0, out.damage(tp.measure), K, tp.H)
+    dt = euler_step_size(rate, tp, 0.0)
+    output.step_done(_record(0.0, out, 1, None, rate, dt, mu0))
+    return K, target, _Stand(0.0, mu0, rate, dt, None, [(0.0, psub)], None)
+
+
+def _resume(cfg: Config, store, n_cells: int) -> tuple[float, float, _Stand]:
+    """A stored tissue run to continue (checked against ``cfg`` and the mesh's
+    ``n_cells``): (K, target_pa, the stand after its last step)."""
+    tp = cfg.tissue
+    attrs = store.attrs()
+    _check_resume(store, attrs, cfg)
+    if store.n_steps() == 0:
+        raise TissueRunError(f"{store.path} has no completed step; delete it and start again")
+    last = store.read_step(-1)
+    if last.mu.size != n_cells:
+        raise TissueRunError(f"{store.path} has {last.mu.size} cells, the configured mesh {n_cells}")
+    target = float(attrs["target_p_rms_pa"])
+    if "K" not in attrs and tp.K_from:
+        raise TissueRunError(
+            f"{store.path} does not record its K, so it cannot resume with tissue.K_from = {tp.K_from!r}"
+        )
+    K = float(attrs.get("K", tp.K))
+    if last.dt_h == 0.0:  # the run is complete
+        return K, target, _Stand(last.t_h, last.mu, last.rate, last.dt_h, None, [], None)
+    slope = None if not np.isfinite(last.slope) else float(last.slope)
+    prev = store.read_step(-2) if store.n_steps() >= 2 else None
+    history = [(prev.t_h, prev.psub_pa)] if prev is not None else []
+    history.append((last.t_h, last.psub_pa))
+    guess_last = last.summary.get("compensation_guess_pa") if isinstance(last.summary, dict) else None
+    correction = last.psub_pa - guess_last if guess_last is not None else None
+    return K, target, _Stand(last.t_h, last.mu, last.rate, last.dt_h, slope, history, correction)
+
+
+def run_tissue(
     cfg: Config,
     out_dir: str | Path,
     *,
@@ -142,111 +276,35 @@ def run_tissue(  # noqa: C901 (to split: issue 12 follow-up)
     done, total)``, if given, hears of the tissue time (h) and of each voicing run's
     steps.
     """
-    from ..io import TissueStore, tissue_file, write_tissue_xdmf
+    from ..io import TissueStore, tissue_file
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     store = TissueStore(tissue_file(out_dir))
-    xdmf = store.path.with_suffix(".xdmf")
     tp = cfg.tissue
     ev = evaluator if evaluator is not None else VoicingEvaluator(cfg, progress=progress)
-
-    def report(t_h: float) -> None:
-        if progress is not None:
-            progress(TISSUE_TASK, min(t_h, tp.t_final_h), tp.t_final_h)
-
-    def step_done(rec):
-        k = store.append(rec, status="complete" if rec.dt_h == 0.0 else "running")
-        write_tissue_xdmf(store.path, xdmf)
-        report(rec.t_h)
-        log.info(
-            "tissue step %d: t = %.5g h, p_sub = %.6g Pa, max dmu = %.4g", k, rec.t_h, rec.psub_pa, rec.mu.max() - 1
-        )
-
-    def finish(rate, dt, t):
-        return dt == 0.0 or t >= tp.t_final_h * (1 - 1e-12)
-
+    output = _Output(store, progress, tp.t_final_h)
     if store.exists():
         if not resume:
             raise TissueRunError(f"{store.path} exists: pass --resume to continue it, or choose another --out")
-        attrs = store.attrs()
-        _check_resume(store, attrs, cfg)
-        if store.n_steps() == 0:
-            raise TissueRunError(f"{store.path} has no completed step; delete it and start again")
-        last = store.read_step(-1)
-        if last.mu.size != ev.mesh.n_cells:
-            raise TissueRunError(f"{store.path} has {last.mu.size} cells, the configured mesh {ev.mesh.n_cells}")
-        target = float(attrs["target_p_rms_pa"])
-        if "K" not in attrs and tp.K_from:
-            raise TissueRunError(
-                f"{store.path} does not record its K, so it cannot resume with tissue.K_from = {tp.K_from!r}"
-            )
-        K = float(attrs.get("K", tp.K))
-        if last.dt_h == 0.0:
+        K, target, s = _resume(cfg, store, ev.mesh.n_cells)
+        if s.dt == 0.0:
             return store.path
-        t, mu, psub, slope = last.t_h, last.mu, last.psub_pa, last.slope
-        rate, dt = last.rate, last.dt_h
-        report(t)  # a resumed run goes on from where it stopped
-        slope = None if not np.isfinite(slope) else float(slope)
-        prev = store.read_step(-2) if store.n_steps() >= 2 else None
-        history = [(prev.t_h, prev.psub_pa)] if prev is not None else []
-        history.append((t, psub))
-        guess_last = last.summary.get("compensation_guess_pa") if isinstance(last.summary, dict) else None
-        correction = psub - guess_last if guess_last is not None else None
+        output.report(s.t)  # a resumed run goes on from where it stopped
     else:
-        K = damage_sensitivity(cfg, out_dir, workers=cfg.compensation.workers or None)
-        # step 0: the unswollen fold at the nominal p_sub sets the SPL target
-        mu0 = ev.unswollen_mu()
-        psub = cfg.voicing.psub_pa
-        out = ev.run(mu0, psub)
-        target = out.p_rms_pa
-        store.create(ev.mesh, ev.volumes, to_toml(cfg), target, tp.measure, K)
-        rate = swelling_rate(mu0, out.damage(tp.measure), K, tp.H)
-        dt = euler_step_size(rate, tp, 0.0)
-        t, mu, slope = 0.0, mu0, None
-        history = [(0.0, psub)]
-        correction = None  # the last step's p_sub minus its first guess (Pa)
-        step_done(_record(0.0, out, 1, slope, rate, dt, mu0))
+        K, target, s = _start(cfg, out_dir, ev, output)
     workers = cfg.compensation.workers or (os.cpu_count() or 1)
-    pool = VoicingPool(cfg, workers) if workers > 1 and evaluator is None and not finish(rate, dt, t) else None
+    pool = VoicingPool(cfg, workers) if workers > 1 and evaluator is None and not s.finished(tp.t_final_h) else None
+    compensator = _compensator(cfg, ev, pool)
     try:
-        while not finish(rate, dt, t):
-            mu = euler_update(mu, rate, dt)
-            t = t + dt
-            guess = _extrapolate_psub(history, t)
-            if pool is not None:
-                # side-by-side runs: the guess and the guess moved by the last step's
-                # correction (its likely error), then bracket roots with hedges
-                comp = compensate_parallel(
-                    lambda ps: [_prms_and_result(o) for o in pool.run_many([(mu, p) for p in ps])],  # noqa: B023 (called within this iteration)
-                    target,
-                    guess,
-                    cfg.compensation,
-                    slope,
-                    correction,
-                    width=pool.workers,
-                )
-            else:
-                comp = compensate(
-                    lambda p: _prms_and_result(_run_or_failure(ev, mu, p)),  # noqa: B023 (called within this iteration)
-                    target,
-                    guess,
-                    cfg.compensation,
-                    slope,
-                )
-            correction = comp.psub_pa - guess
-            out = comp.result
-            psub, slope = comp.psub_pa, comp.slope_pa_per_pa
-            rate = swelling_rate(mu, out.damage(tp.measure), K, tp.H)
-            dt = euler_step_size(rate, tp, t)
-            out.summary["compensation_history_pa"] = comp.history
-            out.summary["compensation_guess_pa"] = guess
-            step_done(_record(t, out, comp.runs, slope, rate, dt, mu))
-            history = [history[-1], (t, psub)]
-    except CompensationError as exc:
-        # the steps so far stay in the store; the reason is recorded with them
-        store.set_status(f"stopped at t = {t:.6g} h: {exc}")
-        raise
+        while not s.finished(tp.t_final_h):
+            try:
+                s, rec = _tissue_step(s, compensator, target, K, tp)
+            except CompensationError as exc:
+                # the steps so far stay in the store; the reason is recorded with them
+                store.set_status(f"stopped at t = {s.t + s.dt:.6g} h: {exc}")
+                raise
+            output.step_done(rec)
     finally:
         if pool is not None:
             pool.close()
