@@ -162,36 +162,71 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
 }
 
 
-def _coerce(section: str, f: dataclasses.Field, value):  # noqa: C901 (to split: issue 12 follow-up)
-    key = f"{section}.{f.name}"
-    tp = typing.get_type_hints(_SECTION_TYPES[section])[f.name]
-    origin = typing.get_origin(tp)
+def _coerce_bool(key: str, value):
+    if not isinstance(value, bool):
+        raise ConfigError(f"{key} = {value!r} must be true or false")
+    return value
+
+
+def _coerce_int(key: str, value):
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"{key} = {value!r} must be an integer")
+    return value
+
+
+def _coerce_float(key: str, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{key} = {value!r} must be a number")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(f"{key} = {value!r} must be finite")
+    return value
+
+
+def _coerce_str(key: str, value):
+    if not isinstance(value, str):
+        raise ConfigError(f"{key} = {value!r} must be a string")
+    return value
+
+
+def _coerce_int_tuple(key: str, value):
+    if not isinstance(value, (list, tuple)) or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+        raise ConfigError(f"{key} = {value!r} must be a list of integers")
+    return tuple(value)
+
+
+def _coerce_as(tp, key: str, value):
+    """``value`` checked against (and converted to) the field type ``tp``: bool, int,
+    float (finite), str or a tuple of ints; other types as given."""
     if tp is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{key} = {value!r} must be true or false")
-        return value
+        return _coerce_bool(key, value)
     if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{key} = {value!r} must be an integer")
-    elif tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{key} = {value!r} must be a number")
-        value = float(value)
-        if not math.isfinite(value):
-            raise ConfigError(f"{key} = {value!r} must be finite")
-    elif tp is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{key} = {value!r} must be a string")
-    elif origin is tuple:
-        if not isinstance(value, (list, tuple)) or not all(
-            isinstance(v, int) and not isinstance(v, bool) for v in value
-        ):
-            raise ConfigError(f"{key} = {value!r} must be a list of integers")
-        value = tuple(value)
+        return _coerce_int(key, value)
+    if tp is float:
+        return _coerce_float(key, value)
+    if tp is str:
+        return _coerce_str(key, value)
+    if typing.get_origin(tp) is tuple:
+        return _coerce_int_tuple(key, value)
+    return value
+
+
+def _check_range(key: str, value) -> None:
+    """A number outside the key's :data:`RANGES` entry is a :class:`ConfigError`."""
     if key in RANGES and isinstance(value, (int, float)):
         lo, hi = RANGES[key]
         if (lo is not None and value < lo) or (hi is not None and value > hi):
             raise ConfigError(f"{key} = {value!r} is out of range: allowed [{lo}, {hi}]")
+
+
+def _coerce(section: str, f: dataclasses.Field, value):
+    """A configuration value for field ``f`` of ``[section]``: of the field's type and
+    within its range (booleans are not range-checked)."""
+    key = f"{section}.{f.name}"
+    tp = typing.get_type_hints(_SECTION_TYPES[section])[f.name]
+    value = _coerce_as(tp, key, value)
+    if tp is not bool:
+        _check_range(key, value)
     return value
 
 
