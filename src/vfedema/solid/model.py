@@ -80,7 +80,6 @@ class SolidModel:
         require_x64()
         self.disc = disc
         self.fields = fields
-        self.params = params
         mesh = disc.mesh
         lam, g = lame(fields.e, fields.nu)
         self._tets = jnp.asarray(mesh.tets)

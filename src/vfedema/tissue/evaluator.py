@@ -58,8 +58,7 @@ class VoicingEvaluator:
         self.mesh = mesh_from_config(cfg.mesh)
         self.disc = Discretization.build(self.mesh)
         self._static: dict[bytes, np.ndarray] = {}
-        self.runs = 0
-        self.voicing_wall_s = 0.0
+        self.runs = 0  # voicing runs so far (they are numbered in the progress reports)
         self.progress = progress
 
     @property
@@ -77,7 +76,6 @@ class VoicingEvaluator:
         from ..solid import cell_fields
         from ..voicing.run import VoicingModel, run_voicing
 
-        t0 = time.perf_counter()
         mu = np.asarray(mu, dtype=float)
         model = VoicingModel(self.disc, cell_fields(self.mesh, self.settings.solid, mu), self.settings)
         key = mu.tobytes()
@@ -86,7 +84,6 @@ class VoicingEvaluator:
         steps = step_counter(self.progress, f"voicing run {self.runs + 1} ({psub_pa:.1f} Pa)", self.settings.n_steps)
         res = run_voicing(model, psub=psub_pa * PA, u0=self._static[key], progress=steps)
         self.runs += 1
-        self.voicing_wall_s += time.perf_counter() - t0
         i0 = res.t.size // 2
         mid = model.planes.nearest(0.5 * (model.planes.z[0] + model.planes.z[-1]))
         return VoicingOutcome(
@@ -189,14 +186,11 @@ class VoicingPool:
             initializer=_pool_init,
             initargs=(to_toml(cfg), threads, os.getpid()),
         )
-        self.runs = 0
 
     def run_many(self, jobs: list[tuple[np.ndarray, float]]) -> list[VoicingOutcome | RunFailure]:
         """The runs' outcomes, in order; a run that failed gives a :class:`RunFailure`."""
         futs = [self._pool.submit(_pool_run, np.asarray(mu, dtype=float), float(p)) for mu, p in jobs]
-        out = [f.result() for f in futs]
-        self.runs += len(out)
-        return out
+        return [f.result() for f in futs]
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
