@@ -1,5 +1,5 @@
-"""The voicing time-scale model: swollen solid + Bernoulli flow per plane + contact,
-integrated by Newmark over one voicing run (paper Sec. II A, eqs. 3-10).
+"""One voicing run: the coupled model of one step (:mod:`.model`: swollen solid +
+Bernoulli flow per plane + contact) integrated by Newmark (paper Sec. II A, eqs. 3-10).
 
 Data flow: ``Discretization`` (mesh) + ``CellFields`` (material, swelling) ->
 :class:`VoicingModel` -> :func:`run_voicing` -> :class:`VoicingResult` (histories,
@@ -14,19 +14,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
 
 from ..errors import ParameterError, UserError
-from ..linalg.reuse import ContactUpdatedLU, ReusedLU
-from ..solid import Discretization, SolidModel, kernels
-from ..solid.properties import CellFields
-from ..solid.static import NewtonOptions, solve_static
 from ..units import PA
 from . import acoustics
-from .contact import contact_force_y, contact_pressure, contact_stiffness_y, surface_mass
-from .fluid import bernoulli, channel_area, total_flow
+from .contact import contact_pressure
+from .fluid import total_flow
+from .model import VoicingModel  # the model of one step lives in model.py; imported from here too
 from .newmark import DivergenceError, NewmarkState, SolverStats, newmark_newton_step
-from .settings import SER_FORMS, NewmarkParameters, VoicingSettings
 
 log = logging.getLogger(__name__)
 
@@ -40,187 +35,6 @@ class VoicingFailed(UserError, RuntimeError):
 
     def __reduce__(self):  # picklable (e.g. out of a worker process) with its history
         return (self.__class__, (self.args[0], self.partial))
-
-
-class VoicingModel:
-    """The coupled voicing system on one mesh for one swelling field."""
-
-    def __init__(self, disc: Discretization, fields: CellFields, settings: VoicingSettings):
-        self.disc = disc
-        self.fields = fields
-        self.settings = settings
-        self.solid = SolidModel(disc, fields, settings.solid)
-        mesh = disc.mesh
-        self.planes = mesh.planes
-        self.y_mid = float(mesh.points[:, 1].max() + settings.fluid.half_gap)
-        self.y_c = self.y_mid - settings.contact.offset
-        # contact acts on the free y dofs of the pressure-surface nodes
-        nodes = mesh.surface_node_set("pressure")
-        ydof = disc.dofmap.free_of_dof[3 * nodes + 1]
-        keep = ydof >= 0
-        self.contact_nodes = nodes[keep]
-        self.contact_dofs = ydof[keep]
-        self.contact_y0 = mesh.points[self.contact_nodes, 1]
-        self.contact_area = disc.node_area[self.contact_nodes]
-        # consistent distribution: nodal forces B t with B the surface mass (cm^2)
-        self.contact_B = (
-            surface_mass(np.asarray(disc.p_tris), disc.p_area, mesh.n_nodes, self.contact_nodes)
-            if settings.contact.distribution == "consistent"
-            else None
-        )
-        self.surf_nodes = self.planes.surface_nodes
-        self.surf_y0 = mesh.points[self.surf_nodes, 1]
-        nm = settings.newmark
-        s = self.solid
-        # linear part of the step residual, (c_a M + c_v C + K_epi) u_{n+1}: one matvec
-        self.K_lin = disc.pattern.csr(nm.c_a * s.M_data + nm.c_v * s.C_data + s.Kepi_data)
-
-    @property
-    def n(self) -> int:
-        return self.solid.n
-
-    # --- fluid -----------------------------------------------------------------------
-    def flow(self, x: np.ndarray, psub: float):
-        """Bernoulli flow on all planes for the geometry of free displacement ``x``."""
-        uy = self.disc.dofmap.expand(x)[:, 1]
-        y = self.surf_y0 + uy[self.surf_nodes]
-        st = bernoulli(channel_area(y, self.y_mid, self.settings.fluid.area_floor), psub, self.settings.fluid)
-        return st
-
-    def nodal_pressure(self, st) -> np.ndarray:
-        p = np.zeros(self.disc.mesh.n_nodes)
-        p[self.surf_nodes] = st.p
-        return p
-
-    # --- contact ----------------------------------------------------------------------
-    def contact_y(self, x: np.ndarray) -> np.ndarray:
-        return self.contact_y0 + x[self.contact_dofs]
-
-    def contact_forces(self, x: np.ndarray) -> np.ndarray:
-        """Contact forces (dyn, +y: the reaction) on the ``contact_dofs``: area * t
-        (lumped) or B t (consistent)."""
-        k = self.settings.contact.k
-        if self.contact_B is None:
-            return contact_force_y(self.contact_y(x), self.y_c, k, self.contact_area)
-        return self.contact_B @ contact_pressure(self.contact_y(x), self.y_c, k)
-
-    def contact_residual(self, x: np.ndarray) -> np.ndarray:
-        r = np.zeros(self.n)
-        r[self.contact_dofs] = self.contact_forces(x)
-        return r
-
-    def contact_tangent(self, x: np.ndarray) -> sp.csr_matrix:
-        """Contact stiffness over all free dofs (dyn/cm): diagonal if lumped, B diag(t')
-        on the contact dofs if consistent."""
-        c = self.contact_dofs
-        P = sp.csr_matrix((np.ones(c.size), (c, np.arange(c.size))), shape=(self.n, c.size))
-        return (P @ (self.contact_coupling @ sp.diags(self.contact_stiffness(x))) @ P.T).tocsr()
-
-    @property
-    def contact_coupling(self) -> sp.csr_matrix:
-        """B of the contact tangent P B diag(contact_stiffness) P^T: the consistent
-        surface mass matrix, or I when lumped (the stiffness then holds the areas)."""
-        if self.contact_B is None:
-            return sp.identity(self.contact_dofs.size, format="csr")
-        return self.contact_B
-
-    # --- step system -------------------------------------------------------------------
-    def residual(self, x, v, a, p_nodal) -> np.ndarray:
-        s = self.solid
-        return (
-            s.M @ a
-            + s.C @ v
-            + s.elastic_residual(x)
-            + s.membrane_residual(x)
-            + s.pressure_residual(x, p_nodal)
-            + self.contact_residual(x)
-        )
-
-    def step_offset(self, s: NewmarkState) -> np.ndarray:
-        """Constant part M a0 + C v0 of the step residual from state ``s`` (dyn), see
-        :meth:`NewmarkParameters.affine`."""
-        a0, v0 = self.settings.newmark.affine(s)
-        return self.solid.M @ a0 + self.solid.C @ v0
-
-    def step_residual(self, x: np.ndarray, offset: np.ndarray, p_nodal: np.ndarray) -> np.ndarray:
-        """The step residual R(u_{n+1}) = :meth:`residual` at the Newmark v, a of ``x``,
-        written as K_lin x + offset + f_el(x) + f_p(x) + f_contact(x) (dyn)."""
-        s = self.solid
-        r = self.K_lin @ x
-        r += offset
-        s.elastic_residual(x, out=r)
-        s.pressure_residual(x, p_nodal, out=r)
-        r[self.contact_dofs] += self.contact_forces(x)
-        return r
-
-    def jacobian(self, x, p_nodal, nm: NewmarkParameters, *, with_contact: bool = True, with_pressure: bool = True):
-        """Step Jacobian c_a M + c_v C + K_el(x) + K_epi + K_p(x) (+ K_contact(x));
-        without the (non-symmetric) follower-pressure tangent K_p if not ``with_pressure``."""
-        s = self.solid
-        pat = self.disc.pattern
-        data = nm.c_a * s.M_data + nm.c_v * s.C_data + s.elastic_tangent_data(x) + s.Kepi_data
-        if with_pressure:
-            data = data + s.pressure_tangent_data(x, p_nodal)
-        J = pat.csr(data)
-        return J + self.contact_tangent(x) if with_contact else J
-
-    def contact_stiffness(self, x) -> np.ndarray:
-        """Per candidate dof (``contact_dofs``): the contact stiffness 3 k g^2 area
-        (dyn/cm) if lumped; dt/dy = 3 k g^2 (dyn/cm^3), to be multiplied by B, if
-        consistent."""
-        k = self.settings.contact.k
-        if self.contact_B is None:
-            return contact_stiffness_y(self.contact_y(x), self.y_c, k, self.contact_area)
-        return contact_stiffness_y(self.contact_y(x), self.y_c, k, 1.0)
-
-    def linear_solver(self, nm: NewmarkParameters, pressure: Callable[[], np.ndarray]):
-        """The step's linear solver; ``pressure()`` gives the current nodal pressure."""
-        opts = self.settings.solver
-        chol = opts.linear_solver in ("ldl", "cholesky")  # factor the symmetric part only
-        kw = dict(groups=self.disc.dofmap.free_dofs // 3, dtype=opts.factor_dtype, method=opts.linear_solver)
-        if opts.contact_update and self.contact_dofs.size:
-            return ContactUpdatedLU(
-                lambda x: self.jacobian(x, pressure(), nm, with_contact=False, with_pressure=not chol),
-                self.contact_dofs,
-                self.contact_stiffness,
-                coupling=self.contact_coupling,
-                **kw,
-            )
-        return ReusedLU(lambda x: self.jacobian(x, pressure(), nm, with_pressure=not chol), **kw)
-
-    def damage_rates(self, x, v, vd=None, ser=None) -> tuple[np.ndarray, np.ndarray]:
-        """Viscous dissipation and positive strain energy rate per cell (eqs. 7-8,
-        erg cm^-3 s^-1) at free displacement ``x`` and velocity ``v``; added to ``vd``,
-        ``ser`` if given (compiled loop, equal to :func:`vfedema.damage.damage_rates`)."""
-        n = self.disc.mesh.n_cells
-        vd = np.zeros(n) if vd is None else vd
-        ser = np.zeros(n) if ser is None else ser
-        s = self.solid
-        kernels.damage_rates(
-            np.ascontiguousarray(x, dtype=float),
-            np.ascontiguousarray(v, dtype=float),
-            s.edof,
-            self.disc.dN,
-            s.lam,
-            s.g,
-            *s.swell,
-            s.eta,
-            SER_FORMS[self.settings.damage.ser_form],
-            vd,
-            ser,
-            kernels.threads(),
-        )
-        return vd, ser
-
-    def min_volume_ratio(self, x) -> float:
-        """Smallest det F over cells (an inverted element has det F <= 0)."""
-        return float(kernels.min_det_f(np.ascontiguousarray(x, dtype=float), self.solid.edof, self.disc.dN))
-
-    def static_state(self, opts: NewtonOptions = NewtonOptions()) -> np.ndarray:
-        """Swollen equilibrium at zero pressure (load-stepped in mu)."""
-        if np.allclose(self.fields.mu, 1.0):
-            return np.zeros(self.n)
-        return solve_static(self.disc, self.fields, self.settings.solid, opts=opts).x
 
 
 @dataclass

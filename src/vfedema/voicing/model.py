@@ -1,0 +1,270 @@
+"""The coupled voicing system of one step (paper Sec. II A, eqs. 3-8): the swollen
+solid, the Bernoulli flow's pressure on its medial surface (:class:`FlowCoupling`), the
+penalty contact against the symmetry plane (:class:`ContactCoupling`), the Newmark step's
+residual and Jacobian, its linear solver, the damage rates and the static swollen state.
+:func:`vfedema.voicing.run.run_voicing` integrates it over one voicing run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..linalg.reuse import ContactUpdatedLU, ReusedLU
+from ..solid import Discretization, SolidModel, kernels
+from ..solid.properties import CellFields
+from ..solid.static import NewtonOptions, solve_static
+from .contact import contact_force_y, contact_pressure, contact_stiffness_y, surface_mass
+from .fluid import bernoulli, channel_area
+from .newmark import NewmarkState
+from .settings import SER_FORMS, NewmarkParameters, VoicingSettings
+
+
+class FlowCoupling:
+    """Bernoulli flow per coronal plane through the channel between the medial surface
+    and the symmetry plane ``y_mid``, and its pressure on the surface nodes."""
+
+    def __init__(self, disc: Discretization, settings, y_mid: float):
+        self.disc = disc
+        self.settings = settings  # FlowParameters
+        self.y_mid = y_mid
+        self.surf_nodes = disc.mesh.planes.surface_nodes
+        self.surf_y0 = disc.mesh.points[self.surf_nodes, 1]
+
+    def flow(self, x: np.ndarray, psub: float):
+        """Bernoulli flow on all planes for the geometry of free displacement ``x``."""
+        uy = self.disc.dofmap.expand(x)[:, 1]
+        y = self.surf_y0 + uy[self.surf_nodes]
+        return bernoulli(channel_area(y, self.y_mid, self.settings.area_floor), psub, self.settings)
+
+    def nodal_pressure(self, st) -> np.ndarray:
+        """The flow state's surface pressure on all mesh nodes (0 off the surface)."""
+        p = np.zeros(self.disc.mesh.n_nodes)
+        p[self.surf_nodes] = st.p
+        return p
+
+
+class ContactCoupling:
+    """Cubic penalty contact of the pressure surface against the plane ``y_c``, on the
+    free y dofs of its nodes (``dofs``; ``n`` free dofs in all): lumped (nodal areas) or
+    consistent (nodal forces B t, B the surface mass matrix)."""
+
+    def __init__(self, disc: Discretization, settings, y_c: float):
+        mesh = disc.mesh
+        self.k = settings.k
+        self.y_c = y_c
+        nodes = mesh.surface_node_set("pressure")
+        ydof = disc.dofmap.free_of_dof[3 * nodes + 1]
+        keep = ydof >= 0
+        self.nodes = nodes[keep]
+        self.dofs = ydof[keep]
+        self.y0 = mesh.points[self.nodes, 1]
+        self.area = disc.node_area[self.nodes]
+        # consistent distribution: nodal forces B t with B the surface mass (cm^2)
+        self.B = (
+            surface_mass(np.asarray(disc.p_tris), disc.p_area, mesh.n_nodes, self.nodes)
+            if settings.distribution == "consistent"
+            else None
+        )
+
+    def y(self, x: np.ndarray) -> np.ndarray:
+        """The contact nodes' y (cm) at free displacement ``x``."""
+        return self.y0 + x[self.dofs]
+
+    def forces(self, x: np.ndarray) -> np.ndarray:
+        """Contact forces (dyn, +y: the reaction) on the ``dofs``: area * t (lumped) or
+        B t (consistent)."""
+        if self.B is None:
+            return contact_force_y(self.y(x), self.y_c, self.k, self.area)
+        return self.B @ contact_pressure(self.y(x), self.y_c, self.k)
+
+    def stiffness(self, x) -> np.ndarray:
+        """Per contact dof: the contact stiffness 3 k g^2 area (dyn/cm) if lumped;
+        dt/dy = 3 k g^2 (dyn/cm^3), to be multiplied by B, if consistent."""
+        if self.B is None:
+            return contact_stiffness_y(self.y(x), self.y_c, self.k, self.area)
+        return contact_stiffness_y(self.y(x), self.y_c, self.k, 1.0)
+
+    @property
+    def coupling(self) -> sp.csr_matrix:
+        """B of the contact tangent P B diag(stiffness) P^T: the consistent surface mass
+        matrix, or I when lumped (the stiffness then holds the areas)."""
+        if self.B is None:
+            return sp.identity(self.dofs.size, format="csr")
+        return self.B
+
+    def tangent(self, x: np.ndarray, n: int) -> sp.csr_matrix:
+        """Contact stiffness over all ``n`` free dofs (dyn/cm): diagonal if lumped,
+        B diag(t') on the contact dofs if consistent."""
+        c = self.dofs
+        P = sp.csr_matrix((np.ones(c.size), (c, np.arange(c.size))), shape=(n, c.size))
+        return (P @ (self.coupling @ sp.diags(self.stiffness(x))) @ P.T).tocsr()
+
+
+class VoicingModel:
+    """The coupled voicing system on one mesh for one swelling field: the solid, the
+    flow (:attr:`fluid`) and contact (:attr:`contact`) couplings, the Newmark step's
+    residual, Jacobian and linear solver, damage rates and the static swollen state."""
+
+    def __init__(self, disc: Discretization, fields: CellFields, settings: VoicingSettings):
+        self.disc = disc
+        self.fields = fields
+        self.settings = settings
+        self.solid = SolidModel(disc, fields, settings.solid)
+        mesh = disc.mesh
+        self.planes = mesh.planes
+        y_mid = float(mesh.points[:, 1].max() + settings.fluid.half_gap)
+        self.fluid = FlowCoupling(disc, settings.fluid, y_mid)
+        self.contact = ContactCoupling(disc, settings.contact, y_mid - settings.contact.offset)
+        nm = settings.newmark
+        s = self.solid
+        # linear part of the step residual, (c_a M + c_v C + K_epi) u_{n+1}: one matvec
+        self.K_lin = disc.pattern.csr(nm.c_a * s.M_data + nm.c_v * s.C_data + s.Kepi_data)
+
+    @property
+    def n(self) -> int:
+        return self.solid.n
+
+    # --- the couplings under their earlier names (run_voicing and tests use them) ------
+    @property
+    def y_c(self) -> float:
+        return self.contact.y_c
+
+    @property
+    def contact_nodes(self) -> np.ndarray:
+        return self.contact.nodes
+
+    @property
+    def contact_dofs(self) -> np.ndarray:
+        return self.contact.dofs
+
+    @property
+    def contact_y0(self) -> np.ndarray:
+        return self.contact.y0
+
+    @property
+    def contact_area(self) -> np.ndarray:
+        return self.contact.area
+
+    @property
+    def contact_B(self):
+        return self.contact.B
+
+    def contact_y(self, x: np.ndarray) -> np.ndarray:
+        return self.contact.y(x)
+
+    def contact_forces(self, x: np.ndarray) -> np.ndarray:
+        return self.contact.forces(x)
+
+    def flow(self, x: np.ndarray, psub: float):
+        """Bernoulli flow on all planes for the geometry of free displacement ``x``."""
+        return self.fluid.flow(x, psub)
+
+    def nodal_pressure(self, st) -> np.ndarray:
+        return self.fluid.nodal_pressure(st)
+
+    # --- step system -------------------------------------------------------------------
+    def contact_residual(self, x: np.ndarray) -> np.ndarray:
+        r = np.zeros(self.n)
+        r[self.contact.dofs] = self.contact.forces(x)
+        return r
+
+    def residual(self, x, v, a, p_nodal) -> np.ndarray:
+        s = self.solid
+        return (
+            s.M @ a
+            + s.C @ v
+            + s.elastic_residual(x)
+            + s.membrane_residual(x)
+            + s.pressure_residual(x, p_nodal)
+            + self.contact_residual(x)
+        )
+
+    def step_offset(self, s: NewmarkState) -> np.ndarray:
+        """Constant part M a0 + C v0 of the step residual from state ``s`` (dyn), see
+        :meth:`NewmarkParameters.affine`."""
+        a0, v0 = self.settings.newmark.affine(s)
+        return self.solid.M @ a0 + self.solid.C @ v0
+
+    def step_residual(self, x: np.ndarray, offset: np.ndarray, p_nodal: np.ndarray) -> np.ndarray:
+        """The step residual R(u_{n+1}) = :meth:`residual` at the Newmark v, a of ``x``,
+        written as K_lin x + offset + f_el(x) + f_p(x) + f_contact(x) (dyn)."""
+        s = self.solid
+        r = self.K_lin @ x
+        r += offset
+        s.elastic_residual(x, out=r)
+        s.pressure_residual(x, p_nodal, out=r)
+        r[self.contact.dofs] += self.contact.forces(x)
+        return r
+
+    def jacobian(self, x, p_nodal, nm: NewmarkParameters, *, with_contact: bool = True, with_pressure: bool = True):
+        """Step Jacobian c_a M + c_v C + K_el(x) + K_epi + K_p(x) (+ K_contact(x));
+        without the (non-symmetric) follower-pressure tangent K_p if not ``with_pressure``."""
+        s = self.solid
+        pat = self.disc.pattern
+        data = nm.c_a * s.M_data + nm.c_v * s.C_data + s.elastic_tangent_data(x) + s.Kepi_data
+        if with_pressure:
+            data = data + s.pressure_tangent_data(x, p_nodal)
+        J = pat.csr(data)
+        return J + self.contact.tangent(x, self.n) if with_contact else J
+
+    def linear_solver(self, nm: NewmarkParameters, pressure: Callable[[], np.ndarray]):
+        """The step's linear solver; ``pressure()`` gives the current nodal pressure."""
+        return step_linear_solver(self, nm, pressure)
+
+    # --- outputs of a state --------------------------------------------------------------
+    def damage_rates(self, x, v, vd=None, ser=None) -> tuple[np.ndarray, np.ndarray]:
+        """Viscous dissipation and positive strain energy rate per cell (eqs. 7-8,
+        erg cm^-3 s^-1) at free displacement ``x`` and velocity ``v``; added to ``vd``,
+        ``ser`` if given (compiled loop, equal to :func:`vfedema.damage.damage_rates`)."""
+        n = self.disc.mesh.n_cells
+        vd = np.zeros(n) if vd is None else vd
+        ser = np.zeros(n) if ser is None else ser
+        s = self.solid
+        kernels.damage_rates(
+            np.ascontiguousarray(x, dtype=float),
+            np.ascontiguousarray(v, dtype=float),
+            s.edof,
+            self.disc.dN,
+            s.lam,
+            s.g,
+            *s.swell,
+            s.eta,
+            SER_FORMS[self.settings.damage.ser_form],
+            vd,
+            ser,
+            kernels.threads(),
+        )
+        return vd, ser
+
+    def min_volume_ratio(self, x) -> float:
+        """Smallest det F over cells (an inverted element has det F <= 0)."""
+        return float(kernels.min_det_f(np.ascontiguousarray(x, dtype=float), self.solid.edof, self.disc.dN))
+
+    def static_state(self, opts: NewtonOptions = NewtonOptions()) -> np.ndarray:
+        """Swollen equilibrium at zero pressure (load-stepped in mu)."""
+        if np.allclose(self.fields.mu, 1.0):
+            return np.zeros(self.n)
+        return solve_static(self.disc, self.fields, self.settings.solid, opts=opts).x
+
+
+def step_linear_solver(model: VoicingModel, nm: NewmarkParameters, pressure: Callable[[], np.ndarray]):
+    """The linear solver of ``model``'s Newmark step (``settings.solver``): a reused
+    factor of the step Jacobian (its symmetric part for ``ldl``/``cholesky``), with the
+    contact tangent as an exact low-rank update of a contact-free factor if
+    ``contact_update``; ``pressure()`` gives the current nodal pressure."""
+    opts = model.settings.solver
+    chol = opts.linear_solver in ("ldl", "cholesky")  # factor the symmetric part only
+    kw = dict(groups=model.disc.dofmap.free_dofs // 3, dtype=opts.factor_dtype, method=opts.linear_solver)
+    contact = model.contact
+    if opts.contact_update and contact.dofs.size:
+        return ContactUpdatedLU(
+            lambda x: model.jacobian(x, pressure(), nm, with_contact=False, with_pressure=not chol),
+            contact.dofs,
+            contact.stiffness,
+            coupling=contact.coupling,
+            **kw,
+        )
+    return ReusedLU(lambda x: model.jacobian(x, pressure(), nm, with_pressure=not chol), **kw)
