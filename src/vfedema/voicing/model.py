@@ -28,7 +28,7 @@ class FlowCoupling:
 
     def __init__(self, disc: Discretization, settings, y_mid: float):
         self.disc = disc
-        self.settings = settings  # FlowParameters
+        self.settings = settings  # FluidParameters
         self.y_mid = y_mid
         self.surf_nodes = disc.mesh.planes.surface_nodes
         self.surf_y0 = disc.mesh.points[self.surf_nodes, 1]
