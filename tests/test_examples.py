@@ -10,7 +10,7 @@ import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 SRC = Path(__file__).resolve().parents[1] / "src"
-SLOW = {"voicing_coarse.py"}  # > 10 s
+SLOW = {"voicing_coarse.py", "growth_rate_small.py"}  # > 10 s
 
 
 @pytest.mark.parametrize(
