@@ -92,10 +92,18 @@ def imports(mod: str) -> set[str]:
                 sub = f"{target}.{a.name}"
                 out.add(sub if sub in MODULES else target)
     out.discard(mod)
-    return {m for m in out if m in MODULES}
+    return out
 
 
-GRAPH = {m: imports(m) for m in MODULES}
+RAW = {m: imports(m) for m in MODULES}
+GRAPH = {m: {d for d in deps if d in MODULES} for m, deps in RAW.items()}
+
+
+def test_every_import_names_a_module_of_the_package():
+    """An import of a vfedema module that does not exist (a stale path after a move) is
+    caught here, not only when that code path runs."""
+    missing = [f"{a} -> {b}" for a, deps in sorted(RAW.items()) for b in sorted(deps) if b not in MODULES]
+    assert not missing, "imports of modules that do not exist:\n" + "\n".join(missing)
 
 
 def test_every_module_is_on_a_layer():
