@@ -171,7 +171,8 @@ def test_progress_sweep_runs_stops_and_resumes(tmp_path):
         [parse_axis("tissue.K=1e-3")],
         tmp_path / "stop",
         analysis="progress",
-        overrides=(*TISSUE[:2], "tissue.dmu_max=0.01", "compensation.psub_max_pa=401"),
+        # nu = 0.4: on this coarse fold the first step then needs more than 401 Pa
+        overrides=(*TISSUE[:2], "tissue.dmu_max=0.01", "compensation.psub_max_pa=401", "solid.nu=0.4"),
     )
     (p,) = stop["points"]
     assert p["status"] == "stopped" and "compensation" in p["message"]
