@@ -8,6 +8,7 @@ voice measures, per-cell phonotrauma), which the tissue model consumes.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from collections.abc import Callable
@@ -146,7 +147,101 @@ def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
     return out
 
 
-def run_voicing(  # noqa: C901 (to split: issue 12 follow-up)
+class _Recorder:
+    """The histories of one voicing run, sample by sample (sample 0 is the start), and
+    the phonotrauma and contact means over the latter half (eqs. 7-8)."""
+
+    def __init__(self, model: VoicingModel, n_samples: int):
+        out, pl = model.settings.output, model.planes
+        self.model, self.n_samples = model, n_samples
+        self.i_half = latter_half_start(n_samples)
+        self.probes = np.asarray(out.probes, dtype=np.int64)
+        self.t = np.zeros(n_samples)
+        self.q = np.zeros((n_samples, pl.n_planes))
+        self.p_surf = np.zeros((n_samples, pl.n_planes, pl.n_surface), dtype=np.float32)
+        self.probe_u = np.zeros((n_samples, self.probes.size, 3))
+        self.max_u = np.zeros(n_samples)
+        self.max_nu = np.zeros(n_samples)
+        self.field_idx = list(range(0, n_samples, out.field_every)) if out.field_every > 0 else []
+        self.field_pos = {i: k for k, i in enumerate(self.field_idx)}
+        self.field_u = np.zeros((len(self.field_idx), model.disc.mesh.n_nodes, 3))
+        self.field_v = np.zeros_like(self.field_u)
+        self.vd_sum = np.zeros(model.disc.mesh.n_cells)
+        self.ser_sum = np.zeros_like(self.vd_sum)
+        self.cp_sum = np.zeros(model.contact_nodes.size)
+        self.a_min = np.zeros((n_samples, pl.n_planes))
+        self.c_force, self.c_pmax, self.c_area = np.zeros(n_samples), np.zeros(n_samples), np.zeros(n_samples)
+        self.n_avg = 0
+
+    def record(self, i: int, s: NewmarkState, flow) -> None:
+        m = self.model
+        u = m.disc.dofmap.expand(s.u)
+        self.t[i] = s.t
+        self.q[i] = flow.q
+        self.p_surf[i] = flow.p
+        if self.probes.size:
+            self.probe_u[i] = u[self.probes]
+        self.max_u[i] = np.max(np.abs(u))
+        self.max_nu[i] = np.sqrt(np.max(np.sum(u * u, axis=1)))
+        if i in self.field_pos:
+            k = self.field_pos[i]
+            self.field_u[k] = u
+            self.field_v[k] = m.disc.dofmap.expand(s.v)
+        self.a_min[i] = flow.area[np.arange(m.planes.n_planes), flow.i_min]
+        cp = contact_pressure(m.contact_y(s.u), m.y_c, m.settings.contact.k)
+        self.c_force[i], self.c_pmax[i] = cp @ m.contact_area, cp.max(initial=0.0)
+        self.c_area[i] = m.contact_area[cp > 0].sum()
+        if i >= self.i_half:
+            m.damage_rates(s.u, s.v, self.vd_sum, self.ser_sum)
+            self.cp_sum[:] += cp
+            self.n_avg += 1
+
+    def histories(self, keep: int) -> dict:
+        """The fields of :class:`VoicingResult` the recorder holds, for the first
+        ``keep`` samples (a failed run keeps what it computed)."""
+        nav = max(self.n_avg, 1)
+        fields_kept = sum(1 for i in self.field_idx if i < keep)
+        return dict(
+            t=self.t[:keep],
+            q=self.q[:keep],
+            flow=total_flow(self.q[:keep], self.model.planes.z),
+            p_surface=self.p_surf[:keep],
+            probe_u=self.probe_u[:keep],
+            max_abs_u=self.max_u[:keep],
+            max_norm_u=self.max_nu[:keep],
+            field_t=self.t[[i for i in self.field_idx if i < keep]],
+            field_u=self.field_u[:fields_kept],
+            field_v=self.field_v[:fields_kept],
+            viscous_dissipation=self.vd_sum / nav,
+            strain_energy_rate=self.ser_sum / nav,
+            contact_nodes=self.model.contact_nodes,
+            contact_pressure_mean=self.cp_sum / nav,
+            glottal_width=self.a_min[:keep],
+            contact_force=self.c_force[:keep],
+            contact_pmax=self.c_pmax[:keep],
+            contact_area=self.c_area[:keep],
+        )
+
+
+class _StepLoad:
+    """The nodal fluid pressure (dyn/cm^2) of the current step: the staggered coupling
+    fixes it from the previous geometry for the whole step, and the reused linear
+    solver reads it (by calling this) when it factorizes the step's Jacobian anew."""
+
+    def __init__(self):
+        self.p: np.ndarray | None = None
+
+    def __call__(self) -> np.ndarray | None:
+        return self.p
+
+
+def _check_inverted(model: VoicingModel, state: NewmarkState) -> None:
+    jmin = model.min_volume_ratio(state.u)
+    if jmin <= 0:
+        raise DivergenceError(f"inverted element (det F = {jmin:.3g}) at t = {state.t:.6g} s")
+
+
+def run_voicing(
     model: VoicingModel,
     *,
     psub: float | None = None,
@@ -168,112 +263,45 @@ def run_voicing(  # noqa: C901 (to split: issue 12 follow-up)
         raise ParameterError(f"n_steps = {n_steps} must be >= 1")
     if not psub >= 0:
         raise ParameterError(f"psub = {psub} dyn/cm^2 must be >= 0")
-    nm, opts, out = st_.newmark, st_.solver, st_.output
+    nm, opts = st_.newmark, st_.solver
     t_start = time.perf_counter()
     x0 = model.static_state() if u0 is None else np.asarray(u0, dtype=float)
     n_samples = n_steps + 1
-    i_half = latter_half_start(n_samples)
-    pl = model.planes
-    probes = np.asarray(out.probes, dtype=np.int64)
-    t = np.zeros(n_samples)
-    q = np.zeros((n_samples, pl.n_planes))
-    p_surf = np.zeros((n_samples, pl.n_planes, pl.n_surface), dtype=np.float32)
-    probe_u = np.zeros((n_samples, probes.size, 3))
-    max_u = np.zeros(n_samples)
-    max_nu = np.zeros(n_samples)
-    field_idx = list(range(0, n_samples, out.field_every)) if out.field_every > 0 else []
-    field_u = np.zeros((len(field_idx), model.disc.mesh.n_nodes, 3))
-    field_v = np.zeros_like(field_u)
-    vd_sum = np.zeros(model.disc.mesh.n_cells)
-    ser_sum = np.zeros_like(vd_sum)
-    cp_sum = np.zeros(model.contact_nodes.size)
-    a_min = np.zeros((n_samples, pl.n_planes))
-    c_force, c_pmax, c_area = np.zeros(n_samples), np.zeros(n_samples), np.zeros(n_samples)
-    n_avg = 0
+    rec = _Recorder(model, n_samples)
     stats = SolverStats()
-    p_now = {"p": None}
-    lin = model.linear_solver(nm, lambda: p_now["p"])
+    load = _StepLoad()
+    lin = model.linear_solver(nm, load)
     state = NewmarkState(0.0, x0, np.zeros_like(x0), np.zeros_like(x0))
-    status = "complete"
-    done = 0
-    field_pos = {i: k for k, i in enumerate(field_idx)}
-
-    def record(i: int, s: NewmarkState, flow) -> None:
-        nonlocal n_avg
-        u = model.disc.dofmap.expand(s.u)
-        t[i] = s.t
-        q[i] = flow.q
-        p_surf[i] = flow.p
-        if probes.size:
-            probe_u[i] = u[probes]
-        max_u[i] = np.max(np.abs(u))
-        max_nu[i] = np.sqrt(np.max(np.sum(u * u, axis=1)))
-        if i in field_pos:
-            k = field_pos[i]
-            field_u[k] = u
-            field_v[k] = model.disc.dofmap.expand(s.v)
-        a_min[i] = flow.area[np.arange(pl.n_planes), flow.i_min]
-        cp = contact_pressure(model.contact_y(s.u), model.y_c, st_.contact.k)
-        c_force[i], c_pmax[i] = cp @ model.contact_area, cp.max(initial=0.0)
-        c_area[i] = model.contact_area[cp > 0].sum()
-        if i >= i_half:
-            model.damage_rates(s.u, s.v, vd_sum, ser_sum)
-            cp_sum[:] += cp
-            n_avg += 1
-
     ramp = float(st_.psub_ramp_s)
 
     def psub_at(t: float) -> float:
         return psub if ramp <= 0.0 or t >= ramp else psub * t / ramp
 
+    def step_residual(x, v, a):  # the Newmark residual of this step at its fixed pressure
+        return model.step_residual(x, offset, load.p)
+
     flow = model.flow(state.u, psub_at(0.0))
-    record(0, state, flow)
-    message = ""
+    rec.record(0, state, flow)
+    done, status, message = 0, "complete", ""
     try:
         for i in range(1, n_samples):
-            p_nodal = model.nodal_pressure(flow)
-            p_now["p"] = p_nodal
+            load.p = model.nodal_pressure(flow)
             offset = model.step_offset(state)
-            state = newmark_newton_step(
-                state,
-                nm,
-                opts,
-                lambda x, v, a: model.step_residual(x, offset, p_nodal),  # noqa: B023 (called within this step)
-                lin,
-                stats,
-                kinematics=False,
-            )
+            state = newmark_newton_step(state, nm, opts, step_residual, lin, stats, kinematics=False)
             if not np.all(np.isfinite(state.u)):
                 raise DivergenceError(f"non-finite displacement at t = {state.t:.6g} s")
             flow = model.flow(state.u, psub_at(state.t))
-            record(i, state, flow)
+            rec.record(i, state, flow)
             done = i
             if i % 50 == 0 or i == n_samples - 1:
-                jmin = model.min_volume_ratio(state.u)
-                if jmin <= 0:
-                    raise DivergenceError(f"inverted element (det F = {jmin:.3g}) at t = {state.t:.6g} s")
+                _check_inverted(model, state)
             if progress is not None:
                 progress(1)
     except DivergenceError as exc:
         message = f"{exc} (p_sub = {psub / PA:.6g} Pa)"
         status = f"failed: {message}"
-    keep = done + 1
-    nav = max(n_avg, 1)
     res = VoicingResult(
-        t=t[:keep],
-        q=q[:keep],
-        flow=total_flow(q[:keep], pl.z),
-        p_surface=p_surf[:keep],
-        probe_u=probe_u[:keep],
-        max_abs_u=max_u[:keep],
-        max_norm_u=max_nu[:keep],
-        field_t=t[[i for i in field_idx if i < keep]],
-        field_u=field_u[: sum(1 for i in field_idx if i < keep)],
-        field_v=field_v[: sum(1 for i in field_idx if i < keep)],
-        viscous_dissipation=vd_sum / nav,
-        strain_energy_rate=ser_sum / nav,
-        contact_nodes=model.contact_nodes,
-        contact_pressure_mean=cp_sum / nav,
+        **rec.histories(done + 1),
         u0=model.disc.dofmap.expand(x0),
         final_state=state,
         psub=psub,
@@ -282,12 +310,8 @@ def run_voicing(  # noqa: C901 (to split: issue 12 follow-up)
         stats=stats,
         wall_s=time.perf_counter() - t_start,
         status=status,
-        glottal_width=a_min[:keep],
-        contact_force=c_force[:keep],
-        contact_pmax=c_pmax[:keep],
-        contact_area=c_area[:keep],
     )
-    res.summary = voice_measures(res, model)
+    res = dataclasses.replace(res, summary=voice_measures(res, model))
     if message:
         raise VoicingFailed(message, res)
     return res
