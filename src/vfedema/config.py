@@ -17,7 +17,7 @@ from importlib import resources
 from pathlib import Path
 
 from .errors import UserError
-from .solid.settings import NU_RANGE, SolidParameters
+from .solid.settings import MU_RANGE, NU_RANGE, SolidParameters
 from .tissue.settings import CompensationOptions, GrowthParameters, TissueParameters
 from .units import PA
 from .voicing.settings import (
@@ -108,8 +108,8 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "mesh.nz": (2, 200),
     "mesh.glottal_angle_deg": (-10.0, 15.0),
     "mesh.length": (0.1, 5.0),
-    "swelling.mu_cover": (0.5, 3.0),
-    "swelling.mu_body": (0.5, 3.0),
+    "swelling.mu_cover": MU_RANGE,
+    "swelling.mu_body": MU_RANGE,
     "solid.e_body": (1.0, 1e9),
     "solid.e_cover": (1.0, 1e9),
     "solid.nu": NU_RANGE,

@@ -95,7 +95,7 @@ def _pack(indptr, indices, data, starts, rptr, vptr, rows, vals):
 
 
 @njit(cache=True, fastmath=True)
-def ldl_solve(starts, rptr, vptr, rows, vals, dinv, perm, b, out, zero):  # noqa: C901 (to split: issue 12 follow-up)
+def ldl_solve(starts, rptr, vptr, rows, vals, dinv, perm, b, out, zero):  # noqa: C901 (a numba kernel: one loop nest on purpose)
     """out = A^-1 b for the packed factor (see the module docstring); ``perm`` the
     symmetric ordering (factor row k is original row perm[k]); arithmetic in the dtype
     of ``vals`` (``zero`` is a 0 of that dtype), b and out float64.

@@ -105,4 +105,11 @@ def swelling_from_config(sc, mesh: Mesh) -> np.ndarray:
         raise InputFileError(f"swelling.file {sc.file!r} has {mu.size} values for a mesh of {mesh.n_cells} cells")
     if not np.all(np.isfinite(mu) & (mu > 0)):
         raise InputFileError(f"swelling.file {sc.file!r}: the volume ratio mu must be finite and > 0 in every cell")
+    from ..solid.settings import MU_RANGE
+
+    if mu.min() < MU_RANGE[0] or mu.max() > MU_RANGE[1]:
+        raise InputFileError(
+            f"swelling.file {sc.file!r}: mu spans [{mu.min():.4g}, {mu.max():.4g}]; the model takes volume ratios "
+            f"in [{MU_RANGE[0]}, {MU_RANGE[1]}] (1 = unswollen)"
+        )
     return mu

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import ParameterError
-from .settings import SolidParameters
+from .settings import MU_RANGE, SolidParameters
 
 if TYPE_CHECKING:
     from ..mesh import Mesh
@@ -39,9 +39,10 @@ def check_swelling(mu: np.ndarray) -> None:
     """Refuse non-physical swelling fields (mu must be a positive volume ratio)."""
     if not np.all(np.isfinite(mu)):
         raise ParameterError("swelling field mu has non-finite values")
-    if np.any(mu <= 0.2) or np.any(mu > 5.0):
+    lo, hi = MU_RANGE
+    if np.any(mu < lo) or np.any(mu > hi):
         raise ParameterError(
-            f"swelling field mu must lie in (0.2, 5] (volume ratio, 1 = unswollen); got range "
+            f"swelling field mu must lie in [{lo}, {hi}] (volume ratio, 1 = unswollen); got range "
             f"[{mu.min():.4g}, {mu.max():.4g}]"
         )
 

@@ -10,6 +10,9 @@ from ..errors import ParameterError
 # Poisson ratios (bulk and membrane): the range the configuration accepts and the
 # parameters check (the SVK and neo-Hookean laws need nu < 1/2)
 NU_RANGE = (0.0, 0.499)
+# the swelling volume ratio mu (1 = unswollen) the model accepts, in every layer: the
+# configuration's swelling.mu_*, swelling files, tissue-run fields
+MU_RANGE = (0.2, 5.0)
 
 
 @dataclass(frozen=True)
