@@ -5,7 +5,6 @@ resumable; the same configuration gives bit-identical results twice."""
 
 import csv
 import os
-import resource
 import signal
 import subprocess
 import sys
@@ -31,15 +30,21 @@ workers = 1
 """
 
 
-def _cli(args, **kw):
+# the CLI in a child process; a file-size limit is set by the child itself (not by a
+# preexec_fn, which would run between fork and exec of this multithreaded process)
+_LIMITED = (
+    "import resource, signal, sys; lim = int(sys.argv.pop(1)); "
+    "resource.setrlimit(resource.RLIMIT_FSIZE, (lim, lim)); "
+    "signal.signal(signal.SIGXFSZ, signal.SIG_IGN); "  # a write beyond the limit fails (EFBIG)
+    "from vfedema.cli import main; sys.exit(main(sys.argv[1:]))"
+)
+
+
+def _cli(args, fsize_limit: int | None = None):
     env = dict(os.environ, NUMBA_NUM_THREADS="1")
+    head = ["-m", "vfedema.cli"] if fsize_limit is None else ["-c", _LIMITED, str(fsize_limit)]
     return subprocess.Popen(
-        [sys.executable, "-m", "vfedema.cli", *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-        **kw,
+        [sys.executable, *head, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
     )
 
 
@@ -107,13 +112,8 @@ def test_tissue_run_killed_at_random_moments_resumes_exactly(uninterrupted, tmp_
 def test_full_disk_stops_with_a_message_and_keeps_the_steps(uninterrupted, tmp_path):
     d, full, size = uninterrupted
     limit = size // 2  # the store outgrows this part-way through the run
-
-    def limited():
-        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write beyond the limit fails (EFBIG)
-
     out = tmp_path / "disk"
-    p = _cli(["tissue", str(d / "t.toml"), "--out", str(out), "--no-progress"], preexec_fn=limited)
+    p = _cli(["tissue", str(d / "t.toml"), "--out", str(out), "--no-progress"], fsize_limit=limit)
     _, err = p.communicate(timeout=1200)
     assert p.returncode == 2, err
     assert "Traceback" not in err and "tissue.h5" in err and "File too large" in err, err
