@@ -1,7 +1,7 @@
-"""What a finished run leaves for people (issue 17): the hooks the API and the tissue
-loop call once a run's results are saved. Never called inside the time loop.
+"""What a finished run leaves for people to see and hear: the hooks :mod:`vfedema.api`
+calls once a run's results are saved (the run itself writes ``voice.wav`` and
+``voicing.xdmf``, :mod:`vfedema.voicing.case`). Never called inside the time loop.
 
-* :func:`voicing_audio`    ``voice.wav`` (before ``summary.json``, which gets its facts)
 * :func:`voicing_products` ``voicing.xdmf``, figures and ``mid_section.gif`` (if
   ``figures``), ``index.html``
 * :func:`tissue_products`  ``voice_over_time.wav``, the tissue figures and
