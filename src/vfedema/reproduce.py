@@ -52,25 +52,25 @@ class Case:
 
 
 _FAST_FIGS = (
-    ("fig3_swelling_maps.png", "Fig. 3"),
-    ("fig4_psub.png", "Fig. 4"),
-    ("fig5_swelling.png", "Fig. 5"),
-    ("fig6_medial_surface.png", "Fig. 6"),
-    ("fig7_flow_cq.png", "Fig. 7"),
+    ("fig3_swelling_maps.png", "paper Fig. 3"),
+    ("fig4_psub.png", "paper Fig. 4"),
+    ("fig5_swelling.png", "paper Fig. 5"),
+    ("fig6_medial_surface.png", "paper Fig. 6"),
+    ("fig7_flow_cq.png", "paper Fig. 7"),
 )
 _SLOW_FIGS = (
-    ("fig4_psub.png", "Fig. 8(a)"),
-    ("fig5_swelling.png", "Fig. 8(b)"),
-    ("fig3_swelling_maps.png", "not shown in the paper (Fig. 3 style)"),
+    ("fig4_psub.png", "paper Fig. 8(a)"),
+    ("fig5_swelling.png", "paper Fig. 8(b)"),
+    ("fig3_swelling_maps.png", "not in the paper (Fig. 3 style)"),
 )
 _SER_FAST_FIGS = (
-    ("fig3_swelling_maps.png", "Fig. 9"),
-    ("fig4_psub.png", "not shown in the paper (Fig. 4 style)"),
-    ("fig5_swelling.png", "not shown in the paper ('only slight differences in volume growth')"),
+    ("fig3_swelling_maps.png", "paper Fig. 9"),
+    ("fig4_psub.png", "not in the paper (Fig. 4 style)"),
+    ("fig5_swelling.png", "not in the paper ('only slight differences in volume growth')"),
 )
 _SER_SLOW_FIGS = (
-    ("fig4_psub.png", "not shown in the paper (Fig. 8(a) style)"),
-    ("fig5_swelling.png", "not shown in the paper (Fig. 8(b) style)"),
+    ("fig4_psub.png", "not in the paper (Fig. 8(a) style)"),
+    ("fig5_swelling.png", "not in the paper (Fig. 8(b) style)"),
 )
 
 CASES: tuple[Case, ...] = (
@@ -477,7 +477,7 @@ def report_blocks(out_dir: str | Path, provenance: dict | None = None, cases: tu
         for fname, paper_fig in case.figures:
             f = out_dir / case.name / fname
             if f.exists():
-                B.append(("img", f"{case.name}/{fname}", f"{case.name}: {fname} — paper {paper_fig}"))
+                B.append(("img", f"{case.name}/{fname}", f"{case.name}: {fname} — {paper_fig}"))
     B.append(("h2", "Configurations"))
     for case in cases:
         f = out_dir / case.name / "config.toml"
