@@ -49,10 +49,11 @@ def run_voicing_case(config="paper", out_dir=None, *, figures: bool | None = Non
     ``mid_section.gif`` (:mod:`vfedema.plot.products`). Returns the result."""
     from .plot.products import figures_wanted, voicing_products
 
-    res = _run_voicing_case(config, out_dir, **kw)
-    if out_dir is not None:
-        cfg = config if isinstance(config, Config) else load_config(config, kw.get("overrides", ()))
-        voicing_products(out_dir, figures=figures_wanted(cfg.output) if figures is None else figures)
+    cfg = config if isinstance(config, Config) else load_config(config, kw.pop("overrides", ()))
+    res = _run_voicing_case(cfg, out_dir, **kw)
+    if out_dir is not None:  # the run wrote voicing.xdmf already
+        want = figures_wanted(cfg.output) if figures is None else figures
+        voicing_products(out_dir, figures=want, xdmf=False)
     return res
 
 

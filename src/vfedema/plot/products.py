@@ -36,14 +36,15 @@ def _try(what: str, fn, *args, **kw):
         return None
 
 
-def voicing_products(run_dir: str | Path, *, figures: bool = True, fmt: str = "png") -> list[Path]:
-    """``voicing.xdmf``, the figures and animation (if ``figures``) and ``index.html`` of
-    the voicing run saved in ``run_dir``; returns the files written."""
+def voicing_products(run_dir: str | Path, *, figures: bool = True, fmt: str = "png", xdmf: bool = True) -> list[Path]:
+    """``voicing.xdmf`` (if ``xdmf``: the run itself writes it, so a caller right after
+    the run passes False), the figures and animation (if ``figures``) and ``index.html``
+    of the voicing run saved in ``run_dir``; returns the files written."""
     from ..io.voicing_xdmf import write_voicing_xdmf
     from .page import write_voicing_page
 
     run_dir = Path(run_dir)
-    files = [write_voicing_xdmf(run_dir / "voicing.h5")]
+    files = [write_voicing_xdmf(run_dir / "voicing.h5")] if xdmf else []
     if figures:
         from .animations import animate_mid_section
         from .voicing import load_run, plot_voicing_figures

@@ -67,12 +67,12 @@ def run_voicing_case(
         res, failure = exc.partial, exc
     summary = {**res.summary, "wall_s_total": time.perf_counter() - t0, "mesh_tets": mesh.n_cells}
     if out_dir is not None:  # the sound first: its level and gain go into the summary
-        summary.update(voicing_audio(out_dir, res, settings))
+        radiated = radiated_record(res.t, res.flow, res.dt, settings.acoustics)  # once, for the WAV and the file
+        summary.update(voicing_audio(out_dir, res, settings, radiated))
     res = dataclasses.replace(res, summary=summary)
     if failure is not None:
         failure = VoicingFailed(str(failure), res)
     if out_dir is not None:
-        radiated = radiated_record(res.t, res.flow, res.dt, settings.acoustics)
         write_voicing_h5(out_dir / "voicing.h5", res, model, to_toml(cfg), radiated)
         write_json(out_dir / "summary.json", res.summary)
         write_voicing_xdmf(out_dir / "voicing.h5")  # ParaView: the stored frames and the damage fields

@@ -163,12 +163,13 @@ def write_voice_over_time(run_dir: str | Path, path: str | Path | None = None) -
     return path, clips
 
 
-def voicing_audio(out_dir: str | Path, res, settings) -> dict:
+def voicing_audio(out_dir: str | Path, res, settings, record: tuple | None = None) -> dict:
     """Write ``out_dir/voice.wav`` of a voicing result (if ``output.audio``); returns
-    the ``audio_*`` facts for its summary (empty if none)."""
+    the ``audio_*`` facts for its summary (empty if none). ``record``: the run's
+    :func:`radiated_record`, if the caller has it already."""
     if not settings.output.audio:
         return {}
-    _, p = radiated_record(res.t, res.flow, res.dt, settings.acoustics)
+    _, p = record if record is not None else radiated_record(res.t, res.flow, res.dt, settings.acoustics)
     if p.size == 0:
         log.warning("%s: run too short for a sound (%d samples)", out_dir, res.t.size)
         return {}
