@@ -192,6 +192,24 @@ CASES = [
         ["sweep", "coarse", "--vary", "solid.nu=0.4", "--out", "{d}/o", "--workers", "0"],
         r"--workers 0",
     ),
+    (
+        "scheduler-not-an-address",
+        {},
+        ["growth-rate", "coarse", "--out", "{d}/o", "--scheduler", "localhost"],
+        r"scheduler = 'localhost' is not a scheduler address",
+    ),
+    (
+        "execution-workers-negative",
+        {},
+        ["sweep", "coarse", "--vary", "solid.nu=0.4", "--out", "{d}/o", "--set", "execution.workers=-1"],
+        r"execution\.workers",
+    ),
+    (
+        "sweep-over-execution",
+        {},
+        ["sweep", "coarse", "--vary", "execution.workers=1,2", "--out", "{d}/o"],
+        r"where runs go",
+    ),
     # --- output places
     ("out-empty", {}, ["voicing", "coarse", "--out", ""], r"--out is empty"),
     ("out-is-file", {"f": "x"}, ["voicing", "coarse", "--out", "{d}/f"], r"--out .*f'? is a file"),

@@ -3,7 +3,7 @@
 Layers, top to bottom (an import may only go to a lower layer, or stay inside its own
 package; packages on the same layer do not import each other, except in the data layer):
 
-    cli -> api -> sweep, plot -> tissue -> voicing -> solid -> mesh, io, linalg
+    cli -> api -> reproduce -> sweep, plot -> tissue -> voicing -> solid -> mesh, linalg -> io, execution
         -> data: units, progress, config, presets and every ``settings`` module
 
 Every import counts, function-local ones too; only those under ``if TYPE_CHECKING:``
@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[1] / "src" / "vfedema"
 
 LAYERS = [
     ("vfedema", "vfedema.units", "vfedema.progress", "vfedema.errors", "vfedema.config", "vfedema.presets"),
-    ("vfedema.io",),
+    ("vfedema.io", "vfedema.execution"),
     ("vfedema.mesh", "vfedema.linalg"),
     ("vfedema.solid",),
     ("vfedema.voicing",),

@@ -58,20 +58,41 @@ def run_voicing_case(config="paper", out_dir=None, *, figures: bool | None = Non
 
 
 def tissue_case(
-    config="paper-vd-fast", out_dir="runs/tissue", *, overrides=(), resume=False, progress=None, figures=None
+    config="paper-vd-fast",
+    out_dir="runs/tissue",
+    *,
+    overrides=(),
+    resume=False,
+    progress=None,
+    figures=None,
+    workers=None,
+    scheduler=None,
+    announce=None,
 ) -> Path:
     """The tissue run for a config (:func:`vfedema.tissue.loop.run_tissue`), then, when
     it ends or stops, its ``voice_over_time.wav``, ``index.html`` and, if ``figures``
-    (default: ``output.figures`` is not "never"), its figures and ``swelling_maps.gif``."""
+    (default: ``output.figures`` is not "never"), its figures and ``swelling_maps.gif``.
+    Its voicing runs go to the executor of :func:`vfedema.execution.open_executor`
+    (``scheduler``, ``workers``, the configuration's ``[execution]``), which
+    ``announce(text)`` hears of."""
+    from .execution import open_executor
     from .plot.products import figures_wanted, tissue_products
     from .tissue.compensation import CompensationError
+    from .tissue.loop import tissue_runs_side_by_side
 
     enable_x64()
     cfg = config if isinstance(config, Config) else load_config(config, overrides)
     out_dir = prepare_out_dir(out_dir)
     want = figures_wanted(cfg.output) if figures is None else figures
     try:
-        path = run_tissue(cfg, out_dir, resume=resume, progress=progress)
+        with open_executor(
+            cfg.execution,
+            scheduler=scheduler,
+            workers=workers,
+            needed=tissue_runs_side_by_side(cfg),
+            announce=announce,
+        ) as ex:
+            path = run_tissue(cfg, out_dir, resume=resume, executor=ex, progress=progress)
     except CompensationError:  # a run that stopped: its steps so far are results to see and hear
         tissue_products(out_dir, figures=want)
         raise
@@ -93,6 +114,8 @@ def sweep_case(
     overrides=(),
     analysis="voicing",
     workers=None,
+    scheduler=None,
+    announce=None,
     progress: Progress | None = None,
 ) -> dict:
     """Voicing runs (or growth-rate analyses, ``analysis="growth-rate"``, or tissue
@@ -111,6 +134,8 @@ def sweep_case(
         overrides=tuple(overrides),
         analysis=analysis,
         workers=workers,
+        scheduler=scheduler,
+        announce=announce,
         progress=progress,
     )
 
@@ -146,12 +171,20 @@ def demo(out_dir: str | Path = "runs/demo", *, progress: Progress | None = None)
 
 
 def reproduce(
-    out_dir: str | Path = "runs/reproduce", *, only=(), workers: int | None = None, log=None
+    out_dir: str | Path = "runs/reproduce",
+    *,
+    only=(),
+    workers: int | None = None,
+    scheduler: str | None = None,
+    log=None,
 ) -> tuple[Path, Path]:
     """The paper's analyses (Table II, Figs. 3-9; :mod:`vfedema.reproduce`) in
     ``out_dir``, their figures, and ``out_dir/report.md`` / ``report.html``, rebuilt after
-    every case. Resumes whatever an earlier call left. ``log(line)``, if given, hears of
-    each case's start and end. Returns the two report files."""
+    every case. Resumes whatever an earlier call left. The cases' voicing runs go to one
+    executor (:func:`vfedema.execution.open_executor`: ``scheduler``, else a local
+    cluster of ``workers`` processes). ``log(line)``, if given, hears of where the runs
+    go and of each case's start and end. Returns the two report files."""
+    from .execution import open_executor
     from .io import provenance
     from .plot import plot_run
     from .reproduce import build_report, run_cases, select_cases
@@ -176,7 +209,8 @@ def reproduce(
             log(f"reproduce: {case.name} {rec['status']}{msg} ({time.perf_counter() - t0:.0f} s so far)")
 
     try:
-        run_cases(out_dir, only, workers=workers, on_start=on_start, on_case=on_case)
+        with open_executor(scheduler=scheduler, workers=workers, needed=2, announce=log) as ex:
+            run_cases(out_dir, only, executor=ex, on_start=on_start, on_case=on_case)
     finally:
         files = build_report(out_dir, prov)
     return files

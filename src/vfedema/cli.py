@@ -25,6 +25,28 @@ def _workers(text: str) -> int:
     return n
 
 
+def _announce(text: str) -> None:
+    """Where the runs go (and the Dask dashboard), on stderr."""
+    print(f"vfedema: {text}", file=sys.stderr, flush=True)
+
+
+def _execution_args(p: argparse.ArgumentParser) -> None:
+    """--workers and --scheduler of a command whose runs go side by side."""
+    p.add_argument(
+        "--workers",
+        type=_workers,
+        default=None,
+        help="worker processes of the local Dask cluster (default: one per core; 1 = runs in this process)",
+    )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="a running Dask scheduler (tcp://host:8786) to send the runs to, instead of a local cluster "
+        "(default: $VFEDEMA_SCHEDULER, else [execution] scheduler)",
+    )
+
+
 def _out_dir(text: str) -> Path:
     """--out DIR: refused when empty (an unset shell variable must not mean '.')."""
     if not text.strip():
@@ -51,6 +73,8 @@ class Bars:
         if bar is None:
             fmt = "{l_bar}{bar}| {n:.4f}/{total:.4f} h [{elapsed}<{remaining}]" if task == TISSUE_TASK else None
             bar = self.bars[task] = tqdm(total=total, desc=task, leave=task in (TISSUE_TASK, "voicing"), bar_format=fmt)
+        if bar.total != total:  # e.g. the voicing runs submitted so far
+            bar.total = total
         bar.n = done
         bar.refresh()
         if done >= total and task != TISSUE_TASK:
@@ -161,7 +185,14 @@ def _cmd_voicing(args) -> int:
 def _cmd_growth_rate(args) -> int:
     from .api import growth_rate_case
 
-    out = growth_rate_case(args.config, args.out, overrides=tuple(args.set or ()), workers=args.workers)
+    out = growth_rate_case(
+        args.config,
+        args.out,
+        overrides=tuple(args.set or ()),
+        workers=args.workers,
+        scheduler=args.scheduler,
+        announce=_announce,
+    )
     for measure, g in out["measures"].items():
         print(
             f"{measure}: D = {g['D']:.4g}  K_c = {g['K_c']:.3g}  K_fast = {g['K_fast']:.3g}  K_slow = {g['K_slow']:.3g} cm^3/erg"
@@ -179,7 +210,14 @@ def _cmd_tissue(args) -> int:
         print(f"vfedema: --resume: no tissue run in {args.out} yet; starting a new one", file=sys.stderr)
     with _progress(args) as progress:
         path = tissue_case(
-            args.config, args.out, overrides=tuple(args.set or ()), resume=args.resume, progress=progress
+            args.config,
+            args.out,
+            overrides=tuple(args.set or ()),
+            resume=args.resume,
+            progress=progress,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            announce=_announce,
         )
     print(f"wrote {path} and {path.with_suffix('.xdmf')}")
     extra = [n for n in ("voice_over_time.wav", "swelling_maps.gif", "index.html") if (path.parent / n).exists()]
@@ -200,6 +238,8 @@ def _cmd_sweep(args) -> int:
             overrides=tuple(args.set or ()),
             analysis=args.analysis,
             workers=args.workers,
+            scheduler=args.scheduler,
+            announce=_announce,
             progress=progress,
         )
     keys = list(out["axes"])
@@ -250,7 +290,7 @@ def _cmd_reproduce(args) -> int:
 
     only = tuple(x for item in (args.only or ()) for x in item.split(","))
     log = None if args.no_progress else (lambda line: print(line, file=sys.stderr, flush=True))
-    md, page = reproduce(args.out, only=only, workers=args.workers, log=log)
+    md, page = reproduce(args.out, only=only, workers=args.workers, scheduler=args.scheduler, log=log or _announce)
     print(f"wrote {md} and {page}")
     return 0
 
@@ -326,7 +366,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("config", help="a TOML config or a preset name")
     g.add_argument("--out", required=True, type=_out_dir)
     g.add_argument("--set", action="append", metavar="KEY=VALUE")
-    g.add_argument("--workers", type=_workers, default=None, help="parallel voicing runs (default: cores)")
+    _execution_args(g)
     g.set_defaults(func=_cmd_growth_rate)
 
     for name, text in (
@@ -342,6 +382,7 @@ def build_parser() -> argparse.ArgumentParser:
         r.add_argument("--resume", action="store_true", help="continue from the last completed tissue step")
         r.add_argument("--set", action="append", metavar="KEY=VALUE")
         r.add_argument("--no-progress", action="store_true")
+        _execution_args(r)
         r.set_defaults(func=_cmd_tissue)
 
     w = sub.add_parser("sweep", help="voicing runs (or growth-rate analyses) over a grid of configuration values")
@@ -366,12 +407,7 @@ def build_parser() -> argparse.ArgumentParser:
         "in cm^3/erg for both damage measures; 4 runs per point); or a tissue run to "
         "tissue.t_final_h (its measures at the last step; resumes part-way; 'progress' is its old name)",
     )
-    w.add_argument(
-        "--workers",
-        type=_workers,
-        default=None,
-        help="runs side by side (default: cores); for tissue use --set compensation.workers=N",
-    )
+    _execution_args(w)
     w.add_argument("--no-progress", action="store_true")
     w.set_defaults(func=_cmd_sweep)
 
@@ -387,7 +423,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run only these cases (table2-paper, table2-reference, paper-vd-fast, reference-vd-fast, paper-ser-fast, "
         "reference-ser-fast, paper-vd-slow, reference-vd-slow, paper-ser-slow, reference-ser-slow)",
     )
-    rp.add_argument("--workers", type=_workers, default=None, help="parallel voicing runs of a growth-rate analysis")
+    _execution_args(rp)
     rp.add_argument("--no-progress", action="store_true")
     rp.set_defaults(func=_cmd_reproduce)
 
@@ -424,6 +460,9 @@ def main(argv: list[str] | None = None) -> int:
     from .errors import UserError
 
     args = build_parser().parse_args(argv)
+    # Dask's own log lines (cluster start, workers joining) only with -v; read when
+    # distributed is first imported, and inherited by local worker processes
+    os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "info" if args.verbose else "warning")
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s"
     )

@@ -17,6 +17,7 @@ from importlib import resources
 from pathlib import Path
 
 from .errors import UserError
+from .execution.settings import ExecutionOptions
 from .solid.settings import MU_RANGE, NU_RANGE, SolidParameters
 from .tissue.settings import CompensationOptions, GrowthParameters, TissueParameters
 from .units import PA
@@ -100,6 +101,7 @@ class Config:
     tissue: TissueParameters = TissueParameters()
     compensation: CompensationOptions = CompensationOptions()
     growth: GrowthParameters = GrowthParameters()
+    execution: ExecutionOptions = ExecutionOptions()
 
 
 # allowed ranges (inclusive) of numeric keys; None = unbounded on that side
@@ -161,6 +163,8 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "growth.dpsub_pa": (0.01, 500.0),
     "growth.lambda_fast": (-100.0, 100.0),
     "growth.lambda_slow": (-100.0, 100.0),
+    "execution.workers": (0, 4096),
+    "execution.threads_per_run": (0, 1024),
 }
 
 
@@ -389,7 +393,15 @@ def apply_overrides(cfg: Config, overrides: list[str] | tuple[str, ...]) -> Conf
 
 # Keys a stored tissue run may be resumed with changed: they change how far it runs or
 # what else it writes, never the numbers of the steps it has (or will) compute.
-RESUME_SAFE_KEYS = ("tissue.t_final_h", "output.field_every", "output.probes", "compensation.workers")
+RESUME_SAFE_KEYS = (
+    "tissue.t_final_h",
+    "output.field_every",
+    "output.probes",
+    "compensation.workers",
+    "execution.scheduler",
+    "execution.workers",
+    "execution.threads_per_run",
+)
 
 
 def config_differences(old: Config, new: Config) -> list[tuple[str, object, object]]:
@@ -423,9 +435,13 @@ def config_to_dict(cfg) -> dict:
 
 
 def to_toml(cfg: Config) -> str:
-    """Serialise a config to TOML text (used for provenance in outputs)."""
+    """Serialise a config to TOML text (used for provenance in outputs, and as the
+    identity of a stored run). The ``[execution]`` section, where the runs go and not
+    what they compute, is left out when it holds the defaults."""
     lines = []
     for section, values in config_to_dict(cfg).items():
+        if section == "execution" and getattr(cfg, "execution", None) == ExecutionOptions():
+            continue
         lines.append(f"[{section}]")
         for k, v in values.items():
             if isinstance(v, bool):

@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import ConfigError, load_config, to_toml
+from .execution import Executor, open_executor
 from .tissue.growth import growth_analysis_key
 from .tissue.settings import MEASURES as DAMAGE_MEASURES
 
@@ -157,9 +158,10 @@ def _add_wall(d: Path, seconds: float) -> float:
     return total
 
 
-def run_case(case: Case, out_dir: Path, index: int, *, workers: int | None = None) -> dict:
-    """Run (or continue) one case in ``out_dir/<case>``; its ``point.json`` record.
-    A case already done with the same configuration is not run again."""
+def run_case(case: Case, out_dir: Path, index: int, *, executor: Executor) -> dict:
+    """Run (or continue) one case in ``out_dir/<case>``, its voicing runs on
+    ``executor``; its ``point.json`` record. A case already done with the same
+    configuration is not run again."""
     from .sweep import _done, run_point
 
     d = out_dir / case.name
@@ -180,7 +182,7 @@ def run_case(case: Case, out_dir: Path, index: int, *, workers: int | None = Non
                 shutil.copyfile(src, dst)
     t0 = time.perf_counter()
     try:
-        rec = run_point(toml, str(d), {"case": case.name}, index, analysis, workers)
+        rec = run_point(toml, str(d), {"case": case.name}, index, analysis, executor)
     finally:
         _add_wall(d, time.perf_counter() - t0)
     return rec
@@ -190,14 +192,19 @@ def run_cases(
     out_dir: str | Path,
     only=(),
     *,
+    executor: Executor | None = None,
     workers: int | None = None,
     on_start=None,
     on_case=None,
     cases: tuple[Case, ...] = CASES,
 ) -> dict[str, dict]:
-    """Run every selected case not yet done in ``out_dir``, one at a time (each with its
-    voicing runs side by side on the cores); ``on_start(case)`` before and
-    ``on_case(case, record)`` after each. Returns the records by case name."""
+    """Run every selected case not yet done in ``out_dir``, one at a time, each with its
+    voicing runs side by side on ``executor`` (default: one opened for them, ``workers``
+    local processes); ``on_start(case)`` before and ``on_case(case, record)`` after each.
+    Returns the records by case name."""
+    if executor is None:
+        with open_executor(workers=workers, needed=2) as ex:
+            return run_cases(out_dir, only, executor=ex, on_start=on_start, on_case=on_case, cases=cases)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     chosen = select_cases(only, cases)
@@ -207,7 +214,7 @@ def run_cases(
             continue
         if on_start is not None:
             on_start(case)
-        records[case.name] = run_case(case, out_dir, i, workers=workers)
+        records[case.name] = run_case(case, out_dir, i, executor=executor)
         if on_case is not None:
             on_case(case, records[case.name])
     return records

@@ -4,9 +4,12 @@ configuration values.
 A sweep is the cartesian product of ``--vary section.key=v1,v2,...`` axes over one
 base configuration. Each grid point is one analysis of its own configuration, kept in
 ``DIR/points/NNNN/`` (its own files and ``point.json``); the table of all points is
-``DIR/sweep.csv`` and ``DIR/sweep.json`` (units in the JSON). Voicing points run side
-by side on the machine's cores; growth-rate and tissue points one at a time, each with
-its own voicing runs side by side. A point is done once its ``point.json`` exists, so
+``DIR/sweep.csv`` and ``DIR/sweep.json`` (units in the JSON). Every run goes through
+one executor (:mod:`vfedema.execution`: a local Dask cluster, or a scheduler): voicing
+points are its tasks, side by side, their files sent back and written here; growth-rate
+and tissue points are driven from here, as many at a time as the executor has room for
+(one on two cores), each with its own voicing runs side by side on the executor. A
+point is done once its ``point.json`` exists, so
 a sweep that is killed and started again with the same command runs only the points
 still missing (a tissue run killed part-way resumes from its last step). A run that
 fails (inverted element, diverging Newton solve) or a tissue run that stops (no p_sub
@@ -16,13 +19,12 @@ of the sweep.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
-import multiprocessing as mp
-import os
+import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,18 +32,18 @@ from .config import (
     Config,
     ConfigError,
     apply_overrides,
-    config_from_dict,
+    config_from_toml,
     load_config,
     parse_override,
     to_toml,
 )
-from .io import TissueStore, provenance, tissue_file, write_json, write_table
+from .execution import ExecutionError, ExecutionOptions, Executor, open_executor
+from .io import TissueStore, atomic_path, provenance, tissue_file, write_json, write_table
 from .mesh.from_config import mesh_from_config, swelling_from_config
 from .progress import Progress
 from .solid.static import NewtonError
 from .tissue.compensation import CompensationError
-from .tissue.evaluator import threads_per_worker, worker_setup
-from .tissue.growth import growth_rate_case
+from .tissue.growth import growth_rate_case, runs_side_by_side
 from .tissue.loop import run_tissue
 from .tissue.ode import MEASURES
 from .tissue.statistics import statistics_at
@@ -178,12 +180,15 @@ def sweep_points(config, axes: list[Axis], overrides: tuple[str, ...] = ()) -> l
     keys = [a.key for a in axes]
     if len(set(keys)) != len(keys):
         raise ConfigError(f"a key is swept twice: {keys}")
+    if any(k.startswith("execution.") for k in keys):
+        raise ConfigError(f"--vary {keys}: the execution keys say where runs go, not what they compute")
     points = []
     for i, combo in enumerate(itertools.product(*(a.values for a in axes))):
         sets = tuple(overrides) + tuple(f"{k}={_literal(v)}" for k, v in zip(keys, combo))
         cfg = apply_overrides(config, sets) if isinstance(config, Config) else load_config(config, sets)
         values = {k: getattr(getattr(cfg, k.split(".")[0]), k.split(".")[1]) for k in keys}  # as coerced
-        points.append(SweepPoint(i, values, cfg))
+        # where the runs go is the sweep's, not the point's: it is no part of the point's identity
+        points.append(SweepPoint(i, values, dataclasses.replace(cfg, execution=ExecutionOptions())))
     return points
 
 
@@ -208,56 +213,95 @@ def _tissue_summary(path: Path) -> dict:
     return out
 
 
-def _start_tissue(cfg, out_dir: Path):
+def _start_tissue(cfg, out_dir: Path, executor: Executor):
     """Run the tissue run, or resume it if this point's earlier run was killed."""
     store = TissueStore(tissue_file(out_dir))
     resume = store.exists()
     if resume and store.n_steps() and store.attrs().get("config") != to_toml(cfg):
         raise ConfigError(f"{store.path} holds a tissue run of another configuration; use a new output directory")
-    run_tissue(cfg, out_dir, resume=resume)
+    run_tissue(cfg, out_dir, resume=resume, executor=executor)
 
 
-def run_point(
-    cfg_toml: str, out_dir: str, values: dict, index: int, analysis: str = "voicing", workers: int | None = None
-) -> dict:
-    """One sweep point: a voicing run (``DIR/voicing.h5``, ``summary.json``), a
-    growth-rate analysis (``growth_rate.json``, ``growth_rate.h5``; its runs
-    ``workers`` at a time, default one per core) or a tissue run (``tissue.h5``,
-    ``tissue.xdmf``; its runs side by side as ``compensation.workers`` says; a point
-    killed part-way resumes from its last step).
-    Writes ``point.json`` last and returns that record."""
-    import tomllib
+def _finish_point(out_dir: str | Path, rec: dict, summary: dict, t0: float, cfg_toml: str) -> dict:
+    rec["summary"] = summary
+    rec["wall_s"] = time.perf_counter() - t0
+    rec["config_toml"] = cfg_toml
+    write_json(Path(out_dir) / "point.json", rec)  # written last: the point is done
+    return rec
 
-    cfg = config_from_dict(tomllib.loads(cfg_toml))
+
+def run_point(cfg_toml: str, out_dir: str, values: dict, index: int, analysis: str, executor: Executor) -> dict:
+    """One growth-rate or tissue sweep point, driven from here with its voicing runs on
+    ``executor``: a growth-rate analysis (``growth_rate.json``, ``growth_rate.h5``) or a
+    tissue run (``tissue.h5``, ``tissue.xdmf``; a point killed part-way resumes from its
+    last step). A voicing point is :func:`voicing_point` on the executor and
+    :func:`write_voicing_point` here. Writes ``point.json`` last and returns that record."""
+    cfg = config_from_toml(cfg_toml, f"sweep point {index}")
     t0 = time.perf_counter()
     rec = {"index": index, "values": values, "analysis": analysis, "status": "complete", "message": ""}
     try:
         if analysis == "growth-rate":
-            summary = _growth_summary(growth_rate_case(cfg, out_dir, workers=workers))
+            summary = _growth_summary(growth_rate_case(cfg, out_dir, executor=executor))
         elif analysis == "tissue":
-            _start_tissue(cfg, Path(out_dir))
+            _start_tissue(cfg, Path(out_dir), executor)
             summary = _tissue_summary(tissue_file(out_dir))
         else:
-            summary = run_voicing_case(cfg, out_dir).summary
-    except VoicingFailed as exc:  # stopped early: its measures cover only part of the run
-        summary = {"steps": exc.partial.summary.get("steps", 0)}
-        rec.update(status="failed", message=str(exc))
+            raise ConfigError(f"sweep analysis {analysis!r} is not driven point by point")
     except NewtonError as exc:  # no swollen static state to start from
         summary = {"steps": 0}
         rec.update(status="failed", message=f"static state: {exc}")
     except CompensationError as exc:  # a tissue run that stopped: its steps so far are results
         summary = _tissue_summary(tissue_file(out_dir))
         rec.update(status="stopped", message=str(exc))
+    except ExecutionError:  # the executor is gone: the sweep stops, this point stays to do
+        raise
     except RuntimeError as exc:  # a run of the growth-rate analysis failed, or a tissue run could not start
-        if analysis not in _SERIAL:
-            raise
         summary = {}
         rec.update(status="failed", message=str(exc))
-    rec["summary"] = summary
-    rec["wall_s"] = time.perf_counter() - t0
-    rec["config_toml"] = cfg_toml
-    write_json(Path(out_dir) / "point.json", rec)  # written last: the point is done
-    return rec
+    return _finish_point(out_dir, rec, summary, t0, cfg_toml)
+
+
+def voicing_point(cfg_toml: str, mesh, mu) -> dict:
+    """A voicing sweep point as an executor task: the run in a scratch directory of the
+    worker, its files sent back as bytes (the worker needs no access to the sweep's
+    directory). ``{"status", "message", "summary", "files", "wall_s"}``."""
+    cfg = config_from_toml(cfg_toml, "sweep point")
+    t0 = time.perf_counter()
+    status, message = "complete", ""
+    with tempfile.TemporaryDirectory(prefix="vfedema-point-") as tmp:
+        try:
+            summary = run_voicing_case(cfg, tmp, mesh=mesh, mu=mu).summary
+        except VoicingFailed as exc:  # stopped early: its measures cover only part of the run
+            summary = {"steps": exc.partial.summary.get("steps", 0)}
+            status, message = "failed", str(exc)
+        except NewtonError as exc:  # no swollen static state to start from
+            summary = {"steps": 0}
+            status, message = "failed", f"static state: {exc}"
+        files = {p.name: p.read_bytes() for p in sorted(Path(tmp).iterdir()) if p.is_file()}
+    return {
+        "status": status,
+        "message": message,
+        "summary": summary,
+        "files": files,
+        "wall_s": time.perf_counter() - t0,
+    }
+
+
+def write_voicing_point(out_dir: str | Path, done: dict, values: dict, index: int, cfg_toml: str) -> dict:
+    """The files of a :func:`voicing_point` written into ``out_dir`` (each atomically),
+    then its ``point.json``; that record."""
+    out_dir = Path(out_dir)
+    for name, data in done["files"].items():
+        with atomic_path(out_dir / name) as tmp:
+            tmp.write_bytes(data)
+    rec = {
+        "index": index,
+        "values": values,
+        "analysis": "voicing",
+        "status": done["status"],
+        "message": done["message"],
+    }
+    return _finish_point(out_dir, rec, done["summary"], time.perf_counter() - done["wall_s"], cfg_toml)
 
 
 def _done(point_dir: Path, cfg_toml: str, analysis: str) -> dict | None:
@@ -275,6 +319,56 @@ def _done(point_dir: Path, cfg_toml: str, analysis: str) -> dict | None:
     return rec
 
 
+def _per_point(analysis: str, cfg: Config) -> int:
+    """The voicing runs one point keeps in flight."""
+    if analysis == "growth-rate":
+        return runs_side_by_side(cfg)
+    if analysis == "tissue":
+        return cfg.compensation.width
+    return 1
+
+
+def _run_voicing_points(todo, out_dir: Path, executor: Executor, meshes, mus, on_done) -> None:
+    """Voicing points as executor tasks, side by side; each written here as it comes back."""
+    futs = {}
+    for p, t in todo:
+        futs[executor.submit(voicing_point, t, meshes[p.config.mesh], mus[p.index])] = (p, t)
+    for f in executor.as_completed(list(futs)):
+        p, t = futs[f]
+        on_done(write_voicing_point(out_dir / "points" / p.name, f.result(), p.values, p.index, t))
+
+
+def _drive_points(todo, out_dir: Path, analysis: str, executor: Executor, on_done) -> None:
+    """Growth-rate or tissue points driven from here: one at a time when the executor
+    has room for one point's runs, else as many side by side as it has room for (threads
+    of this process that submit runs, wait and write files)."""
+    if not todo:
+        return
+    drivers = max(1, executor.width // max(1, _per_point(analysis, todo[0][0].config)))
+    if drivers == 1 or len(todo) == 1:
+        for p, t in todo:
+            on_done(run_point(t, str(out_dir / "points" / p.name), p.values, p.index, analysis, executor))
+        return
+    import concurrent.futures as cf
+
+    threads = cf.ThreadPoolExecutor(max_workers=min(drivers, len(todo)), thread_name_prefix="vfedema-point")
+    try:
+        futs = [
+            threads.submit(run_point, t, str(out_dir / "points" / p.name), p.values, p.index, analysis, executor)
+            for p, t in todo
+        ]
+        pending = set(futs)
+        while pending:  # short waits, so that Ctrl-C reaches this thread
+            done, pending = cf.wait(pending, timeout=0.5, return_when=cf.FIRST_COMPLETED)
+            for f in done:
+                on_done(f.result())
+    except BaseException:
+        executor.cancel_all()  # the drivers' waiting runs end; no new point starts
+        raise
+    finally:
+        threads.shutdown(wait=True, cancel_futures=True)
+
+
 def run_sweep(
     config,
     axes: list[Axis],
@@ -283,21 +377,27 @@ def run_sweep(
     overrides: tuple[str, ...] = (),
     analysis: str = "voicing",
     workers: int | None = None,
+    executor: Executor | None = None,
+    scheduler: str | None = None,
+    announce=None,
     progress: Progress | None = None,
 ) -> dict:
     """Run every point of the grid not yet done in ``out_dir``; write the table.
 
-    ``analysis``: ``"voicing"`` (one run per point, points side by side on the cores),
+    ``analysis``: ``"voicing"`` (one run per point, points side by side),
     ``"growth-rate"`` or ``"tissue"`` (``"progress"``, its old name; one analysis or
-    tissue run per point, one point at a time: each runs its own voicing runs side by
-    side). ``progress(task, done, total)``, if given, hears of the points done. Returns
-    the ``sweep.json`` content (axes, units, one record per point)."""
+    tissue run per point, each with its own voicing runs side by side). The runs go to
+    ``executor``, else to one opened for the sweep (``scheduler``, ``workers`` and the
+    configuration's ``[execution]``; :func:`vfedema.execution.open_executor`, which
+    ``announce(text)`` hears). ``progress(task, done, total)``, if given, hears of the
+    points done. Returns the ``sweep.json`` content (axes, units, one record per point)."""
     analysis = analysis_name(analysis)
     if not axes:
         raise ConfigError("a sweep needs at least one --vary section.key=values")
     if analysis not in ANALYSES:
         raise ConfigError(f"sweep analysis {analysis!r}: expected one of {sorted(ANALYSES)}")
     out_dir = Path(out_dir)
+    base = config if isinstance(config, Config) else load_config(config, overrides)
     points = sweep_points(config, axes, overrides)
     tomls = [to_toml(p.config) for p in points]
     records: dict[int, dict] = {}
@@ -309,42 +409,24 @@ def run_sweep(
         else:
             records[p.index] = rec
     meshes = {mc: mesh_from_config(mc) for mc in {p.config.mesh for p, _ in todo}}  # each generated once
-    for p, _ in todo:  # a bad swelling field is an input error, found before any run
-        swelling_from_config(p.config.swelling, meshes[p.config.mesh])
+    # a bad swelling field is an input error, found before any run
+    mus = {p.index: swelling_from_config(p.config.swelling, meshes[p.config.mesh]) for p, _ in todo}
     t0 = time.perf_counter()
 
-    def point_done() -> None:
+    def point_done(rec: dict | None = None) -> None:
+        if rec is not None:
+            records[rec["index"]] = rec
         if progress is not None:
             progress(SWEEP_TASK, len(records), len(points))
 
     point_done()
-    inner = None
-    if analysis in _SERIAL:  # one point at a time, its own runs side by side
-        workers, inner = 1, workers
-    else:
-        workers = max(1, min(workers or (os.cpu_count() or 1), len(todo) or 1))
-    if workers == 1:
-        for p, t in todo:
-            records[p.index] = run_point(t, str(out_dir / "points" / p.name), p.values, p.index, analysis, inner)
-            point_done()
-    else:
-        pool = ProcessPoolExecutor(
-            max_workers=workers,
-            mp_context=mp.get_context("spawn"),
-            initializer=worker_setup,
-            initargs=(threads_per_worker(workers), os.getpid()),
-        )
-        try:
-            futs = [
-                pool.submit(run_point, t, str(out_dir / "points" / p.name), p.values, p.index, analysis)
-                for p, t in todo
-            ]
-            for f in as_completed(futs):
-                rec = f.result()
-                records[rec["index"]] = rec
-                point_done()
-        finally:  # on an error or Ctrl-C no further point starts; finished points are kept
-            pool.shutdown(wait=True, cancel_futures=True)
+    if todo:
+        needed = sum(_per_point(analysis, p.config) for p, _ in todo)
+        with _executor(executor, base.execution, scheduler, workers, needed, announce) as ex:
+            if analysis in _SERIAL:
+                _drive_points(todo, out_dir, analysis, ex, point_done)
+            else:
+                _run_voicing_points(todo, out_dir, ex, meshes, mus, point_done)
     out = {
         "analysis": analysis,
         "axes": {a.key: list(a.values) for a in axes},
@@ -358,3 +440,12 @@ def run_sweep(
     write_json(out_dir / "sweep.json", out)
     write_table(out_dir / "sweep.csv", [a.key for a in axes], list(ANALYSES[analysis]), out["points"])
     return out
+
+
+def _executor(executor, options, scheduler, workers, needed, announce):
+    """``executor`` as a context that leaves it open, or a new one for this sweep."""
+    import contextlib
+
+    if executor is not None:
+        return contextlib.nullcontext(executor)
+    return open_executor(options, scheduler=scheduler, workers=workers, needed=needed, announce=announce)

@@ -1,6 +1,8 @@
 """Voicing runs for a swelling field mu and a p_sub, as the tissue time scale needs them:
-:class:`VoicingEvaluator` (one mesh, the static swollen state cached per field),
-:class:`VoicingPool` (worker processes that each hold one) and :func:`run_parallel`.
+:class:`VoicingEvaluator` (one mesh, the static swollen state cached per field; what a
+worker runs), :func:`voicing_task` (one run as an executor task) and
+:class:`VoicingRuns` (the driver's side: submits runs to the executor, gathers their
+outcomes).
 
 Data flows one way: config -> mesh -> :class:`VoicingEvaluator` -> :class:`VoicingOutcome`
 (damage, voice measures) -> the tissue run (:mod:`.loop`) or the growth-rate analysis
@@ -10,17 +12,14 @@ Data flows one way: config -> mesh -> :class:`VoicingEvaluator` -> :class:`Voici
 from __future__ import annotations
 
 import logging
-import multiprocessing as mp
-import os
-import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from .. import enable_x64
-from ..config import Config, config_from_dict, to_toml, voicing_settings
+from ..config import Config, config_from_toml, to_toml, voicing_settings
 from ..errors import RunFailedError
+from ..execution import Executor, SerialExecutor, worker_cache
 from ..mesh.from_config import mesh_from_config, swelling_from_config
 from ..progress import Progress, step_counter
 from ..units import PA
@@ -49,13 +48,13 @@ class VoicingEvaluator:
     """Voicing runs on one mesh for any swelling field and p_sub; the static swollen
     state is computed once per swelling field."""
 
-    def __init__(self, cfg: Config, *, progress: Progress | None = None):
+    def __init__(self, cfg: Config, *, mesh=None, progress: Progress | None = None):
         enable_x64()
         from ..solid import Discretization
 
         self.cfg = cfg
         self.settings = voicing_settings(cfg)
-        self.mesh = mesh_from_config(cfg.mesh)
+        self.mesh = mesh if mesh is not None else mesh_from_config(cfg.mesh)
         self.disc = Discretization.build(self.mesh)
         self._static: dict[bytes, np.ndarray] = {}
         self.runs = 0  # voicing runs so far (they are numbered in the progress reports)
@@ -98,49 +97,6 @@ class VoicingEvaluator:
         )
 
 
-# ------------------------------------------------------------- parallel voicing runs
-_POOL_EVALUATOR: VoicingEvaluator | None = None
-
-
-def _exit_with_parent(ppid: int) -> None:
-    """End this worker if its parent (the tissue loop) is gone, e.g. killed: a pool
-    worker would otherwise wait on its queue for ever."""
-    import threading
-
-    def watch():
-        while os.getppid() == ppid:
-            time.sleep(2.0)
-        os._exit(1)
-
-    threading.Thread(target=watch, daemon=True).start()
-
-
-def threads_per_worker(workers: int) -> int:
-    """numba threads for each of ``workers`` processes sharing the machine's cores."""
-    return max(1, (os.cpu_count() or 1) // workers)
-
-
-def worker_setup(threads: int, ppid: int | None = None) -> None:
-    """Start of a voicing worker process: its numba threads, float64 JAX, and an exit
-    when the parent ``ppid`` is gone."""
-    import numba
-
-    if ppid is not None:
-        _exit_with_parent(ppid)
-    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
-    enable_x64()
-
-
-def _pool_init(cfg_toml: str, threads: int, ppid: int | None = None) -> None:
-    """Worker initializer of :class:`VoicingPool`: one evaluator (mesh, discretization,
-    static-state cache) per worker process, kept for all its runs."""
-    import tomllib
-
-    global _POOL_EVALUATOR
-    worker_setup(threads, ppid)
-    _POOL_EVALUATOR = VoicingEvaluator(config_from_dict(tomllib.loads(cfg_toml)))
-
-
 @dataclass(frozen=True)
 class RunFailure:
     """A voicing run that stopped early (inverted element, Newton divergence): the
@@ -168,52 +124,100 @@ def _prms_and_result(o: VoicingOutcome | RunFailure) -> tuple[float, object]:
     return (float("nan"), o) if isinstance(o, RunFailure) else (o.p_rms_pa, o)
 
 
-def _pool_run(mu: np.ndarray, psub_pa: float) -> VoicingOutcome | RunFailure:
-    return _run_or_failure(_POOL_EVALUATOR, mu, psub_pa)
+def voicing_task(cfg_toml: str, mesh, mu: np.ndarray, psub_pa: float) -> VoicingOutcome | RunFailure:
+    """One voicing run as an executor task: the worker's evaluator for this
+    configuration and mesh (kept between its tasks), the run at (``mu``, ``psub_pa``
+    in Pa); a run that fails gives a :class:`RunFailure`. Reads no file: the mesh and
+    the swelling field come with the task."""
+    ev = worker_cache().get(
+        ("voicing-evaluator", cfg_toml, mesh.n_nodes, mesh.n_cells),
+        lambda: VoicingEvaluator(config_from_toml(cfg_toml), mesh=mesh),
+    )
+    return _run_or_failure(ev, np.asarray(mu, dtype=float), float(psub_pa))
 
 
-class VoicingPool:
-    """Worker processes that each hold a :class:`VoicingEvaluator` for ``cfg`` and run
-    voicing jobs side by side (the cores are shared out among the workers' threads).
-    Use as a context manager."""
+def _failed(failures: list[RunFailure]) -> RunFailedError:
+    return RunFailedError("; ".join(f"voicing run at p_sub = {f.psub_pa:.6g} Pa failed: {f.message}" for f in failures))
 
-    def __init__(self, cfg: Config, workers: int):
-        self.workers = int(workers)
-        threads = threads_per_worker(self.workers)
-        self._pool = ProcessPoolExecutor(
-            max_workers=self.workers,
-            mp_context=mp.get_context("spawn"),
-            initializer=_pool_init,
-            initargs=(to_toml(cfg), threads, os.getpid()),
-        )
+
+RUNS_TASK = "voicing runs"
+
+
+class VoicingRuns:
+    """The driver's side of voicing runs for one configuration: the mesh, cell volumes
+    and cover (built here, once), and runs submitted to ``executor`` (default: this
+    process). ``progress(task, done, total)``, if given, hears of the runs done and
+    submitted so far."""
+
+    def __init__(self, cfg: Config, executor: Executor | None = None, *, mesh=None, progress: Progress | None = None):
+        self.cfg = cfg
+        self.toml = to_toml(cfg)
+        self.executor = executor if executor is not None else SerialExecutor()
+        self.mesh = mesh if mesh is not None else mesh_from_config(cfg.mesh)
+        self.volumes = self.mesh.cell_volumes()
+        self.cover = self.mesh.region_mask("cover")
+        self.progress = progress
+        self.submitted = 0
+        self.done = 0
+
+    def unswollen_mu(self) -> np.ndarray:
+        return swelling_from_config(self.cfg.swelling, self.mesh)
+
+    def _report(self) -> None:
+        if self.progress is not None:
+            self.progress(RUNS_TASK, self.done, self.submitted)
 
     def run_many(self, jobs: list[tuple[np.ndarray, float]]) -> list[VoicingOutcome | RunFailure]:
-        """The runs' outcomes, in order; a run that failed gives a :class:`RunFailure`."""
-        futs = [self._pool.submit(_pool_run, np.asarray(mu, dtype=float), float(p)) for mu, p in jobs]
-        return [f.result() for f in futs]
+        """The runs' outcomes, in the order of ``jobs`` ((mu, p_sub in Pa) each), side by
+        side on the executor; a run that failed gives a :class:`RunFailure`."""
+        futs = [
+            self.executor.submit(voicing_task, self.toml, self.mesh, np.asarray(mu, float), float(p)) for mu, p in jobs
+        ]
+        self.submitted += len(futs)
+        self._report()
+        out = []
+        for f in futs:
+            out.append(f.result())
+            self.done += 1
+            self._report()
+        return out
 
-    def close(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+    def run_all(self, jobs: list[tuple[np.ndarray, float]]) -> list[VoicingOutcome]:
+        """:meth:`run_many`, raising a :class:`~vfedema.errors.RunFailedError` if a run failed."""
+        out = self.run_many(jobs)
+        failed = [o for o in out if isinstance(o, RunFailure)]
+        if failed:
+            raise _failed(failed)
+        return out
 
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
+    def run(self, mu: np.ndarray, psub_pa: float) -> VoicingOutcome:
+        """One run; a failed run raises a :class:`~vfedema.errors.RunFailedError`."""
+        return self.run_all([(mu, psub_pa)])[0]
 
 
-def run_parallel(cfg: Config, jobs: list[tuple[np.ndarray, float]], workers: int | None = None) -> list[VoicingOutcome]:
-    """Independent voicing runs on the machine's cores (a :class:`VoicingPool` for
-    this batch; in this process if one worker suffices)."""
-    workers = workers or min(len(jobs), os.cpu_count() or 1)
-    if workers <= 1 or len(jobs) == 1:
-        ev = VoicingEvaluator(cfg)
-        return [ev.run(mu, p) for mu, p in jobs]
-    with VoicingPool(cfg, workers) as pool:
-        out = pool.run_many(jobs)
-    failed = [o for o in out if isinstance(o, RunFailure)]
-    if failed:
-        raise RunFailedError(
-            "; ".join(f"voicing run at p_sub = {f.psub_pa:.6g} Pa failed: {f.message}" for f in failed)
-        )
-    return out
+class InProcessRuns:
+    """:class:`VoicingRuns`' interface over an evaluator-like object ``ev`` (``run(mu,
+    p_sub)``, ``mesh``, ``volumes``, ``cover``, ``unswollen_mu()``) run in this process:
+    for a model of one's own, or a stand-in in tests."""
+
+    def __init__(self, ev):
+        self.ev = ev
+        self.mesh = ev.mesh
+        self.volumes = ev.volumes
+        self.cover = ev.cover
+
+    def unswollen_mu(self) -> np.ndarray:
+        return self.ev.unswollen_mu()
+
+    def run_many(self, jobs):
+        return [_run_or_failure(self.ev, mu, p) for mu, p in jobs]
+
+    def run_all(self, jobs):
+        out = self.run_many(jobs)
+        failed = [o for o in out if isinstance(o, RunFailure)]
+        if failed:
+            raise _failed(failed)
+        return out
+
+    def run(self, mu, psub_pa):
+        return self.run_all([(mu, psub_pa)])[0]

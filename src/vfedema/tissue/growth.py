@@ -25,8 +25,9 @@ import numpy as np
 from .. import enable_x64
 from ..config import Config, load_config, to_toml
 from ..errors import ParameterError
+from ..execution import ExecutionOptions, Executor, open_executor
 from ..io import write_growth_h5, write_json
-from .evaluator import VoicingEvaluator, run_parallel
+from .evaluator import VoicingRuns
 from .ode import MEASURES
 from .settings import GrowthParameters
 
@@ -144,16 +145,29 @@ def growth_rate_terms(
     )
 
 
-def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[dict[str, GrowthRate], dict]:
+def runs_side_by_side(cfg: Config) -> int:
+    """The most voicing runs a growth-rate analysis has side by side (2, or 4 with
+    central differences)."""
+    return 4 if cfg.growth.difference == "central" else 2
+
+
+def growth_rate_analysis(
+    cfg: Config, *, executor: Executor | None = None, workers: int | None = None
+) -> tuple[dict[str, GrowthRate], dict]:
     """Eqs. (13)-(17) for both damage measures from four voicing runs: the base run and
-    the p_sub + dp run in parallel, then the runs with each measure's a-priori swelling
-    (and, with ``growth.difference = "central"``, with the opposite swelling)."""
-    ev = VoicingEvaluator(cfg)
+    the p_sub + dp run side by side, then the runs with each measure's a-priori swelling
+    (and, with ``growth.difference = "central"``, with the opposite swelling). The runs
+    go to ``executor``; without one, to an executor opened for them (``workers`` local
+    processes, or ``[execution]``'s scheduler)."""
+    if executor is None:
+        with open_executor(cfg.execution, workers=workers, needed=runs_side_by_side(cfg)) as ex:
+            return growth_rate_analysis(cfg, executor=ex)
+    ev = VoicingRuns(cfg, executor)
     mu1 = ev.unswollen_mu()
     p0 = cfg.voicing.psub_pa
     dp = cfg.growth.dpsub_pa
     t0 = time.perf_counter()
-    base, plus = run_parallel(cfg, [(mu1, p0), (mu1, p0 + dp)], workers)
+    base, plus = ev.run_all([(mu1, p0), (mu1, p0 + dp)])
     out: dict[str, GrowthRate] = {}
     runs = {"base": base.summary, "psub_plus": plus.summary}
     outcomes = {"base": (mu1, base), "psub_plus": (mu1, plus)}
@@ -163,7 +177,7 @@ def growth_rate_analysis(cfg: Config, *, workers: int | None = None) -> tuple[di
         m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, cfg.growth.cover_volume_increase) for m in measures
     }
     jobs = [(mu1 + dmus[m], p0) for m in measures] + ([(mu1 - dmus[m], p0) for m in measures] if central else [])
-    done = run_parallel(cfg, jobs, workers)
+    done = ev.run_all(jobs)
     for k, measure in enumerate(measures):
         sw = done[k]
         lo = done[len(measures) + k] if central else None
@@ -203,7 +217,11 @@ def growth_analysis_key(cfg: Config) -> str:
     from .settings import CompensationOptions, TissueParameters
 
     core = dataclasses.replace(
-        cfg, tissue=TissueParameters(H=cfg.tissue.H), output=OutputOptions(), compensation=CompensationOptions()
+        cfg,
+        tissue=TissueParameters(H=cfg.tissue.H),
+        output=OutputOptions(),
+        compensation=CompensationOptions(),
+        execution=ExecutionOptions(),
     )
     return hashlib.sha256(to_toml(core).encode()).hexdigest()[:16]
 
@@ -226,16 +244,27 @@ def growth_rate_report(cfg: Config, rates: dict[str, GrowthRate], meta: dict) ->
     }
 
 
-def growth_rate_case(config="paper", out_dir=None, *, overrides=(), workers=None) -> dict:
+def growth_rate_case(
+    config="paper", out_dir=None, *, overrides=(), workers=None, executor=None, scheduler=None, announce=None
+) -> dict:
     """Growth-rate analysis (paper Sec. II C) for both damage measures; writes
-    ``out_dir/growth_rate.json``. K in cm^3/erg, rates in 1/h."""
+    ``out_dir/growth_rate.json`` and ``growth_rate.h5``. K in cm^3/erg, rates in 1/h.
+    Its runs go to ``executor``, else to one opened for them
+    (:func:`vfedema.execution.open_executor` with ``scheduler``, ``workers`` and the
+    configuration's ``[execution]``; ``announce(text)`` hears where)."""
     enable_x64()
     cfg = config if isinstance(config, Config) else load_config(config, overrides)
     if out_dir is not None:
         from ..io.checked import prepare_out_dir
 
         out_dir = prepare_out_dir(out_dir)  # an unusable --out fails now, not after the runs
-    rates, meta = growth_rate_analysis(cfg, workers=workers)
+    if executor is None:
+        with open_executor(
+            cfg.execution, scheduler=scheduler, workers=workers, needed=runs_side_by_side(cfg), announce=announce
+        ) as ex:
+            rates, meta = growth_rate_analysis(cfg, executor=ex)
+    else:
+        rates, meta = growth_rate_analysis(cfg, executor=executor)
     out = growth_rate_report(cfg, rates, meta)
     if out_dir is not None:
         write_json(Path(out_dir) / "growth_rate.json", out)

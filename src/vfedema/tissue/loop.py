@@ -5,7 +5,6 @@ dbar, then forward Euler on eq. (12) updates mu, until ``tissue.t_final_h``; its
 from __future__ import annotations
 
 import logging
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,16 +13,17 @@ import numpy as np
 
 from ..config import Config, to_toml
 from ..errors import ResumeError
+from ..execution import Executor, open_executor
 from ..progress import TISSUE_TASK, Progress
 from .compensation import CompensationError, CompensationResult, compensate, compensate_parallel
-from .evaluator import VoicingEvaluator, VoicingOutcome, VoicingPool, _prms_and_result, _run_or_failure
-from .growth import growth_analysis_key, growth_rate_analysis, growth_rate_report
+from .evaluator import InProcessRuns, VoicingOutcome, VoicingRuns, _prms_and_result
+from .growth import growth_analysis_key, growth_rate_analysis, growth_rate_report, runs_side_by_side
 from .ode import K_FROM, euler_step_size, euler_update, swelling_rate
 
 log = logging.getLogger(__name__)
 
 
-def damage_sensitivity(cfg: Config, out_dir: Path, *, workers: int | None = None) -> float:
+def damage_sensitivity(cfg: Config, out_dir: Path, *, executor: Executor | None = None) -> float:
     """K (cm^3/erg) for a new tissue run: ``tissue.K``, or with ``tissue.K_from`` set the
     K of this configuration's growth-rate analysis. The analysis is written to
     ``out_dir/growth_rate.json``; one already there is used if it was computed for the
@@ -51,7 +51,7 @@ def damage_sensitivity(cfg: Config, out_dir: Path, *, workers: int | None = None
             log.info("K from %s (%s)", path, tp.K_from)
     if report is None:
         log.info("tissue.K_from = %r: growth-rate analysis first (4 voicing runs)", tp.K_from)
-        rates, meta = growth_rate_analysis(cfg, workers=workers)
+        rates, meta = growth_rate_analysis(cfg, executor=executor)
         report = growth_rate_report(cfg, rates, meta)
         write_json(path, report)
     K = float(report["measures"][tp.measure][field])
@@ -151,23 +151,26 @@ class _Stand:
 Compensator = Callable[[np.ndarray, float, float, "float | None", "float | None"], CompensationResult]
 
 
-def _compensator(cfg: Config, ev, pool: VoicingPool | None) -> Compensator:
-    """Compensation with the evaluator ``ev``, one run per round, or with ``pool``'s
-    side-by-side runs: the guess and the guess moved by the last step's correction (its
-    likely error), then bracket roots with hedges."""
-    if pool is not None:
+def _compensator(cfg: Config, runs) -> Compensator:
+    """Compensation with ``runs`` (:class:`~.evaluator.VoicingRuns`): with
+    ``compensation.workers`` = 1 one run per round (the secant search), else that many
+    side by side (the guess and the guess moved by the last step's correction, its
+    likely error, then bracket roots with hedges). The search is the same wherever the
+    runs go."""
+    width = cfg.compensation.width
+    if width > 1:
 
         def side_by_side(mu, target, guess, slope, correction):
             def many(ps):
-                return [_prms_and_result(o) for o in pool.run_many([(mu, p) for p in ps])]
+                return [_prms_and_result(o) for o in runs.run_many([(mu, p) for p in ps])]
 
-            return compensate_parallel(many, target, guess, cfg.compensation, slope, correction, width=pool.workers)
+            return compensate_parallel(many, target, guess, cfg.compensation, slope, correction, width=width)
 
         return side_by_side
 
     def one_by_one(mu, target, guess, slope, correction):
         return compensate(
-            lambda p: _prms_and_result(_run_or_failure(ev, mu, p)), target, guess, cfg.compensation, slope
+            lambda p: _prms_and_result(runs.run_many([(mu, p)])[0]), target, guess, cfg.compensation, slope
         )
 
     return one_by_one
@@ -215,11 +218,11 @@ class _Output:
         )
 
 
-def _start(cfg: Config, out_dir: Path, ev, output: _Output) -> tuple[float, float, _Stand]:
+def _start(cfg: Config, out_dir: Path, ev, output: _Output, executor: Executor | None) -> tuple[float, float, _Stand]:
     """A new tissue run: its K, then step 0, the unswollen fold at the nominal p_sub,
     which sets the SPL target; (K, target_pa, stand), step 0 stored."""
     tp = cfg.tissue
-    K = damage_sensitivity(cfg, out_dir, workers=cfg.compensation.workers or None)
+    K = damage_sensitivity(cfg, out_dir, executor=executor)
     mu0 = ev.unswollen_mu()
     psub = cfg.voicing.psub_pa
     out = ev.run(mu0, psub)
@@ -259,12 +262,20 @@ def _resume(cfg: Config, store, n_cells: int) -> tuple[float, float, _Stand]:
     return K, target, _Stand(last.t_h, last.mu, last.rate, last.dt_h, slope, history, correction)
 
 
+def tissue_runs_side_by_side(cfg: Config) -> int:
+    """The most voicing runs a tissue run has side by side: its compensation's width, or
+    its growth-rate analysis's (``tissue.K_from``)."""
+    return max(cfg.compensation.width, runs_side_by_side(cfg) if cfg.tissue.K_from else 1)
+
+
 def run_tissue(
     cfg: Config,
     out_dir: str | Path,
     *,
     resume: bool = False,
     evaluator=None,
+    executor: Executor | None = None,
+    workers: int | None = None,
     progress: Progress | None = None,
 ) -> Path:
     """The tissue run (paper Fig. 1): at each tissue step a compensated voicing run
@@ -272,42 +283,44 @@ def run_tissue(
     ``tissue.t_final_h``. After every step ``out_dir/tissue.h5`` and
     ``out_dir/tissue.xdmf`` are rewritten atomically (a run started before the rename
     goes on in its ``progress.h5``); ``resume=True`` continues from the last completed
-    step and ends with the same results as an uninterrupted run. ``progress(task,
-    done, total)``, if given, hears of the tissue time (h) and of each voicing run's
-    steps.
+    step and ends with the same results as an uninterrupted run.
+
+    The voicing runs go to ``executor`` (:mod:`vfedema.execution`); without one, to an
+    executor opened for this run (``workers`` local processes, or ``[execution]``'s
+    scheduler). ``evaluator``: a model of one's own run in this process instead
+    (``run(mu, p_sub)``, ``mesh``, ``volumes``, ``cover``, ``unswollen_mu()``).
+    ``progress(task, done, total)``, if given, hears of the tissue time (h) and of the
+    voicing runs done and submitted.
     """
+    if evaluator is None and executor is None:
+        with open_executor(cfg.execution, workers=workers, needed=tissue_runs_side_by_side(cfg)) as ex:
+            return run_tissue(cfg, out_dir, resume=resume, executor=ex, progress=progress)
     from ..io import TissueStore, tissue_file
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     store = TissueStore(tissue_file(out_dir))
     tp = cfg.tissue
-    ev = evaluator if evaluator is not None else VoicingEvaluator(cfg, progress=progress)
+    runs = InProcessRuns(evaluator) if evaluator is not None else VoicingRuns(cfg, executor, progress=progress)
     output = _Output(store, progress, tp.t_final_h)
     if store.exists():
         if not resume:
             raise TissueRunError(f"{store.path} exists: pass --resume to continue it, or choose another --out")
-        K, target, s = _resume(cfg, store, ev.mesh.n_cells)
+        K, target, s = _resume(cfg, store, runs.mesh.n_cells)
         if s.dt == 0.0:
             return store.path
         output.report(s.t)  # a resumed run goes on from where it stopped
     else:
-        K, target, s = _start(cfg, out_dir, ev, output)
-    workers = cfg.compensation.workers or (os.cpu_count() or 1)
-    pool = VoicingPool(cfg, workers) if workers > 1 and evaluator is None and not s.finished(tp.t_final_h) else None
-    compensator = _compensator(cfg, ev, pool)
-    try:
-        while not s.finished(tp.t_final_h):
-            try:
-                s, rec = _tissue_step(s, compensator, target, K, tp)
-            except CompensationError as exc:
-                # the steps so far stay in the store; the reason is recorded with them
-                store.set_status(f"stopped at t = {s.t + s.dt:.6g} h: {exc}")
-                raise
-            output.step_done(rec)
-    finally:
-        if pool is not None:
-            pool.close()
+        K, target, s = _start(cfg, out_dir, runs, output, executor)
+    compensator = _compensator(cfg, runs)
+    while not s.finished(tp.t_final_h):
+        try:
+            s, rec = _tissue_step(s, compensator, target, K, tp)
+        except CompensationError as exc:
+            # the steps so far stay in the store; the reason is recorded with them
+            store.set_status(f"stopped at t = {s.t + s.dt:.6g} h: {exc}")
+            raise
+        output.step_done(rec)
     return store.path
 
 

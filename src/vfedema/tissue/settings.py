@@ -55,7 +55,10 @@ class CompensationOptions:
     max_iter: int = 10
     psub_min_pa: float = 50.0
     psub_max_pa: float = 3000.0
-    workers: int = 0  # voicing runs per round in the tissue loop: 0 = one per core, 1 = serial
+    # voicing runs per round of the search, side by side where the executor has room:
+    # 0 = 2, 1 = one run a round (the plain secant search); the search, and so the
+    # numbers, depend on this and not on where the runs go
+    workers: int = 0
     fail_gap_pa: float = 5.0  # narrowest gap (Pa) searched below a p_sub whose voicing run fails
 
     def __post_init__(self):
@@ -64,7 +67,12 @@ class CompensationOptions:
         if not 0 < self.psub_min_pa < self.psub_max_pa:
             raise ParameterError("compensation: need 0 < psub_min_pa < psub_max_pa")
         if self.workers < 0:
-            raise ParameterError(f"compensation.workers = {self.workers} must be >= 0 (0 = one per core)")
+            raise ParameterError(f"compensation.workers = {self.workers} must be >= 0 (0 = two runs a round)")
+
+    @property
+    def width(self) -> int:
+        """Voicing runs per round of the compensation search."""
+        return self.workers or 2
 
 
 @dataclass(frozen=True)

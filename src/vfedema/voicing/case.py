@@ -29,8 +29,12 @@ def run_voicing_case(
     n_steps: int | None = None,
     psub_pa: float | None = None,
     progress: Progress | None = None,
+    mesh=None,
+    mu=None,
 ):
     """Run one voicing simulation from a config (preset name, TOML path or Config).
+    ``mesh`` and ``mu`` (per-cell swelling), if given, are used instead of building them
+    from the configuration (so a worker reads no mesh or swelling file).
 
     Writes ``out_dir/voicing.h5`` and ``out_dir/summary.json`` if ``out_dir`` is given
     (also when the run diverges: the history so far is kept, then the error is raised).
@@ -46,7 +50,7 @@ def run_voicing_case(
     cfg = apply_overrides(cfg, extra)
     if out_dir is not None:
         out_dir = prepare_out_dir(out_dir)  # an unusable --out fails now, not after the run
-    mesh = mesh_from_config(cfg.mesh)
+    mesh = mesh if mesh is not None else mesh_from_config(cfg.mesh)
     settings = voicing_settings(cfg)
     bad = [i for i in settings.output.probes if not 0 <= i < mesh.n_nodes]
     if bad:
@@ -58,7 +62,8 @@ def run_voicing_case(
         mid = medial_node(mesh, 0.5 * (mesh.planes.z[0] + mesh.planes.z[-1]))
         settings = dataclasses_replace(settings, "output", probes=(mid,))
     disc = Discretization.build(mesh)
-    fields = cell_fields(mesh, settings.solid, swelling_from_config(cfg.swelling, mesh))
+    mu = swelling_from_config(cfg.swelling, mesh) if mu is None else mu
+    fields = cell_fields(mesh, settings.solid, mu)
     model = VoicingModel(disc, fields, settings)
     failure = None
     try:

@@ -1,0 +1,232 @@
+"""The Dask executor: a ``LocalCluster`` started for the command, or a running
+scheduler (``--scheduler``), through one :class:`distributed.Client`.
+
+Each worker process holds a :class:`_VfedemaWorker` plugin (registered by the client,
+so workers that join or restart later get it too) with the worker's
+:class:`~.executor.WorkerCache`. Tasks run with one Dask thread per worker process
+(numba and JAX hold the GIL in places), and each run sets its numba threads.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import CancelledError
+
+from distributed import Client, LocalCluster
+from distributed.diagnostics.plugin import WorkerPlugin
+
+from .executor import PLUGIN, ExecutionError, WorkerCache, set_run_threads
+
+log = logging.getLogger(__name__)
+
+_LOST = "the command stopped; finished work is kept: run the same command again to resume"
+
+
+class _VfedemaWorker(WorkerPlugin):
+    """The worker's cache of what its tasks keep (:func:`~.executor.worker_cache`)."""
+
+    name = PLUGIN
+    idempotent = True
+
+    def setup(self, worker) -> None:
+        from .. import enable_x64
+
+        enable_x64()
+        self.cache = WorkerCache()
+
+
+def _run_task(fn: Callable, threads: int, *args):
+    """A task on a worker: its numba threads (``threads``, per Dask thread), then ``fn``."""
+    set_run_threads(threads)
+    return fn(*args)
+
+
+class DaskFuture:
+    """A submitted run: ``result()`` gives its value, raises its error, or an
+    :class:`~.executor.ExecutionError` if the scheduler was lost."""
+
+    def __init__(self, future, executor: DaskExecutor):
+        self.raw = future
+        self._executor = executor
+
+    def result(self):
+        from distributed.scheduler import KilledWorker
+
+        try:
+            return self.raw.result()
+        except KilledWorker as exc:
+            raise ExecutionError(
+                f"a run was lost with its worker {self._executor.allowed_failures + 1} times "
+                f"(out of memory, or killed) on {self._executor.where}: {_LOST}"
+            ) from exc
+        except CancelledError as exc:
+            if self._executor.lost_scheduler(exc):
+                raise ExecutionError(
+                    f"lost the connection to the Dask scheduler at {self._executor.where}: {_LOST}"
+                ) from None
+            raise
+        except OSError as exc:  # the connection broke while asking
+            raise ExecutionError(
+                f"lost the connection to the Dask scheduler at {self._executor.where}: {_LOST} ({exc})"
+            ) from None
+
+    def done(self) -> bool:
+        return self.raw.done()
+
+    def cancel(self) -> None:
+        self.raw.cancel()
+
+
+class DaskExecutor:
+    """Tasks on the workers of ``client``'s cluster (``cluster``: a local cluster this
+    executor owns and closes). ``threads_per_run``: numba threads of each run."""
+
+    def __init__(self, client: Client, *, cluster: LocalCluster | None = None, threads_per_run: int, where: str):
+        import dask
+
+        self.client = client
+        self.cluster = cluster
+        self.threads = int(threads_per_run)
+        self.where = where
+        self.allowed_failures = int(dask.config.get("distributed.scheduler.allowed-failures"))
+        self._futures: set = set()
+        self._closed = False
+
+    @property
+    def width(self) -> int:
+        """Runs side by side: the worker threads the cluster has now (at least 1)."""
+        try:
+            return max(1, sum(self.client.nthreads().values()))
+        except (OSError, CancelledError):
+            return 1
+
+    @property
+    def dashboard(self) -> str | None:
+        """The dashboard's address, when there is one (bokeh installed)."""
+        try:
+            import bokeh  # noqa: F401
+        except ImportError:
+            return None
+        link = self.client.dashboard_link
+        return link or None
+
+    def submit(self, fn: Callable, *args) -> DaskFuture:
+        if self._closed:
+            raise ExecutionError(f"the executor on {self.where} is closed")
+        raw = self.client.submit(_run_task, fn, self.threads, *args, pure=False)
+        self._futures.add(raw)
+        raw.add_done_callback(self._futures.discard)
+        return DaskFuture(raw, self)
+
+    def as_completed(self, futures: Iterable[DaskFuture]) -> Iterator[DaskFuture]:
+        from distributed import as_completed
+
+        futures = list(futures)
+        by_key = {f.raw.key: f for f in futures}
+        for raw in as_completed([f.raw for f in futures], loop=self.client.loop):
+            yield by_key[raw.key]
+
+    def gather(self, futures: Iterable[DaskFuture]) -> list:
+        return [f.result() for f in futures]
+
+    def lost_scheduler(self, exc: BaseException) -> bool:
+        """Whether ``exc`` (a cancellation) comes from a lost scheduler connection."""
+        reason = getattr(exc, "reason", "") or ""
+        return "connection" in reason or self.client.status in ("closing", "closed", "connecting")
+
+    def cancel_all(self) -> None:
+        """Cancel every run not yet finished (queued or running)."""
+        pending = [f for f in list(self._futures) if not f.done()]
+        if pending and self.client.status == "running":
+            try:
+                self.client.cancel(pending, force=True)
+            except (OSError, CancelledError, RuntimeError):
+                pass
+        self._futures.clear()
+
+    def close(self) -> None:
+        """Cancel what is left and close the client (and the local cluster and its
+        worker processes, if this executor started them)."""
+        if self._closed:
+            return
+        self._closed = True
+        self.cancel_all()
+        lost = self.client.status != "running"
+        try:
+            with _quiet(lost):  # a lost scheduler was reported once, by the caller
+                self.client.close(timeout=10)
+        except (OSError, RuntimeError, TimeoutError):
+            pass
+        if self.cluster is not None:
+            try:
+                self.cluster.close(timeout=20)
+            except (OSError, RuntimeError, TimeoutError):
+                pass
+
+    def describe(self) -> str:
+        n = self.width
+        kind = "a local Dask cluster" if self.cluster is not None else f"the Dask scheduler at {self.where}"
+        threads = f", {self.threads} numba thread(s) per run" if self.threads else ""
+        return f"{kind}: {n} worker thread(s){threads}"
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+@contextlib.contextmanager
+def _quiet(on: bool):
+    """Dask's own log lines (a failed reconnection's traceback) muted while closing."""
+    names = ("distributed", "distributed.client", "distributed.utils", "distributed.comm")
+    old = {n: logging.getLogger(n).level for n in names}
+    if on:
+        for n in names:
+            logging.getLogger(n).setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for n, level in old.items():
+            logging.getLogger(n).setLevel(level)
+
+
+def start_local(workers: int, threads_per_run: int) -> DaskExecutor:
+    """A local cluster of ``workers`` processes, one task at a time each."""
+    try:
+        import bokeh  # noqa: F401
+
+        dashboard = ":0"
+    except ImportError:
+        dashboard = None
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=dashboard,
+        silence_logs=logging.ERROR,
+        host="127.0.0.1",
+    )
+    client = Client(cluster, set_as_default=False)
+    client.register_plugin(_VfedemaWorker(), name=PLUGIN)
+    return DaskExecutor(client, cluster=cluster, threads_per_run=threads_per_run, where="a local cluster")
+
+
+def connect(address: str, threads_per_run: int, *, timeout_s: float = 20.0) -> DaskExecutor:
+    """The running scheduler at ``address``; an :class:`ExecutionError` if it cannot be
+    reached."""
+    try:
+        client = Client(address, timeout=timeout_s, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ExecutionError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    client.register_plugin(_VfedemaWorker(), name=PLUGIN)
+    if not client.nthreads():
+        log.warning("the Dask scheduler at %s has no workers yet: runs wait for them", address)
+    return DaskExecutor(client, threads_per_run=threads_per_run, where=address)
+
+
+def cores() -> int:
+    return os.cpu_count() or 1
