@@ -25,8 +25,19 @@ log = logging.getLogger(__name__)
 _LOST = "the command stopped; finished work is kept: run the same command again to resume"
 
 
+# A worker's event loop wakes for diagnostics (a stack-sampling profiler every 10 ms, a
+# latency tick every 20 ms, memory and system monitors every 0.1 and 0.5 s); each wake
+# takes the GIL from the voicing run, whose Newton loop is Python between compiled
+# kernels. Measured here, 6 paper runs on 2 local workers: 188 s as Dask sets them, 135 s
+# with these quieter (the replaced process pool: 148-162 s). The profiler stops; the
+# others slow down (memory limits are still enforced, once a second).
+_STOPPED = ("profile", "profile-cycle")
+_SLOWER_MS = {"tick": 1000, "memory_monitor": 1000, "monitor": 5000}
+
+
 class _VfedemaWorker(WorkerPlugin):
-    """The worker's cache of what its tasks keep (:func:`~.executor.worker_cache`)."""
+    """On each worker: float64 JAX, the cache of what its tasks keep
+    (:func:`~.executor.worker_cache`), and quieter diagnostics (above)."""
 
     name = PLUGIN
     idempotent = True
@@ -36,6 +47,13 @@ class _VfedemaWorker(WorkerPlugin):
 
         enable_x64()
         self.cache = WorkerCache()
+        callbacks = getattr(worker, "periodic_callbacks", {})
+        for name in _STOPPED:
+            if name in callbacks:
+                callbacks[name].stop()
+        for name, ms in _SLOWER_MS.items():
+            if name in callbacks:
+                callbacks[name].callback_time = max(callbacks[name].callback_time, ms)
 
 
 def _run_task(fn: Callable, threads: int, *args):
@@ -202,14 +220,23 @@ def start_local(workers: int, threads_per_run: int) -> DaskExecutor:
         dashboard = ":0"
     except ImportError:
         dashboard = None
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=dashboard,
-        silence_logs=logging.ERROR,
-        host="127.0.0.1",
-    )
+    import dask
+
+    # Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 in its workers (against memory
+    # fragmentation of long-lived workers); a voicing run's many short-lived step arrays
+    # then cost 6% more time (measured: 61.7 s against 58.0 s for two paper runs side by
+    # side), so this cluster's workers keep glibc's default; the one-thread BLAS settings stay
+    env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+    env.pop("MALLOC_TRIM_THRESHOLD_", None)
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=dashboard,
+            silence_logs=logging.ERROR,
+            host="127.0.0.1",
+        )
     client = Client(cluster, set_as_default=False)
     client.register_plugin(_VfedemaWorker(), name=PLUGIN)
     return DaskExecutor(client, cluster=cluster, threads_per_run=threads_per_run, where="a local cluster")
