@@ -33,6 +33,17 @@ from vfedema.execution import (
 # short coarse voicing runs: long enough to be caught running, short enough for CI
 SHORT = ["time.n_steps=1200", "output.field_every=0", "output.audio=false"]
 PSUBS = "voicing.psub_pa=380,400,420,440"
+# a short real tissue run: compensation two candidates a round, one numba thread per run
+TISSUE_SETS = [
+    "time.n_steps=400",
+    "output.field_every=0",
+    "tissue.K=1e-4",
+    "tissue.dmu_max=0.003",
+    "tissue.t_final_h=0.01",
+    "compensation.tol_pa=1e-3",
+    "compensation.workers=2",
+    "execution.threads_per_run=1",
+]
 
 
 # ------------------------------------------------------------------ without Dask
@@ -308,6 +319,25 @@ def test_sweep_and_growth_rate_through_a_scheduler_equal_the_local_runs(tmp_path
 
 
 @pytest.mark.slow
+def test_tissue_run_through_a_scheduler_equals_the_serial_run(tmp_path, loopback):
+    """A short real tissue run, its compensation two candidates a round, gives the same
+    store through a scheduler as in this process (one numba thread per run in both)."""
+    from vfedema.config import load_config
+    from vfedema.io import TissueStore
+    from vfedema.tissue.loop import run_tissue
+
+    cfg = load_config("coarse", TISSUE_SETS)
+    with open_executor(cfg.execution, workers=1) as ex:
+        a = TissueStore(run_tissue(cfg, tmp_path / "serial", executor=ex)).read_all()
+    with open_executor(cfg.execution, scheduler=loopback.address) as ex:
+        assert ex.width == 2
+        b = TissueStore(run_tissue(cfg, tmp_path / "remote", executor=ex)).read_all()
+    assert len(a["t_h"]) >= 2
+    for key in ("t_h", "psub_pa", "p_rms_pa", "mu", "dbar_viscous_dissipation", "runs"):
+        np.testing.assert_array_equal(np.asarray(a[key]), np.asarray(b[key]), err_msg=key)
+
+
+@pytest.mark.slow
 def test_a_worker_killed_mid_sweep_changes_nothing(tmp_path, loopback, serial_sweep):
     client = tmp_path / "client"
     client.mkdir()
@@ -405,17 +435,7 @@ def test_tissue_run_same_serial_and_on_a_local_cluster(tmp_path):
     from vfedema.io import TissueStore
     from vfedema.tissue.loop import run_tissue
 
-    sets = [
-        "time.n_steps=400",
-        "output.field_every=0",
-        "tissue.K=1e-4",
-        "tissue.dmu_max=0.003",
-        "tissue.t_final_h=0.01",
-        "compensation.tol_pa=1e-3",
-        "compensation.workers=2",
-        "execution.threads_per_run=1",
-    ]
-    cfg = load_config("coarse", sets)
+    cfg = load_config("coarse", TISSUE_SETS)
     with open_executor(cfg.execution, workers=1) as ex:
         a = TissueStore(run_tissue(cfg, tmp_path / "serial", executor=ex)).read_all()
     with open_executor(cfg.execution, workers=2) as ex:
