@@ -177,13 +177,14 @@ def reproduce(
     workers: int | None = None,
     scheduler: str | None = None,
     log=None,
+    announce=None,
 ) -> tuple[Path, Path]:
     """The paper's analyses (Table II, Figs. 3-9; :mod:`vfedema.reproduce`) in
     ``out_dir``, their figures, and ``out_dir/report.md`` / ``report.html``, rebuilt after
     every case. Resumes whatever an earlier call left. The cases' voicing runs go to one
     executor (:func:`vfedema.execution.open_executor`: ``scheduler``, else a local
-    cluster of ``workers`` processes). ``log(line)``, if given, hears of where the runs
-    go and of each case's start and end. Returns the two report files."""
+    cluster of ``workers`` processes), which ``announce(text)`` hears of. ``log(line)``,
+    if given, hears of each case's start and end. Returns the two report files."""
     from .execution import open_executor
     from .io import provenance
     from .plot import plot_run
@@ -209,7 +210,7 @@ def reproduce(
             log(f"reproduce: {case.name} {rec['status']}{msg} ({time.perf_counter() - t0:.0f} s so far)")
 
     try:
-        with open_executor(scheduler=scheduler, workers=workers, needed=2, announce=log) as ex:
+        with open_executor(scheduler=scheduler, workers=workers, needed=2, announce=announce) as ex:
             run_cases(out_dir, only, executor=ex, on_start=on_start, on_case=on_case)
     finally:
         files = build_report(out_dir, prov)

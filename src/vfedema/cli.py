@@ -290,7 +290,9 @@ def _cmd_reproduce(args) -> int:
 
     only = tuple(x for item in (args.only or ()) for x in item.split(","))
     log = None if args.no_progress else (lambda line: print(line, file=sys.stderr, flush=True))
-    md, page = reproduce(args.out, only=only, workers=args.workers, scheduler=args.scheduler, log=log or _announce)
+    md, page = reproduce(
+        args.out, only=only, workers=args.workers, scheduler=args.scheduler, log=log, announce=_announce
+    )
     print(f"wrote {md} and {page}")
     return 0
 
