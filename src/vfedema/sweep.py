@@ -222,9 +222,9 @@ def _start_tissue(cfg, out_dir: Path, executor: Executor):
     run_tissue(cfg, out_dir, resume=resume, executor=executor)
 
 
-def _finish_point(out_dir: str | Path, rec: dict, summary: dict, t0: float, cfg_toml: str) -> dict:
+def _finish_point(out_dir: str | Path, rec: dict, summary: dict, wall_s: float, cfg_toml: str) -> dict:
     rec["summary"] = summary
-    rec["wall_s"] = time.perf_counter() - t0
+    rec["wall_s"] = wall_s
     rec["config_toml"] = cfg_toml
     write_json(Path(out_dir) / "point.json", rec)  # written last: the point is done
     return rec
@@ -258,7 +258,7 @@ def run_point(cfg_toml: str, out_dir: str, values: dict, index: int, analysis: s
     except RuntimeError as exc:  # a run of the growth-rate analysis failed, or a tissue run could not start
         summary = {}
         rec.update(status="failed", message=str(exc))
-    return _finish_point(out_dir, rec, summary, t0, cfg_toml)
+    return _finish_point(out_dir, rec, summary, time.perf_counter() - t0, cfg_toml)
 
 
 def voicing_point(cfg_toml: str, mesh, mu) -> dict:
@@ -291,6 +291,7 @@ def write_voicing_point(out_dir: str | Path, done: dict, values: dict, index: in
     """The files of a :func:`voicing_point` written into ``out_dir`` (each atomically),
     then its ``point.json``; that record."""
     out_dir = Path(out_dir)
+    t0 = time.perf_counter()
     for name, data in done["files"].items():
         with atomic_path(out_dir / name) as tmp:
             tmp.write_bytes(data)
@@ -301,7 +302,8 @@ def write_voicing_point(out_dir: str | Path, done: dict, values: dict, index: in
         "status": done["status"],
         "message": done["message"],
     }
-    return _finish_point(out_dir, rec, done["summary"], time.perf_counter() - done["wall_s"], cfg_toml)
+    wall_s = done["wall_s"] + time.perf_counter() - t0  # the run and the writing of its files
+    return _finish_point(out_dir, rec, done["summary"], wall_s, cfg_toml)
 
 
 def _done(point_dir: Path, cfg_toml: str, analysis: str) -> dict | None:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import os
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import CancelledError
 
@@ -253,7 +252,3 @@ def connect(address: str, threads_per_run: int, *, timeout_s: float = 20.0) -> D
     if not client.nthreads():
         log.warning("the Dask scheduler at %s has no workers yet: runs wait for them", address)
     return DaskExecutor(client, threads_per_run=threads_per_run, where=address)
-
-
-def cores() -> int:
-    return os.cpu_count() or 1

@@ -21,7 +21,7 @@ from ..config import Config, config_from_toml, to_toml, voicing_settings
 from ..errors import RunFailedError
 from ..execution import Executor, SerialExecutor, worker_cache
 from ..mesh.from_config import mesh_from_config, swelling_from_config
-from ..progress import Progress, step_counter
+from ..progress import Progress
 from ..units import PA
 
 log = logging.getLogger(__name__)
@@ -48,7 +48,7 @@ class VoicingEvaluator:
     """Voicing runs on one mesh for any swelling field and p_sub; the static swollen
     state is computed once per swelling field."""
 
-    def __init__(self, cfg: Config, *, mesh=None, progress: Progress | None = None):
+    def __init__(self, cfg: Config, *, mesh=None):
         enable_x64()
         from ..solid import Discretization
 
@@ -57,8 +57,7 @@ class VoicingEvaluator:
         self.mesh = mesh if mesh is not None else mesh_from_config(cfg.mesh)
         self.disc = Discretization.build(self.mesh)
         self._static: dict[bytes, np.ndarray] = {}
-        self.runs = 0  # voicing runs so far (they are numbered in the progress reports)
-        self.progress = progress
+        self.runs = 0  # voicing runs so far
 
     @property
     def cover(self) -> np.ndarray:
@@ -80,8 +79,7 @@ class VoicingEvaluator:
         key = mu.tobytes()
         if key not in self._static:
             self._static = {key: model.static_state()}  # keep only the current field
-        steps = step_counter(self.progress, f"voicing run {self.runs + 1} ({psub_pa:.1f} Pa)", self.settings.n_steps)
-        res = run_voicing(model, psub=psub_pa * PA, u0=self._static[key], progress=steps)
+        res = run_voicing(model, psub=psub_pa * PA, u0=self._static[key])
         self.runs += 1
         i0 = res.t.size // 2
         mid = model.planes.nearest(0.5 * (model.planes.z[0] + model.planes.z[-1]))
@@ -143,7 +141,26 @@ def _failed(failures: list[RunFailure]) -> RunFailedError:
 RUNS_TASK = "voicing runs"
 
 
-class VoicingRuns:
+class _Runs:
+    """:meth:`run_all` and :meth:`run` over a subclass's ``run_many(jobs)``."""
+
+    def run_many(self, jobs: list[tuple[np.ndarray, float]]) -> list[VoicingOutcome | RunFailure]:
+        raise NotImplementedError
+
+    def run_all(self, jobs: list[tuple[np.ndarray, float]]) -> list[VoicingOutcome]:
+        """:meth:`run_many`, raising a :class:`~vfedema.errors.RunFailedError` if a run failed."""
+        out = self.run_many(jobs)
+        failed = [o for o in out if isinstance(o, RunFailure)]
+        if failed:
+            raise _failed(failed)
+        return out
+
+    def run(self, mu: np.ndarray, psub_pa: float) -> VoicingOutcome:
+        """One run; a failed run raises a :class:`~vfedema.errors.RunFailedError`."""
+        return self.run_all([(mu, psub_pa)])[0]
+
+
+class VoicingRuns(_Runs):
     """The driver's side of voicing runs for one configuration: the mesh, cell volumes
     and cover (built here, once), and runs submitted to ``executor`` (default: this
     process). ``progress(task, done, total)``, if given, hears of the runs done and
@@ -182,20 +199,8 @@ class VoicingRuns:
             self._report()
         return out
 
-    def run_all(self, jobs: list[tuple[np.ndarray, float]]) -> list[VoicingOutcome]:
-        """:meth:`run_many`, raising a :class:`~vfedema.errors.RunFailedError` if a run failed."""
-        out = self.run_many(jobs)
-        failed = [o for o in out if isinstance(o, RunFailure)]
-        if failed:
-            raise _failed(failed)
-        return out
 
-    def run(self, mu: np.ndarray, psub_pa: float) -> VoicingOutcome:
-        """One run; a failed run raises a :class:`~vfedema.errors.RunFailedError`."""
-        return self.run_all([(mu, psub_pa)])[0]
-
-
-class InProcessRuns:
+class InProcessRuns(_Runs):
     """:class:`VoicingRuns`' interface over an evaluator-like object ``ev`` (``run(mu,
     p_sub)``, ``mesh``, ``volumes``, ``cover``, ``unswollen_mu()``) run in this process:
     for a model of one's own, or a stand-in in tests."""
@@ -211,13 +216,3 @@ class InProcessRuns:
 
     def run_many(self, jobs):
         return [_run_or_failure(self.ev, mu, p) for mu, p in jobs]
-
-    def run_all(self, jobs):
-        out = self.run_many(jobs)
-        failed = [o for o in out if isinstance(o, RunFailure)]
-        if failed:
-            raise _failed(failed)
-        return out
-
-    def run(self, mu, psub_pa):
-        return self.run_all([(mu, psub_pa)])[0]
