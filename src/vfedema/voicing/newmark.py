@@ -19,25 +19,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .settings import NewmarkParameters, SolverOptions
+from .settings import NewmarkParameters, NewmarkState, SolverOptions
+
+__all__ = [
+    "DivergenceError",
+    "NewmarkParameters",
+    "NewmarkState",
+    "SolverOptions",
+    "SolverStats",
+    "newmark_newton_step",
+]
 
 log = logging.getLogger(__name__)
 
 
 class DivergenceError(RuntimeError):
     """A time step that failed (Newton, NaN or an inverted element); says where."""
-
-
-@dataclass(frozen=True)
-class NewmarkState:
-    """Time (s), u, v, a at step n; ``a_prev`` is a_{n-1} (None at the first step),
-    used only by the predictor."""
-
-    t: float
-    u: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    a_prev: np.ndarray | None = None
 
 
 @dataclass

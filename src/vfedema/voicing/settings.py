@@ -7,16 +7,12 @@ cheaply. The physics that uses each lives in :mod:`.fluid`, :mod:`.contact`,
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import ParameterError
 from ..solid.settings import SolidParameters
 from ..units import PA
-
-if TYPE_CHECKING:
-    from .newmark import NewmarkState
 
 # defaults of a voicing run, given once (config.VoicingConfig and TimeConfig take them)
 PSUB_PA = 400.0  # subglottal pressure (Pa), Table I
@@ -94,6 +90,19 @@ class AcousticParameters:
         for name in ("rho", "c", "r"):
             if not getattr(self, name) > 0:
                 raise ParameterError(f"acoustics.{name} = {getattr(self, name)} must be > 0")
+
+
+@dataclass(frozen=True)
+class NewmarkState:
+    """Time (s), u, v, a at step n; ``a_prev`` is a_{n-1} (None at the first step),
+    used only by the predictor (plain data, here so that the parameters' methods
+    below can name it without importing the stepper)."""
+
+    t: float
+    u: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    a_prev: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
