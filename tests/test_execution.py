@@ -318,10 +318,9 @@ def test_sweep_and_growth_rate_through_a_scheduler_equal_the_local_runs(tmp_path
     assert a["measures"] == b["measures"]
 
 
-@pytest.mark.slow
-def test_tissue_run_through_a_scheduler_equals_the_serial_run(tmp_path, loopback):
-    """A short real tissue run, its compensation two candidates a round, gives the same
-    store through a scheduler as in this process (one numba thread per run in both)."""
+def _tissue_run_equals_serial(tmp_path: Path, **where) -> None:
+    """The short real tissue run (``TISSUE_SETS``) in this process and on the executor
+    ``open_executor(**where)`` (which has room for two runs): the same store."""
     from vfedema.config import load_config
     from vfedema.io import TissueStore
     from vfedema.tissue.loop import run_tissue
@@ -329,12 +328,19 @@ def test_tissue_run_through_a_scheduler_equals_the_serial_run(tmp_path, loopback
     cfg = load_config("coarse", TISSUE_SETS)
     with open_executor(cfg.execution, workers=1) as ex:
         a = TissueStore(run_tissue(cfg, tmp_path / "serial", executor=ex)).read_all()
-    with open_executor(cfg.execution, scheduler=loopback.address) as ex:
+    with open_executor(cfg.execution, **where) as ex:
         assert ex.width == 2
-        b = TissueStore(run_tissue(cfg, tmp_path / "remote", executor=ex)).read_all()
+        b = TissueStore(run_tissue(cfg, tmp_path / "other", executor=ex)).read_all()
     assert len(a["t_h"]) >= 2
     for key in ("t_h", "psub_pa", "p_rms_pa", "mu", "dbar_viscous_dissipation", "runs"):
         np.testing.assert_array_equal(np.asarray(a[key]), np.asarray(b[key]), err_msg=key)
+
+
+@pytest.mark.slow
+def test_tissue_run_through_a_scheduler_equals_the_serial_run(tmp_path, loopback):
+    """A short real tissue run, its compensation two candidates a round, gives the same
+    store through a scheduler as in this process (one numba thread per run in both)."""
+    _tissue_run_equals_serial(tmp_path, scheduler=loopback.address)
 
 
 @pytest.mark.slow
@@ -431,19 +437,7 @@ def test_local_cluster_leaves_no_process_behind_normally_or_on_ctrl_c(tmp_path):
 def test_tissue_run_same_serial_and_on_a_local_cluster(tmp_path):
     """A short real tissue run (compensation two candidates a round) gives the same
     store serial and with its runs on a local cluster."""
-    from vfedema.config import load_config
-    from vfedema.io import TissueStore
-    from vfedema.tissue.loop import run_tissue
-
-    cfg = load_config("coarse", TISSUE_SETS)
-    with open_executor(cfg.execution, workers=1) as ex:
-        a = TissueStore(run_tissue(cfg, tmp_path / "serial", executor=ex)).read_all()
-    with open_executor(cfg.execution, workers=2) as ex:
-        assert ex.width == 2
-        b = TissueStore(run_tissue(cfg, tmp_path / "local", executor=ex)).read_all()
-    assert len(a["t_h"]) >= 2
-    for key in ("t_h", "psub_pa", "p_rms_pa", "mu", "dbar_viscous_dissipation", "runs"):
-        np.testing.assert_array_equal(np.asarray(a[key]), np.asarray(b[key]), err_msg=key)
+    _tissue_run_equals_serial(tmp_path, workers=2)
 
 
 @pytest.mark.slow
