@@ -418,6 +418,7 @@ def test_K_from_growth_rate_analysis_and_resume(tmp_path, monkeypatch):
             "solid.nu=0.4",
             "tissue.t_final_h=0.0",
             "compensation.workers=1",
+            "voicing.start=rest",  # 20 ms runs: no limit cycle to start from
         ],
     )
     store = ProgressStore(run_progress(cfg, tmp_path / "a"))

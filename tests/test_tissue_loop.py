@@ -6,7 +6,7 @@ import pytest
 
 from vfedema.tissue.compensation import CompensationResult
 from vfedema.tissue.evaluator import VoicingOutcome
-from vfedema.tissue.loop import _extrapolate_psub, _Stand, _tissue_step
+from vfedema.tissue.loop import Sensitivity, _extrapolate_psub, _predict_psub, _Stand, _tissue_step
 from vfedema.tissue.settings import TissueParameters
 
 
@@ -28,7 +28,7 @@ def test_tissue_step_euler_then_compensation_at_the_new_swelling():
     n = 4
     calls = []
 
-    def compensator(mu, target, guess, slope, correction):
+    def compensator(mu, target, guess, slope, correction, start):
         calls.append((mu.copy(), target, guess, slope, correction))
         out = VoicingOutcome(guess + 2.0, target, np.full(n, 1e3), np.zeros(n), {"p_rms_pa": target}, *[None] * 3)
         return CompensationResult(guess + 2.0, out, target, 3e-5, 2, [(guess, 0.9 * target), (guess + 2.0, target)])
@@ -46,4 +46,24 @@ def test_tissue_step_euler_then_compensation_at_the_new_swelling():
         "p_rms_pa": 0.024,
         "compensation_history_pa": [(400.0, 0.9 * 0.024), (402.0, 0.024)],
         "compensation_guess_pa": 400.0,
+        "compensation_guess_from": "time extrapolation",
     }
+    # the next step starts from where this step's run ended (its warm start)
+    assert new.warm is rec.end and new.prev_mu is s.mu
+
+
+def test_psub_prediction_along_the_swelling_step():
+    """The first guess of the compensated p_sub: at the first step the growth-rate
+    sensitivity along its direction, later the last step's change scaled by the
+    projection of the new swelling step on the last one."""
+    n = 4
+    d = np.array([1.0, 0.0, 0.0, 0.0])
+    sens = Sensitivity(d, dpsub_dmu_d_pa=500.0, dprms_dpsub=1e-4)
+    s = _Stand(0.0, np.ones(n), np.zeros(n), 0.1, None, [(0.0, 400.0)], None)
+    mu = np.array([1.02, 1.01, 1.0, 1.0])
+    assert _predict_psub(s, mu, 0.1, sens) == (pytest.approx(410.0), "growth-rate sensitivity")
+    assert _predict_psub(s, mu, 0.1, None) == (400.0, "time extrapolation")
+    # second step: the last step moved p_sub by 10 Pa over dmu_last; this one is half of it
+    s2 = _Stand(0.1, mu, np.zeros(n), 0.1, 1e-4, [(0.0, 400.0), (0.1, 410.0)], 0.0, np.ones(n))
+    mu2 = mu + 0.5 * (mu - 1.0)
+    assert _predict_psub(s2, mu2, 0.2, sens) == (pytest.approx(415.0), "swelling secant")

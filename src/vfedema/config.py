@@ -32,6 +32,7 @@ from .voicing.settings import (
     FluidParameters,
     NewmarkParameters,
     OutputOptions,
+    ProtocolOptions,
     SolverOptions,
     VoicingSettings,
 )
@@ -79,10 +80,23 @@ class TimeConfig:
 class VoicingConfig:
     """Subglottal pressure (Pa; 400 Pa nominal, Table I) and its onset: applied as a
     step at t = 0 (``psub_ramp_s = 0``, the paper's) or ramped linearly over
-    ``psub_ramp_s`` seconds."""
+    ``psub_ramp_s`` seconds. ``start``, ``average``, ``periods``, ``settle_tol``: how
+    a run starts and what it averages (:class:`~vfedema.voicing.settings.ProtocolOptions`:
+    rest or warm; the latter half of ``time.n_steps`` steps, or ``periods`` whole
+    settled glottal cycles)."""
 
     psub_pa: float = PSUB_PA
     psub_ramp_s: float = 0.0
+    start: str = ProtocolOptions.start
+    average: str = ProtocolOptions.average
+    periods: int = ProtocolOptions.periods
+    settle_tol: float = ProtocolOptions.settle_tol
+
+    def __post_init__(self):
+        self.protocol()  # checks start and average
+
+    def protocol(self) -> ProtocolOptions:
+        return ProtocolOptions(self.start, self.average, self.periods, self.settle_tol)
 
 
 @dataclass(frozen=True)
@@ -147,6 +161,8 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "output.audio_seconds": (0.0, 60.0),
     "voicing.psub_pa": (0.0, 5000.0),
     "voicing.psub_ramp_s": (0.0, 0.2),
+    "voicing.periods": (1, 10_000),
+    "voicing.settle_tol": (1e-6, 1.0),
     "tissue.K": (0.0, 1.0),
     "tissue.H": (0.0, 100.0),
     "tissue.dt_max_h": (1e-6, 100.0),
@@ -422,6 +438,11 @@ def config_from_toml(text: str, what: str = "stored configuration") -> Config:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{what}: invalid TOML: {exc}") from exc
+    voicing = data.get("voicing")
+    if isinstance(voicing, dict) and "psub_pa" in voicing and "start" not in voicing:
+        # written before voicing.start and voicing.average existed: its runs were the
+        # paper's protocol (from rest, latter half)
+        data["voicing"] = {**voicing, "start": "rest", "average": "latter-half"}
     return config_from_dict(data)
 
 
@@ -457,8 +478,10 @@ def to_toml(cfg: Config) -> str:
     return "\n".join(lines)
 
 
-def voicing_settings(cfg: Config) -> VoicingSettings:
-    """The physics and numerics of a voicing run (psub converted Pa -> dyn/cm^2)."""
+def voicing_settings(cfg: Config, *, series: bool = False) -> VoicingSettings:
+    """The physics and numerics of a voicing run (psub converted Pa -> dyn/cm^2);
+    ``series``: for the runs of a tissue run or growth-rate analysis (which resolves
+    ``voicing.average = "auto"``)."""
     return VoicingSettings(
         solid=cfg.solid,
         fluid=cfg.fluid,
@@ -468,6 +491,7 @@ def voicing_settings(cfg: Config) -> VoicingSettings:
         solver=cfg.solver,
         output=cfg.output,
         damage=cfg.damage,
+        protocol=cfg.voicing.protocol().resolved(series),
         psub=cfg.voicing.psub_pa * PA,
         psub_ramp_s=cfg.voicing.psub_ramp_s,
         n_steps=cfg.time.n_steps,

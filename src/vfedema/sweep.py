@@ -326,7 +326,7 @@ def _per_point(analysis: str, cfg: Config) -> int:
     if analysis == "growth-rate":
         return runs_side_by_side(cfg)
     if analysis == "tissue":
-        return cfg.compensation.width
+        return cfg.compensation.width(cfg.voicing.start == "warm")
     return 1
 
 

@@ -5,6 +5,8 @@ Layout:
   /steps/NNNNN/{mu, rate, dbar_viscous_dissipation, dbar_strain_energy_rate, u_static,
                 q_mid_latter, flow_latter}   attrs: t_h, dt_h, psub_pa, p_rms_pa, slope,
                 runs, summary (JSON)
+  /steps/NNNNN/end/{w, v, a[, a_prev]}   attrs: period_s   where the step's voicing run
+                ended (free dofs; the next step's warm start), if recorded
   attrs: config (TOML), provenance (JSON), target_p_rms_pa, measure, status
 
 Every write copies the file, adds the new step and renames it over the old one, so a
@@ -21,6 +23,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from ..voicing.settings import WarmStart
 from .checked import open_h5
 from .files import atomic_path, dumps_json, provenance
 
@@ -58,6 +61,7 @@ class StepRecord:
     q_mid_latter: np.ndarray
     flow_latter: np.ndarray
     summary: dict
+    end: WarmStart | None = None  # where the step's voicing run ended
 
 
 class TissueStore:
@@ -102,6 +106,12 @@ class TissueStore:
                 for name in STEP_SCALARS:
                     g.attrs[name] = getattr(rec, name)
                 g.attrs["summary"] = dumps_json(rec.summary)
+                if rec.end is not None:
+                    e = g.create_group("end")
+                    for name in ("w", "v", "a", "a_prev"):
+                        if getattr(rec.end, name) is not None:
+                            e.create_dataset(name, data=np.asarray(getattr(rec.end, name)))
+                    e.attrs["period_s"] = float(rec.end.period_s)
                 f.attrs["status"] = status
         return k
 
@@ -132,6 +142,11 @@ class TissueStore:
             kw.update({name: g.attrs[name] for name in STEP_SCALARS})
             kw["runs"] = int(kw["runs"])
             kw["summary"] = json.loads(g.attrs["summary"])
+            if "end" in g:
+                e = g["end"]
+                kw["end"] = WarmStart(
+                    e["w"][()], e["v"][()], e["a"][()], e["a_prev"][()] if "a_prev" in e else None, e.attrs["period_s"]
+                )
             return StepRecord(**kw)
 
     def read_all(self) -> dict:

@@ -23,6 +23,7 @@ from ..execution import Executor, SerialExecutor, worker_cache
 from ..mesh.from_config import mesh_from_config, swelling_from_config
 from ..progress import Progress
 from ..units import PA
+from ..voicing.settings import WarmStart
 
 log = logging.getLogger(__name__)
 
@@ -37,8 +38,9 @@ class VoicingOutcome:
     strain_energy_rate: np.ndarray
     summary: dict
     u_static: np.ndarray  # (n_nodes, 3) swollen static state (cm)
-    q_mid_latter: np.ndarray  # mid-plane flow per unit depth over the latter half (cm^2/s)
-    flow_latter: np.ndarray  # total flow over the latter half (cm^3/s)
+    q_mid_latter: np.ndarray  # mid-plane flow per unit depth over the averaging window (cm^2/s)
+    flow_latter: np.ndarray  # total flow over the averaging window (cm^3/s)
+    end: WarmStart | None = None  # where the run ended, for a warm start of the next
 
     def damage(self, measure: str) -> np.ndarray:
         return getattr(self, measure)
@@ -53,7 +55,7 @@ class VoicingEvaluator:
         from ..solid import Discretization
 
         self.cfg = cfg
-        self.settings = voicing_settings(cfg)
+        self.settings = voicing_settings(cfg, series=True)
         self.mesh = mesh if mesh is not None else mesh_from_config(cfg.mesh)
         self.disc = Discretization.build(self.mesh)
         self._static: dict[bytes, np.ndarray] = {}
@@ -70,7 +72,9 @@ class VoicingEvaluator:
     def unswollen_mu(self) -> np.ndarray:
         return swelling_from_config(self.cfg.swelling, self.mesh)
 
-    def run(self, mu: np.ndarray, psub_pa: float) -> VoicingOutcome:
+    def run(self, mu: np.ndarray, psub_pa: float, start: WarmStart | None = None) -> VoicingOutcome:
+        """The run at swelling ``mu`` and ``psub_pa`` (Pa), from rest or, if given and
+        ``voicing.start = "warm"``, from ``start``."""
         from ..solid import cell_fields
         from ..voicing.run import VoicingModel, run_voicing
 
@@ -79,9 +83,10 @@ class VoicingEvaluator:
         key = mu.tobytes()
         if key not in self._static:
             self._static = {key: model.static_state()}  # keep only the current field
-        res = run_voicing(model, psub=psub_pa * PA, u0=self._static[key])
+        start = start if self.settings.protocol.warm else None
+        res = run_voicing(model, psub=psub_pa * PA, u0=self._static[key], start=start)
         self.runs += 1
-        i0 = res.t.size // 2
+        i0, i1 = res.window
         mid = model.planes.nearest(0.5 * (model.planes.z[0] + model.planes.z[-1]))
         return VoicingOutcome(
             psub_pa=psub_pa,
@@ -90,8 +95,9 @@ class VoicingEvaluator:
             strain_energy_rate=res.strain_energy_rate,
             summary=res.summary,
             u_static=res.u0,
-            q_mid_latter=res.q[i0:, mid].copy(),
-            flow_latter=res.flow[i0:].copy(),
+            q_mid_latter=res.q[i0:i1, mid].copy(),
+            flow_latter=res.flow[i0:i1].copy(),
+            end=res.end,
         )
 
 
@@ -108,11 +114,11 @@ class RunFailure:
         return self.message
 
 
-def _run_or_failure(ev: VoicingEvaluator, mu: np.ndarray, psub_pa: float) -> VoicingOutcome | RunFailure:
+def _run_or_failure(ev, mu: np.ndarray, psub_pa: float, start: WarmStart | None = None) -> VoicingOutcome | RunFailure:
     from ..voicing.run import VoicingFailed
 
     try:
-        return ev.run(mu, psub_pa)
+        return ev.run(mu, psub_pa, start) if start is not None else ev.run(mu, psub_pa)
     except VoicingFailed as exc:
         return RunFailure(float(psub_pa), str(exc))
 
@@ -122,16 +128,18 @@ def _prms_and_result(o: VoicingOutcome | RunFailure) -> tuple[float, object]:
     return (float("nan"), o) if isinstance(o, RunFailure) else (o.p_rms_pa, o)
 
 
-def voicing_task(cfg_toml: str, mesh, mu: np.ndarray, psub_pa: float) -> VoicingOutcome | RunFailure:
+def voicing_task(
+    cfg_toml: str, mesh, mu: np.ndarray, psub_pa: float, start: WarmStart | None = None
+) -> VoicingOutcome | RunFailure:
     """One voicing run as an executor task: the worker's evaluator for this
     configuration and mesh (kept between its tasks), the run at (``mu``, ``psub_pa``
-    in Pa); a run that fails gives a :class:`RunFailure`. Reads no file: the mesh and
-    the swelling field come with the task."""
+    in Pa) from rest or from ``start``; a run that fails gives a :class:`RunFailure`.
+    Reads no file: the mesh, the swelling field and the start come with the task."""
     ev = worker_cache().get(
         ("voicing-evaluator", cfg_toml, mesh.n_nodes, mesh.n_cells),
         lambda: VoicingEvaluator(config_from_toml(cfg_toml), mesh=mesh),
     )
-    return _run_or_failure(ev, np.asarray(mu, dtype=float), float(psub_pa))
+    return _run_or_failure(ev, np.asarray(mu, dtype=float), float(psub_pa), start)
 
 
 def _failed(failures: list[RunFailure]) -> RunFailedError:
@@ -184,11 +192,13 @@ class VoicingRuns(_Runs):
         if self.progress is not None:
             self.progress(RUNS_TASK, self.done, self.submitted)
 
-    def run_many(self, jobs: list[tuple[np.ndarray, float]]) -> list[VoicingOutcome | RunFailure]:
-        """The runs' outcomes, in the order of ``jobs`` ((mu, p_sub in Pa) each), side by
-        side on the executor; a run that failed gives a :class:`RunFailure`."""
+    def run_many(self, jobs: list[tuple]) -> list[VoicingOutcome | RunFailure]:
+        """The runs' outcomes, in the order of ``jobs`` ((mu, p_sub in Pa) or (mu,
+        p_sub, warm start) each), side by side on the executor; a run that failed gives
+        a :class:`RunFailure`."""
         futs = [
-            self.executor.submit(voicing_task, self.toml, self.mesh, np.asarray(mu, float), float(p)) for mu, p in jobs
+            self.executor.submit(voicing_task, self.toml, self.mesh, np.asarray(j[0], float), float(j[1]), *j[2:])
+            for j in jobs
         ]
         self.submitted += len(futs)
         self._report()
@@ -215,4 +225,4 @@ class InProcessRuns(_Runs):
         return self.ev.unswollen_mu()
 
     def run_many(self, jobs):
-        return [_run_or_failure(self.ev, mu, p) for mu, p in jobs]
+        return [_run_or_failure(self.ev, j[0], j[1], *j[2:]) for j in jobs]

@@ -146,9 +146,11 @@ def growth_rate_terms(
 
 
 def runs_side_by_side(cfg: Config) -> int:
-    """The most voicing runs a growth-rate analysis has side by side (2, or 4 with
-    central differences)."""
-    return 4 if cfg.growth.difference == "central" else 2
+    """The most voicing runs a growth-rate analysis has side by side: 2, or 4 with
+    central differences; from warm starts (``voicing.start = "warm"``) the base run
+    comes first and the others, which start from its end, follow side by side (3, or 5)."""
+    n = 4 if cfg.growth.difference == "central" else 2
+    return n + 1 if cfg.voicing.start == "warm" else n
 
 
 def growth_rate_analysis(
@@ -156,9 +158,11 @@ def growth_rate_analysis(
 ) -> tuple[dict[str, GrowthRate], dict]:
     """Eqs. (13)-(17) for both damage measures from four voicing runs: the base run and
     the p_sub + dp run side by side, then the runs with each measure's a-priori swelling
-    (and, with ``growth.difference = "central"``, with the opposite swelling). The runs
-    go to ``executor``; without one, to an executor opened for them (``workers`` local
-    processes, or ``[execution]``'s scheduler)."""
+    (and, with ``growth.difference = "central"``, with the opposite swelling). With
+    ``voicing.start = "warm"`` the base run (from rest) comes first and every other run
+    starts from its end, so that the differences are those of p_sub and swelling, not
+    of the transient. The runs go to ``executor``; without one, to an executor opened
+    for them (``workers`` local processes, or ``[execution]``'s scheduler)."""
     if executor is None:
         with open_executor(cfg.execution, workers=workers, needed=runs_side_by_side(cfg)) as ex:
             return growth_rate_analysis(cfg, executor=ex)
@@ -167,17 +171,27 @@ def growth_rate_analysis(
     p0 = cfg.voicing.psub_pa
     dp = cfg.growth.dpsub_pa
     t0 = time.perf_counter()
-    base, plus = ev.run_all([(mu1, p0), (mu1, p0 + dp)])
-    out: dict[str, GrowthRate] = {}
-    runs = {"base": base.summary, "psub_plus": plus.summary}
-    outcomes = {"base": (mu1, base), "psub_plus": (mu1, plus)}
+    warm = cfg.voicing.start == "warm"
+    if warm:
+        base = ev.run(mu1, p0)
+        plus = None  # runs with the swollen fields below, from the base run's end
+    else:
+        base, plus = ev.run_all([(mu1, p0), (mu1, p0 + dp)])
+    start = (base.end,) if warm else ()
     measures = MEASURES
     central = cfg.growth.difference == "central"
     dmus = {
         m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, cfg.growth.cover_volume_increase) for m in measures
     }
-    jobs = [(mu1 + dmus[m], p0) for m in measures] + ([(mu1 - dmus[m], p0) for m in measures] if central else [])
-    done = ev.run_all(jobs)
+    jobs = [(mu1 + dmus[m], p0, *start) for m in measures]
+    jobs += [(mu1 - dmus[m], p0, *start) for m in measures] if central else []
+    if warm:
+        plus, *done = ev.run_all([(mu1, p0 + dp, *start), *jobs])
+    else:
+        done = ev.run_all(jobs)
+    out: dict[str, GrowthRate] = {}
+    runs = {"base": base.summary, "psub_plus": plus.summary}
+    outcomes = {"base": (mu1, base), "psub_plus": (mu1, plus)}
     for k, measure in enumerate(measures):
         sw = done[k]
         lo = done[len(measures) + k] if central else None

@@ -15,6 +15,7 @@ from ..config import Config, to_toml
 from ..errors import ResumeError
 from ..execution import Executor, open_executor
 from ..progress import TISSUE_TASK, Progress
+from ..voicing.settings import WarmStart
 from .compensation import CompensationError, CompensationResult, compensate, compensate_parallel
 from .evaluator import InProcessRuns, VoicingOutcome, VoicingRuns, _prms_and_result
 from .growth import growth_analysis_key, growth_rate_analysis, growth_rate_report, runs_side_by_side
@@ -29,13 +30,19 @@ def damage_sensitivity(cfg: Config, out_dir: Path, *, executor: Executor | None 
     ``out_dir/growth_rate.json``; one already there is used if it was computed for the
     same analysis (:func:`~vfedema.tissue.growth.growth_analysis_key`), and recomputed
     otherwise, saying so."""
+    return _growth_report_and_K(cfg, out_dir, executor)[1]
+
+
+def _growth_report_and_K(cfg: Config, out_dir: Path, executor: Executor | None) -> tuple[dict | None, float]:
+    """(the growth-rate report, or None without ``tissue.K_from``; K in cm^3/erg), as
+    :func:`damage_sensitivity`."""
     from ..io import write_json
     from ..io.checked import read_json
 
     tp = cfg.tissue
     field = K_FROM[tp.K_from]
     if field is None:
-        return tp.K
+        return None, tp.K
     path = out_dir / "growth_rate.json"
     key = growth_analysis_key(cfg)
     report = None
@@ -61,7 +68,7 @@ def damage_sensitivity(cfg: Config, out_dir: Path, *, executor: Executor | None 
             f"tissue.K_from = {tp.K_from!r}: the growth-rate analysis gives {field} = {K:.4g} "
             f"(D = {D:.4g}), not a usable K in [0, 1] cm^3/erg"
         )
-    return K
+    return report, K
 
 
 class TissueRunError(ResumeError):
@@ -116,6 +123,7 @@ def _record(t_h, out: VoicingOutcome, comp_runs, slope, rate, dt_h, mu, summary=
         q_mid_latter=out.q_mid_latter,
         flow_latter=out.flow_latter,
         summary=out.summary if summary is None else summary,
+        end=out.end,
     )
 
 
@@ -128,12 +136,56 @@ def _extrapolate_psub(history: list[tuple[float, float]], t: float) -> float:
     return p1 + (p1 - p0) * (t - t1) / (t1 - t0) if t1 > t0 else p1
 
 
+@dataclass(frozen=True)
+class Sensitivity:
+    """What the growth-rate analysis says about compensation along its swelling
+    direction ``d`` (unit vector over cells, cover only): dp_sub/dmu . d (Pa) and
+    dp_rms/dp_sub (Pa/Pa). It predicts the first tissue step's p_sub and slope."""
+
+    d: np.ndarray
+    dpsub_dmu_d_pa: float
+    dprms_dpsub: float
+
+    @classmethod
+    def from_report(cls, report: dict | None, measure: str, dbar0: np.ndarray, cover, volumes):
+        """From a growth-rate report and the unswollen damage ``dbar0`` (which sets d,
+        as in :func:`~.growth.apriori_swelling`); None without a usable report."""
+        from .growth import apriori_swelling
+
+        if not isinstance(report, dict):
+            return None
+        terms = report.get("measures", {}).get(measure, {})
+        dp, slope = terms.get("dpsub_dmu_d_pa"), terms.get("dprms_dpsub")
+        if not (dp is not None and slope is not None and np.isfinite(dp) and np.isfinite(slope) and slope > 0):
+            return None
+        dmu = apriori_swelling(dbar0, cover, volumes, 0.01)
+        return cls(dmu / np.linalg.norm(dmu), float(dp), float(slope))
+
+
+def _predict_psub(s: _Stand, mu: np.ndarray, t: float, sens: Sensitivity | None) -> tuple[float, str]:
+    """First guess of the compensated p_sub (Pa) at swelling ``mu`` and time ``t`` (h),
+    and how it was made: along the swelling step, the last step's change of p_sub
+    scaled by the projection of this step's dmu on the last step's ("swelling
+    secant"); at the first step the growth-rate sensitivity along its direction d;
+    else the linear extrapolation in time of the last two steps."""
+    dmu = mu - s.mu
+    if s.prev_mu is not None and len(s.history) >= 2:
+        last = s.mu - s.prev_mu
+        nn = float(last @ last)
+        if nn > 0:
+            return s.history[-1][1] + (s.history[-1][1] - s.history[-2][1]) * float(dmu @ last) / nn, "swelling secant"
+    if sens is not None and len(s.history) == 1:
+        return s.history[-1][1] + sens.dpsub_dmu_d_pa * float(sens.d @ dmu), "growth-rate sensitivity"
+    return _extrapolate_psub(s.history, t), "time extrapolation"
+
+
 @dataclass
 class _Stand:
     """Where a tissue run stands after a completed step: time (h), swelling, its rate
     and the next step's size (h; 0 at the end), the compensation slope (None if
-    unknown), the last one or two steps' (t_h, p_sub_pa) and the last step's p_sub
-    minus its first guess (Pa; None if unknown)."""
+    unknown), the last one or two steps' (t_h, p_sub_pa), the last step's p_sub minus
+    its first guess (Pa; None if unknown), the swelling of the step before (None at
+    the start) and where the last voicing run ended (its warm start)."""
 
     t: float
     mu: np.ndarray
@@ -142,55 +194,74 @@ class _Stand:
     slope: float | None
     history: list[tuple[float, float]]
     correction: float | None
+    prev_mu: np.ndarray | None = None
+    warm: WarmStart | None = None
 
     def finished(self, t_final_h: float) -> bool:
         return self.dt == 0.0 or self.t >= t_final_h * (1 - 1e-12)
 
 
-# (mu, target_pa, guess_pa, slope, correction_pa) -> the compensated voicing run at mu
-Compensator = Callable[[np.ndarray, float, float, "float | None", "float | None"], CompensationResult]
+# (mu, target_pa, guess_pa, slope, correction_pa, start) -> the compensated voicing run at mu
+Compensator = Callable[
+    [np.ndarray, float, float, "float | None", "float | None", "WarmStart | None"], CompensationResult
+]
 
 
 def _compensator(cfg: Config, runs) -> Compensator:
     """Compensation with ``runs`` (:class:`~.evaluator.VoicingRuns`): with
     ``compensation.workers`` = 1 one run per round (the secant search), else that many
     side by side (the guess and the guess moved by the last step's correction, its
-    likely error, then bracket roots with hedges). The search is the same wherever the
-    runs go."""
-    width = cfg.compensation.width
+    likely error, then bracket roots with hedges). Every candidate starts from the
+    same state (``start``: the last accepted run's end, or rest). The search is the
+    same wherever the runs go."""
+    width = cfg.compensation.width(cfg.voicing.start == "warm")
+
+    def jobs(mu, ps, start):
+        return [(mu, p) if start is None else (mu, p, start) for p in ps]
+
     if width > 1:
 
-        def side_by_side(mu, target, guess, slope, correction):
+        def side_by_side(mu, target, guess, slope, correction, start):
             def many(ps):
-                return [_prms_and_result(o) for o in runs.run_many([(mu, p) for p in ps])]
+                return [_prms_and_result(o) for o in runs.run_many(jobs(mu, ps, start))]
 
             return compensate_parallel(many, target, guess, cfg.compensation, slope, correction, width=width)
 
         return side_by_side
 
-    def one_by_one(mu, target, guess, slope, correction):
+    def one_by_one(mu, target, guess, slope, correction, start):
         return compensate(
-            lambda p: _prms_and_result(runs.run_many([(mu, p)])[0]), target, guess, cfg.compensation, slope
+            lambda p: _prms_and_result(runs.run_many(jobs(mu, [p], start))[0]), target, guess, cfg.compensation, slope
         )
 
     return one_by_one
 
 
-def _tissue_step(s: _Stand, compensator: Compensator, target: float, K: float, tp) -> tuple[_Stand, object]:
+def _tissue_step(
+    s: _Stand, compensator: Compensator, target: float, K: float, tp, sens: Sensitivity | None = None
+) -> tuple[_Stand, object]:
     """One tissue step from ``s``: forward Euler on mu, the compensated voicing run at
-    the new swelling (from the extrapolated p_sub), the new rate and step size; the new
-    stand and the step's record (its summary with the compensation's history and guess)."""
+    the new swelling (from the predicted p_sub, starting where the last run ended), the
+    new rate and step size; the new stand and the step's record (its summary with the
+    compensation's history and guess)."""
     mu = euler_update(s.mu, s.rate, s.dt)
     t = s.t + s.dt
-    guess = _extrapolate_psub(s.history, t)
-    comp = compensator(mu, target, guess, s.slope, s.correction)
+    guess, how = _predict_psub(s, mu, t, sens)
+    slope = s.slope if s.slope is not None or sens is None else sens.dprms_dpsub
+    comp = compensator(mu, target, guess, slope, s.correction, s.warm)
     out = comp.result
     rate = swelling_rate(mu, out.damage(tp.measure), K, tp.H)
     dt = euler_step_size(rate, tp, t)
-    summary = {**out.summary, "compensation_history_pa": comp.history, "compensation_guess_pa": guess}
+    summary = {
+        **out.summary,
+        "compensation_history_pa": comp.history,
+        "compensation_guess_pa": guess,
+        "compensation_guess_from": how,
+    }
     rec = _record(t, out, comp.runs, comp.slope_pa_per_pa, rate, dt, mu, summary)
     history = [s.history[-1], (t, comp.psub_pa)]
-    return _Stand(t, mu, rate, dt, comp.slope_pa_per_pa, history, comp.psub_pa - guess), rec
+    new = _Stand(t, mu, rate, dt, comp.slope_pa_per_pa, history, comp.psub_pa - guess, s.mu, out.end)
+    return new, rec
 
 
 class _Output:
@@ -214,15 +285,20 @@ class _Output:
         write_tissue_xdmf(self.store.path, self.xdmf)
         self.report(rec.t_h)
         log.info(
-            "tissue step %d: t = %.5g h, p_sub = %.6g Pa, max dmu = %.4g", k, rec.t_h, rec.psub_pa, rec.mu.max() - 1
+            "tissue step %d: t = %.5g h, p_sub = %.6g Pa, max dmu = %.4g, %d voicing run(s)",
+            k,
+            rec.t_h,
+            rec.psub_pa,
+            rec.mu.max() - 1,
+            rec.runs,
         )
 
 
-def _start(cfg: Config, out_dir: Path, ev, output: _Output, executor: Executor | None) -> tuple[float, float, _Stand]:
+def _start(cfg: Config, out_dir: Path, ev, output: _Output, executor: Executor | None):
     """A new tissue run: its K, then step 0, the unswollen fold at the nominal p_sub,
-    which sets the SPL target; (K, target_pa, stand), step 0 stored."""
+    which sets the SPL target; (K, target_pa, stand, sensitivity), step 0 stored."""
     tp = cfg.tissue
-    K = damage_sensitivity(cfg, out_dir, executor=executor)
+    report, K = _growth_report_and_K(cfg, out_dir, executor)
     mu0 = ev.unswollen_mu()
     psub = cfg.voicing.psub_pa
     out = ev.run(mu0, psub)
@@ -231,12 +307,15 @@ def _start(cfg: Config, out_dir: Path, ev, output: _Output, executor: Executor |
     rate = swelling_rate(mu0, out.damage(tp.measure), K, tp.H)
     dt = euler_step_size(rate, tp, 0.0)
     output.step_done(_record(0.0, out, 1, None, rate, dt, mu0))
-    return K, target, _Stand(0.0, mu0, rate, dt, None, [(0.0, psub)], None)
+    sens = Sensitivity.from_report(report, tp.measure, out.damage(tp.measure), ev.cover, ev.volumes)
+    return K, target, _Stand(0.0, mu0, rate, dt, None, [(0.0, psub)], None, None, out.end), sens
 
 
-def _resume(cfg: Config, store, n_cells: int) -> tuple[float, float, _Stand]:
+def _resume(cfg: Config, store, n_cells: int, out_dir: Path, ev):
     """A stored tissue run to continue (checked against ``cfg`` and the mesh's
-    ``n_cells``): (K, target_pa, the stand after its last step)."""
+    ``n_cells``): (K, target_pa, the stand after its last step, the sensitivity)."""
+    from ..io.checked import read_json
+
     tp = cfg.tissue
     attrs = store.attrs()
     _check_resume(store, attrs, cfg)
@@ -252,20 +331,39 @@ def _resume(cfg: Config, store, n_cells: int) -> tuple[float, float, _Stand]:
         )
     K = float(attrs.get("K", tp.K))
     if last.dt_h == 0.0:  # the run is complete
-        return K, target, _Stand(last.t_h, last.mu, last.rate, last.dt_h, None, [], None)
+        return K, target, _Stand(last.t_h, last.mu, last.rate, last.dt_h, None, [], None), None
     slope = None if not np.isfinite(last.slope) else float(last.slope)
     prev = store.read_step(-2) if store.n_steps() >= 2 else None
     history = [(prev.t_h, prev.psub_pa)] if prev is not None else []
     history.append((last.t_h, last.psub_pa))
     guess_last = last.summary.get("compensation_guess_pa") if isinstance(last.summary, dict) else None
     correction = last.psub_pa - guess_last if guess_last is not None else None
-    return K, target, _Stand(last.t_h, last.mu, last.rate, last.dt_h, slope, history, correction)
+    sens = None
+    if prev is None and tp.K_from and (out_dir / "growth_rate.json").exists():  # the first step is next
+        report = read_json(out_dir / "growth_rate.json", "growth-rate analysis")
+        sens = Sensitivity.from_report(report, tp.measure, getattr(last, f"dbar_{tp.measure}"), ev.cover, ev.volumes)
+    stand = _Stand(
+        last.t_h,
+        last.mu,
+        last.rate,
+        last.dt_h,
+        slope,
+        history,
+        correction,
+        prev.mu if prev is not None else None,
+        last.end,
+    )
+    return K, target, stand, sens
 
 
 def tissue_runs_side_by_side(cfg: Config) -> int:
-    """The most voicing runs a tissue run has side by side: its compensation's width, or
-    its growth-rate analysis's (``tissue.K_from``)."""
-    return max(cfg.compensation.width, runs_side_by_side(cfg) if cfg.tissue.K_from else 1)
+    """The voicing runs a tissue run wants side by side: its compensation's width, and
+    from rest its growth-rate analysis's too (``tissue.K_from``). From warm starts the
+    compensation runs one at a time, so the runs get all the cores (in this process)
+    and the analysis's few runs follow one another."""
+    warm = cfg.voicing.start == "warm"
+    width = cfg.compensation.width(warm)
+    return width if warm else max(width, runs_side_by_side(cfg) if cfg.tissue.K_from else 1)
 
 
 def run_tissue(
@@ -306,16 +404,16 @@ def run_tissue(
     if store.exists():
         if not resume:
             raise TissueRunError(f"{store.path} exists: pass --resume to continue it, or choose another --out")
-        K, target, s = _resume(cfg, store, runs.mesh.n_cells)
+        K, target, s, sens = _resume(cfg, store, runs.mesh.n_cells, out_dir, runs)
         if s.dt == 0.0:
             return store.path
         output.report(s.t)  # a resumed run goes on from where it stopped
     else:
-        K, target, s = _start(cfg, out_dir, runs, output, executor)
+        K, target, s, sens = _start(cfg, out_dir, runs, output, executor)
     compensator = _compensator(cfg, runs)
     while not s.finished(tp.t_final_h):
         try:
-            s, rec = _tissue_step(s, compensator, target, K, tp)
+            s, rec = _tissue_step(s, compensator, target, K, tp, sens)
         except CompensationError as exc:
             # the steps so far stay in the store; the reason is recorded with them
             store.set_status(f"stopped at t = {s.t + s.dt:.6g} h: {exc}")

@@ -56,8 +56,9 @@ class CompensationOptions:
     psub_min_pa: float = 50.0
     psub_max_pa: float = 3000.0
     # voicing runs per round of the search, side by side where the executor has room:
-    # 0 = 2, 1 = one run a round (the plain secant search); the search, and so the
-    # numbers, depend on this and not on where the runs go
+    # 0 = automatic (one run a round with warm starts, whose first guess and slope are
+    # good; else 2), 1 = one run a round (the plain secant search); the search, and so
+    # the numbers, depend on this and not on where the runs go
     workers: int = 0
     fail_gap_pa: float = 5.0  # narrowest gap (Pa) searched below a p_sub whose voicing run fails
 
@@ -67,12 +68,12 @@ class CompensationOptions:
         if not 0 < self.psub_min_pa < self.psub_max_pa:
             raise ParameterError("compensation: need 0 < psub_min_pa < psub_max_pa")
         if self.workers < 0:
-            raise ParameterError(f"compensation.workers = {self.workers} must be >= 0 (0 = two runs a round)")
+            raise ParameterError(f"compensation.workers = {self.workers} must be >= 0 (0 = automatic)")
 
-    @property
-    def width(self) -> int:
-        """Voicing runs per round of the compensation search."""
-        return self.workers or 2
+    def width(self, warm: bool) -> int:
+        """Voicing runs per round of the compensation search; ``warm``: its runs start
+        from the last accepted run's end (``voicing.start = "warm"``)."""
+        return self.workers or (1 if warm else 2)
 
 
 @dataclass(frozen=True)

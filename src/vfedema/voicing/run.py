@@ -20,9 +20,11 @@ from ..errors import ParameterError, UserError
 from ..units import PA
 from . import acoustics
 from .contact import contact_pressure
+from .cycles import CycleDetector, CycleIntegrals, Settling, cycle_average
 from .fluid import total_flow
 from .model import VoicingModel  # the model of one step lives in model.py; imported from here too
 from .newmark import DivergenceError, NewmarkState, SolverStats, newmark_newton_step
+from .settings import WarmStart  # plain data; imported from here too
 
 log = logging.getLogger(__name__)
 
@@ -80,6 +82,12 @@ class VoicingResult:
     contact_force: np.ndarray | None = None
     contact_pmax: np.ndarray | None = None
     contact_area: np.ndarray | None = None
+    # the samples [i0, i1) the voice measures and the damage means cover (the latter half,
+    # or whole settled periods) and whether they span whole periods; the run's end as a
+    # warm start for the next run
+    window: tuple[int, int] | None = None
+    whole_periods: bool = False
+    end: WarmStart | None = None
 
 
 def latter_half_start(n_samples: int) -> int:
@@ -107,11 +115,14 @@ def voice_status(Q: np.ndarray) -> dict:
 
 
 def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
-    """Voice outputs over the latter half of the run (paper Sec. II A 2)."""
+    """Voice outputs over the run's averaging window (paper Sec. II A 2: the latter
+    half; or whole settled periods)."""
     n = res.t.size
-    i0 = latter_half_start(n)
-    Q = res.flow[i0:]
+    i0, i1 = res.window if res.window is not None else (latter_half_start(n), n)
+    Q = res.flow[i0:i1]
     ap = model.settings.acoustics
+    if res.whole_periods and ap.window == "periods":
+        ap = dataclasses.replace(ap, window="none")  # the record is whole periods already
     out = {"psub_pa": res.psub / PA, "psub_dyn_cm2": res.psub}
     if Q.size >= 8:
         p_rad = acoustics.radiated_pressure(Q, res.dt, ap)
@@ -124,11 +135,11 @@ def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
             p_rms_pa=p_rms / PA,
             mean_flow_cm3s=float(np.mean(Q)),
             ac_flow_cm3s=float(np.ptp(Q)),
-            mean_q_mid_cm2s=float(np.mean(res.q[i0:, mid])),
-            closed_quotient=acoustics.closed_quotient(res.q[i0:, mid]),
-            end_plane_flow_cm2s=float(res.q[i0:, 0].mean()),
-            max_abs_u_cm=float(np.max(res.max_abs_u[i0:])),
-            max_norm_u_cm=float(np.max(res.max_norm_u[i0:])),
+            mean_q_mid_cm2s=float(np.mean(res.q[i0:i1, mid])),
+            closed_quotient=acoustics.closed_quotient(res.q[i0:i1, mid]),
+            end_plane_flow_cm2s=float(res.q[i0:i1, 0].mean()),
+            max_abs_u_cm=float(np.max(res.max_abs_u[i0:i1])),
+            max_norm_u_cm=float(np.max(res.max_norm_u[i0:i1])),
             vd_volume_mean=float(np.sum(res.viscous_dissipation * model.disc.vol) / model.disc.vol.sum()),
             vd_max=float(np.max(res.viscous_dissipation)),
             ser_volume_mean=float(np.sum(res.strain_energy_rate * model.disc.vol) / model.disc.vol.sum()),
@@ -149,9 +160,11 @@ def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
 
 class _Recorder:
     """The histories of one voicing run, sample by sample (sample 0 is the start), and
-    the phonotrauma and contact means over the latter half (eqs. 7-8)."""
+    the phonotrauma and contact means (eqs. 7-8): over the latter half of the planned
+    samples, and with ``cycles`` (a :class:`~.cycles.Settling`) also per glottal cycle,
+    so that the run can stop once it has averaged enough settled cycles."""
 
-    def __init__(self, model: VoicingModel, n_samples: int):
+    def __init__(self, model: VoicingModel, n_samples: int, settling: Settling | None = None, period_s: float = 0.0):
         out, pl = model.settings.output, model.planes
         self.model, self.n_samples = model, n_samples
         self.i_half = latter_half_start(n_samples)
@@ -172,6 +185,9 @@ class _Recorder:
         self.a_min = np.zeros((n_samples, pl.n_planes))
         self.c_force, self.c_pmax, self.c_area = np.zeros(n_samples), np.zeros(n_samples), np.zeros(n_samples)
         self.n_avg = 0
+        self.settling = settling
+        self.detector = CycleDetector(model.settings.newmark.dt, period_s) if settling is not None else None
+        self.integrals: CycleIntegrals | None = None
 
     def record(self, i: int, s: NewmarkState, flow) -> None:
         m = self.model
@@ -191,15 +207,87 @@ class _Recorder:
         cp = contact_pressure(m.contact_y(s.u), m.y_c, m.settings.contact.k)
         self.c_force[i], self.c_pmax[i] = cp @ m.contact_area, cp.max(initial=0.0)
         self.c_area[i] = m.contact_area[cp > 0].sum()
-        if i >= self.i_half:
+        if self.settling is not None:
+            self._cycles(i, s, cp)
+        elif i >= self.i_half:
             m.damage_rates(s.u, s.v, self.vd_sum, self.ser_sum)
             self.cp_sum[:] += cp
             self.n_avg += 1
 
+    def _cycles(self, i: int, s: NewmarkState, cp: np.ndarray) -> None:
+        """Sample ``i`` into the latter-half sums and the cycle integrals."""
+        vd, ser = self.model.damage_rates(s.u, s.v)
+        if i >= self.i_half:
+            self.vd_sum += vd
+            self.ser_sum += ser
+            self.cp_sum += cp
+            self.n_avg += 1
+        Q = float(total_flow(self.q[i : i + 1], self.model.planes.z)[0])
+        values = np.concatenate([vd, ser, cp, [Q]])
+        if self.integrals is None:
+            self.integrals = CycleIntegrals(s.t, values, Q, self.model.settings.newmark.dt)
+            self.detector.push(Q)
+            return
+        pos = self.detector.push(Q)
+        closed = self.integrals.add(s.t, values, Q, None if pos is None else pos - (i - 1))
+        if closed is not None:
+            self.settling.update(self.integrals.cycles)
+
+    def finished(self) -> bool:
+        """Whether enough settled cycles are averaged for the run to stop."""
+        return (
+            self.settling is not None and self.integrals is not None and self.settling.complete(self.integrals.cycles)
+        )
+
+    def averages(self, keep: int) -> dict:
+        """The damage and contact means and their window: over the settled cycles if
+        complete, else over the latter half of the planned samples (the paper's)."""
+        if self.finished():
+            cycles = self.settling.window(self.integrals.cycles)
+            mean, _, t0, t1 = cycle_average(cycles)
+            nc = self.vd_sum.size
+            dt = self.model.settings.newmark.dt
+            return dict(
+                viscous_dissipation=mean[:nc],
+                strain_energy_rate=mean[nc : 2 * nc],
+                contact_pressure_mean=mean[2 * nc : -1],
+                window=(int(round(t0 / dt)), min(int(round(t1 / dt)), keep)),
+                whole_periods=True,
+            )
+        nav = max(self.n_avg, 1)
+        return dict(
+            viscous_dissipation=self.vd_sum / nav,
+            strain_energy_rate=self.ser_sum / nav,
+            contact_pressure_mean=self.cp_sum / nav,
+            window=(latter_half_start(keep), keep),
+            whole_periods=False,
+        )
+
+    def periods(self) -> dict:
+        """What the run's cycles say (for the summary): settled or not, when, how many
+        cycles were averaged, the last period (s)."""
+        if self.settling is None:
+            return {"average": "latter-half"}
+        cycles = self.integrals.cycles if self.integrals is not None else []
+        out = {
+            "average": "periods" if self.finished() else "latter-half",
+            "settled": self.settling.start is not None,
+            "cycles": len(cycles),
+            "cycle_changes": [float(c) for c in self.settling.changes],
+            "period_s": float(cycles[-1].duration) if cycles else 0.0,
+        }
+        if self.settling.start is not None:
+            w = self.settling.window(cycles)
+            out.update(
+                settled_at_s=float(cycles[self.settling.start].t0),
+                repeat_cycles=self.settling.repeat,
+                periods_averaged=len(w),
+            )
+        return out
+
     def histories(self, keep: int) -> dict:
         """The fields of :class:`VoicingResult` the recorder holds, for the first
         ``keep`` samples (a failed run keeps what it computed)."""
-        nav = max(self.n_avg, 1)
         fields_kept = sum(1 for i in self.field_idx if i < keep)
         return dict(
             t=self.t[:keep],
@@ -212,14 +300,12 @@ class _Recorder:
             field_t=self.t[[i for i in self.field_idx if i < keep]],
             field_u=self.field_u[:fields_kept],
             field_v=self.field_v[:fields_kept],
-            viscous_dissipation=self.vd_sum / nav,
-            strain_energy_rate=self.ser_sum / nav,
             contact_nodes=self.model.contact_nodes,
-            contact_pressure_mean=self.cp_sum / nav,
             glottal_width=self.a_min[:keep],
             contact_force=self.c_force[:keep],
             contact_pmax=self.c_pmax[:keep],
             contact_area=self.c_area[:keep],
+            **self.averages(keep),
         )
 
 
@@ -241,38 +327,61 @@ def _check_inverted(model: VoicingModel, state: NewmarkState) -> None:
         raise DivergenceError(f"inverted element (det F = {jmin:.3g}) at t = {state.t:.6g} s")
 
 
-def run_voicing(
-    model: VoicingModel,
-    *,
-    psub: float | None = None,
-    n_steps: int | None = None,
-    u0: np.ndarray | None = None,
-    progress: Callable[[int], None] | None = None,
-) -> VoicingResult:
-    """Integrate one voicing run from the static swollen state (v = a = 0) with p_sub
-    applied as a step at t = 0 (or ramped in over ``settings.psub_ramp_s``; the p_sub
-    of the result is the final one). Explicit (staggered) coupling: each step uses the
-    pressure of the previous geometry.
+def _settling(model: VoicingModel) -> Settling:
+    """The settling test of a "periods" run: the damage fields (the first two blocks of
+    the recorder's stacked cycle values) and Q (the last value)."""
+    p, nc = model.settings.protocol, model.disc.mesh.n_cells
+    return Settling(p.settle_tol, p.settle_pairs, p.periods, (slice(0, nc), slice(nc, 2 * nc)), -1)
 
-    Raises :class:`VoicingFailed` (with the history so far) on divergence.
-    """
-    st_ = model.settings
+
+def _checked(st_, psub: float | None, n_steps: int | None) -> tuple[float, int]:
+    """(p_sub in dyn/cm^2, number of steps): the given ones or the settings', checked."""
     psub = st_.psub if psub is None else float(psub)
     n_steps = st_.n_steps if n_steps is None else int(n_steps)
     if n_steps < 1:
         raise ParameterError(f"n_steps = {n_steps} must be >= 1")
     if not psub >= 0:
         raise ParameterError(f"psub = {psub} dyn/cm^2 must be >= 0")
-    nm, opts = st_.newmark, st_.solver
+    return psub, n_steps
+
+
+def run_voicing(
+    model: VoicingModel,
+    *,
+    psub: float | None = None,
+    n_steps: int | None = None,
+    u0: np.ndarray | None = None,
+    start: WarmStart | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> VoicingResult:
+    """Integrate one voicing run from the static swollen state ``u0`` (free dofs, cm;
+    computed if not given) with p_sub applied as a step at t = 0 (or ramped in over
+    ``settings.psub_ramp_s``; the p_sub of the result is the final one); from rest
+    (v = a = 0), or from ``start``, the end of an earlier run carried onto this static
+    state (p_sub then applies at once). Explicit (staggered) coupling: each step uses
+    the pressure of the previous geometry.
+
+    ``settings.protocol.average``: "latter-half" (the paper's) runs ``n_steps`` steps
+    and averages the latter half; "periods" stops once ``protocol.periods`` settled
+    cycles are averaged (:mod:`.cycles`), or after ``n_steps`` steps with the latter
+    half's averages and a status that says it did not settle.
+
+    Raises :class:`VoicingFailed` (with the history so far) on divergence.
+    """
+    st_ = model.settings
+    psub, n_steps = _checked(st_, psub, n_steps)
+    nm, opts, proto = st_.newmark, st_.solver, st_.protocol
     t_start = time.perf_counter()
-    x0 = model.static_state() if u0 is None else np.asarray(u0, dtype=float)
+    x_static = model.static_state() if u0 is None else np.asarray(u0, dtype=float)
     n_samples = n_steps + 1
-    rec = _Recorder(model, n_samples)
+    settling = _settling(model) if proto.average == "periods" else None
+    rec = _Recorder(model, n_samples, settling, start.period_s if start is not None else 0.0)
     stats = SolverStats()
     load = _StepLoad()
     lin = model.linear_solver(nm, load)
-    state = NewmarkState(0.0, x0, np.zeros_like(x0), np.zeros_like(x0))
-    ramp = float(st_.psub_ramp_s)
+    state = NewmarkState(0.0, x_static, np.zeros_like(x_static), np.zeros_like(x_static))
+    state = start.state(x_static) if start is not None else state
+    ramp = float(st_.psub_ramp_s) if start is None else 0.0
 
     def psub_at(t: float) -> float:
         return psub if ramp <= 0.0 or t >= ramp else psub * t / ramp
@@ -293,16 +402,26 @@ def run_voicing(
             flow = model.flow(state.u, psub_at(state.t))
             rec.record(i, state, flow)
             done = i
-            if i % 50 == 0 or i == n_samples - 1:
+            finished = rec.finished()
+            if i % 50 == 0 or i == n_samples - 1 or finished:
                 _check_inverted(model, state)
             if progress is not None:
                 progress(1)
+            if finished:
+                break
     except DivergenceError as exc:
         message = f"{exc} (p_sub = {psub / PA:.6g} Pa)"
         status = f"failed: {message}"
+    cycles = rec.periods()
+    if settling is not None and not message and not rec.finished():
+        status = (
+            f"not settled: {proto.periods} settled glottal cycles (changes <= {proto.settle_tol:g}) were not reached "
+            f"in {n_steps * nm.dt:.4g} s; averaged over the latter half (the paper's window)"
+        )
+    end = WarmStart(state.u - x_static, state.v, state.a, state.a_prev, cycles.get("period_s", 0.0))
     res = VoicingResult(
         **rec.histories(done + 1),
-        u0=model.disc.dofmap.expand(x0),
+        u0=model.disc.dofmap.expand(x_static),
         final_state=state,
         psub=psub,
         dt=nm.dt,
@@ -310,8 +429,10 @@ def run_voicing(
         stats=stats,
         wall_s=time.perf_counter() - t_start,
         status=status,
+        end=end,
     )
-    res = dataclasses.replace(res, summary=voice_measures(res, model))
+    protocol = {"start": "rest" if start is None else "warm", **cycles}
+    res = dataclasses.replace(res, summary={**voice_measures(res, model), "protocol": protocol})
     if message:
         raise VoicingFailed(message, res)
     return res

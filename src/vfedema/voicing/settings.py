@@ -6,7 +6,7 @@ cheaply. The physics that uses each lives in :mod:`.fluid`, :mod:`.contact`,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -103,6 +103,28 @@ class NewmarkState:
     v: np.ndarray
     a: np.ndarray
     a_prev: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class WarmStart:
+    """Where a run ended, for the next run to start from (issue 14): the displacement
+    relative to the run's static swollen state ``w`` (free dofs, cm), the velocity and
+    acceleration (cm/s, cm/s^2; ``a_prev`` the step before, for the predictor) and the
+    period of its last cycles (s; 0 if unknown)."""
+
+    w: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    a_prev: np.ndarray | None
+    period_s: float = 0.0
+
+    def state(self, x_static: np.ndarray) -> NewmarkState:
+        """The Newmark state at t = 0 on a (new) static state ``x_static``."""
+        if self.w.shape != x_static.shape:
+            raise ParameterError(
+                f"warm start: the state has {self.w.size} dofs, the model {x_static.size} (another mesh?)"
+            )
+        return NewmarkState(0.0, x_static + self.w, self.v.copy(), self.a.copy(), self.a_prev)
 
 
 @dataclass(frozen=True)
@@ -255,6 +277,56 @@ class DamageParameters:
             raise ParameterError(f"damage.ser_form = {self.ser_form!r} must be one of {sorted(SER_FORMS)}")
 
 
+# voicing.start and voicing.average: the values a configuration may hold
+STARTS = ("rest", "warm")
+AVERAGES = ("auto", "latter-half", "periods")
+SETTLE_PAIRS = 2  # consecutive pairs of cycles that must agree within settle_tol
+
+
+@dataclass(frozen=True)
+class ProtocolOptions:
+    """How a voicing run starts and what it averages (issue 14; :mod:`.cycles`).
+
+    ``start``: "rest" (the paper's: the static swollen state at rest) or "warm" (where
+    an earlier run of the same series exists, as in a tissue run or a growth-rate
+    analysis, start from its end, carried onto the new static state; a run of its own
+    starts at rest either way).
+    ``average``: "latter-half" (the paper's: a run of ``time.n_steps`` steps, averaged
+    over its latter half), "periods" (run until the last ``settle_pairs`` glottal
+    cycles each agree within ``settle_tol`` with the cycle one repeat of the motion
+    before, then average whole repeats, at least ``periods`` cycles;
+    ``time.n_steps`` is then the longest a run may take, and a run that does not settle
+    by then says so and uses the latter half) or "auto" ("periods" in tissue runs and
+    growth-rate analyses, "latter-half" for a voicing run of its own)."""
+
+    start: str = "warm"
+    average: str = "auto"
+    periods: int = 10
+    settle_tol: float = 0.01
+    settle_pairs: int = SETTLE_PAIRS
+
+    def __post_init__(self):
+        if self.start not in STARTS:
+            raise ParameterError(f"voicing.start = {self.start!r} must be one of {list(STARTS)}")
+        if self.average not in AVERAGES:
+            raise ParameterError(f"voicing.average = {self.average!r} must be one of {list(AVERAGES)}")
+        if self.periods < 1 or self.settle_pairs < 1:
+            raise ParameterError(f"voicing.periods = {self.periods} must be >= 1")
+        if not self.settle_tol > 0:
+            raise ParameterError(f"voicing.settle_tol = {self.settle_tol} must be > 0")
+
+    def resolved(self, series: bool) -> ProtocolOptions:
+        """``average = "auto"`` made "periods" for the runs of a series (``series``: a
+        tissue run, a growth-rate analysis), "latter-half" for a run of its own."""
+        if self.average != "auto":
+            return self
+        return replace(self, average="periods" if series else "latter-half")
+
+    @property
+    def warm(self) -> bool:
+        return self.start == "warm"
+
+
 @dataclass(frozen=True)
 class VoicingSettings:
     """Everything but the mesh and the swelling field that defines a voicing run."""
@@ -267,6 +339,7 @@ class VoicingSettings:
     solver: SolverOptions = SolverOptions()
     output: OutputOptions = OutputOptions()
     damage: DamageParameters = DamageParameters()
+    protocol: ProtocolOptions = ProtocolOptions()
     psub: float = PSUB_PA * PA  # dyn/cm^2
     psub_ramp_s: float = 0.0  # s: p_sub ramps linearly from 0 over this time (0: a step at t = 0)
     n_steps: int = N_STEPS

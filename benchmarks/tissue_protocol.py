@@ -1,0 +1,127 @@
+"""Issue 14: the voicing protocol of tissue runs and growth-rate analyses, the paper's
+(from rest, 0.4096 s, latter half) against warm starts and whole settled periods; run
+by hand on an idle machine:
+
+    python benchmarks/tissue_protocol.py tissue paper-vd-fast [--out DIR] [--only new|paper]
+    python benchmarks/tissue_protocol.py growth paper         [--out DIR] [--only new|paper]
+
+- tissue: the preset's tissue run with each protocol (``--set voicing.start=rest
+  --set voicing.average=latter-half`` for the paper's, the preset's own settings for
+  the other); prints each run's wall time, voicing runs per tissue step, the mean wall
+  time of a voicing run and of its steps, and the end values (p_sub increase, peak and
+  mean swelling, volume above 5%) with their differences. Targets: paper-vd-fast to
+  0.16 h <= 4 min, paper-vd-slow to 10 h <= 6 min, a voicing run <= 8 s, <= 1.5 runs
+  per tissue step; end values within 1 point (peak, p_sub) and 2% (means).
+- growth: the growth-rate analysis with each protocol; wall time, D, K_fast.
+
+A run already in ``--out`` (tissue.h5 complete, growth_rate.json) is read, not re-run,
+so the two protocols can be run one at a time (``--only``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+PAPER = ("voicing.start=rest", "voicing.average=latter-half")
+PROTOCOLS = {"paper": PAPER, "new": ()}
+TARGETS = {"paper-vd-fast": 4 * 60.0, "paper-vd-slow": 6 * 60.0}
+
+
+def _tissue_numbers(path: Path, wall_s: float) -> dict:
+    from vfedema.io import TissueStore
+    from vfedema.tissue.statistics import statistics_at
+
+    d = TissueStore(path).read_all()
+    t_end = float(d["t_h"][-1])
+    s = statistics_at(d, t_end)
+    runs = np.asarray(d["runs"])[1:]
+    run_walls = [x.get("wall_s", np.nan) for x in d["summary"]]
+    steps = [x.get("steps", np.nan) for x in d["summary"]]
+    iters = [x.get("newton_iters_mean", np.nan) for x in d["summary"]]
+    return {
+        "wall_s": wall_s,
+        "t_end_h": t_end,
+        "tissue_steps": int(runs.size),
+        "runs_per_step": float(runs.mean()) if runs.size else float("nan"),
+        "voicing_run_wall_s (accepted runs)": float(np.nanmean(run_walls)),
+        "voicing_steps_per_run": float(np.nanmean(steps)),
+        "newton_iters_per_step": float(np.nanmean(iters)),
+        **{k: v for k, v in s.items() if k not in ("t_h",)},
+    }
+
+
+def tissue(preset: str, out: Path, only: str | None) -> None:
+    from vfedema.api import tissue_case
+
+    rows = {}
+    for name, sets in PROTOCOLS.items():
+        if only and name != only:
+            continue
+        d = out / f"{preset}-{name}"
+        wall_file = d / "bench_wall.json"
+        if not wall_file.exists():
+            t0 = time.perf_counter()
+            tissue_case(preset, d, overrides=(*sets, "output.figures=never", "output.audio=false"), figures=False)
+            d.mkdir(parents=True, exist_ok=True)
+            wall_file.write_text(json.dumps({"wall_s": time.perf_counter() - t0}))
+        rows[name] = _tissue_numbers(d / "tissue.h5", json.loads(wall_file.read_text())["wall_s"])
+    _print_rows(rows, TARGETS.get(preset))
+
+
+def growth(preset: str, out: Path, only: str | None) -> None:
+    from vfedema.tissue.growth import growth_rate_case
+
+    rows = {}
+    for name, sets in PROTOCOLS.items():
+        if only and name != only:
+            continue
+        d = out / f"growth-{preset}-{name}"
+        f = d / "growth_rate.json"
+        if not f.exists():
+            t0 = time.perf_counter()
+            growth_rate_case(preset, d, overrides=sets)
+            wall = time.perf_counter() - t0
+            rep = json.loads(f.read_text())
+            rep["bench_wall_s"] = wall
+            f.write_text(json.dumps(rep))
+        rep = json.loads(f.read_text())
+        rows[name] = {"wall_s": rep["bench_wall_s"]}
+        for m, g in rep["measures"].items():
+            rows[name].update(
+                {f"{m}.D": g["D"], f"{m}.K_fast": g["K_fast"], f"{m}.dpsub_dmu_d_pa": g["dpsub_dmu_d_pa"]}
+            )
+        rows[name]["voicing_run_wall_s"] = float(np.mean([r["wall_s"] for r in rep["runs"].values()]))
+    _print_rows(rows, 60.0)
+
+
+def _print_rows(rows: dict, target_s: float | None) -> None:
+    names = list(rows)
+    keys = list(next(iter(rows.values())))
+    print(f"{'':44s}" + "".join(f"{n:>16s}" for n in names) + ("   new/paper" if len(names) == 2 else ""))
+    for k in keys:
+        vals = [rows[n].get(k) for n in names]
+        line = f"{k:44s}" + "".join(f"{v:16.6g}" if isinstance(v, (int, float)) else f"{v!s:>16s}" for v in vals)
+        if len(names) == 2 and all(isinstance(v, (int, float)) for v in vals) and vals[0]:
+            line += f"   {vals[1] / vals[0]:.4g}"
+        print(line)
+    if target_s is not None and "new" in rows:
+        print(f"target wall (new protocol): <= {target_s:.0f} s; measured {rows['new']['wall_s']:.0f} s")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("what", choices=["tissue", "growth"])
+    ap.add_argument("preset")
+    ap.add_argument("--out", type=Path, default=Path("runs/bench-protocol"))
+    ap.add_argument("--only", choices=list(PROTOCOLS))
+    a = ap.parse_args()
+    (tissue if a.what == "tissue" else growth)(a.preset, a.out, a.only)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,223 @@
+"""Whole glottal cycles of a voicing run (issue 14): where each cycle begins, the
+integrals of the run's outputs over each cycle, when cycle follows cycle unchanged
+(settled), and the average over a whole number of settled cycles.
+
+The paper averages the damage (eqs. 7-8) over the latter half of a fixed 0.4096 s run
+from rest. That window holds a fractional number of cycles (at F0 = 156 Hz, 31.95), so
+its average depends on where it ends, and a run from rest spends most of its time
+getting to the limit cycle. Here, instead:
+
+* **cycle boundaries** are the upward crossings of the total glottal flow Q (cm^3/s)
+  through the middle of its range over the last 1.5 periods, with hysteresis (the flow
+  must have fallen a fifth of that range below the middle since the last boundary, and
+  half a period must have passed) and linear interpolation between samples
+  (:class:`CycleDetector`);
+* **cycle integrals** of the per-sample outputs (the damage fields, the contact
+  pressure, Q) by the trapezoid rule, split at the interpolated boundary, and of
+  (dQ/dt)^2, whose root mean is proportional to the radiated p_rms (eq. 9:
+  p = rho/(2 pi r) dQ/dt) (:class:`CycleIntegrals`);
+* **settled** once the last ``pairs`` cycles each agree within ``tol`` (relative)
+  with the cycle P before them, in period, mean flow, RMS dQ/dt and both damage
+  fields (relative L2), for the smallest such repeat P of the motion (1 for a motion
+  that repeats every glottal cycle; the paper's fold repeats its damage every 9);
+* the **average** is over whole repeats, at least ``n_periods`` cycles, from the
+  earliest of the settled comparisons: the sum of their integrals over the sum of
+  their durations, exact for any function periodic in the detected period.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+# slowest voice expected without a hint of the period (Hz): the detector's first window
+F_MIN_HZ = 50.0
+HYSTERESIS = 0.2  # fraction of the flow's range it must fall below the middle to re-arm
+REFRACTORY = 0.5  # no boundary sooner than this fraction of the last period after one
+MIN_AC_RATIO = 1e-3  # a range below this fraction of the mean flow is no oscillation
+
+
+class CycleDetector:
+    """Upward crossings of a sampled signal (the total flow) through the middle of its
+    range over a trailing window of 1.5 periods (``period_s``, a hint from an earlier
+    run, else 1/:data:`F_MIN_HZ`), after the signal has fallen :data:`HYSTERESIS` of
+    that range below the middle at least :data:`REFRACTORY` periods after the last
+    boundary. The window and the period follow the measured period."""
+
+    def __init__(self, dt: float, period_s: float | None = None):
+        self.dt = float(dt)
+        self.known = bool(period_s and period_s > 0)  # a period measured or given
+        self.period = float(period_s) if self.known else 1.0 / F_MIN_HZ
+        self.buf: deque[float] = deque(maxlen=self._window())
+        self.armed = False
+        self.prev: float | None = None
+        self.last_crossing: float | None = None  # sample position (fractional)
+        self.n = 0  # samples seen
+
+    def _window(self) -> int:
+        return max(8, int(np.ceil(1.5 * self.period / self.dt)))
+
+    def push(self, x: float) -> float | None:
+        """Add the next sample; the fractional sample position (n - 1 + theta, theta in
+        (0, 1]) of a boundary between the previous sample and this one, or None."""
+        x = float(x)
+        self.buf.append(x)
+        self.n += 1
+        prev, self.prev = self.prev, x
+        if prev is None or len(self.buf) < 0.66 * self.buf.maxlen:
+            return None
+        hi, lo = max(self.buf), min(self.buf)
+        span = hi - lo
+        if not span > MIN_AC_RATIO * max(abs(0.5 * (hi + lo)), 1e-300):
+            self.armed = False
+            return None
+        mid = 0.5 * (hi + lo)
+        since = self.n - 1 - self.last_crossing if self.last_crossing is not None else np.inf
+        if x < mid - HYSTERESIS * span and (not self.known or since * self.dt > REFRACTORY * self.period):
+            self.armed = True
+            return None
+        if not (self.armed and x >= mid and prev < mid):
+            return None
+        self.armed = False
+        theta = (mid - prev) / (x - prev)
+        pos = self.n - 2 + min(max(theta, 1e-9), 1.0)
+        if self.last_crossing is not None:
+            self.period, self.known = (pos - self.last_crossing) * self.dt, True
+            if self.buf.maxlen != self._window():
+                self.buf = deque(self.buf, maxlen=self._window())
+        self.last_crossing = pos
+        return pos
+
+
+@dataclass
+class Cycle:
+    """One cycle: start and end (s), the integrals over it of the stacked per-sample
+    values (``integral``, units of the values times s) and of (dQ/dt)^2."""
+
+    t0: float
+    t1: float
+    integral: np.ndarray
+    dq2: float
+
+    @property
+    def duration(self) -> float:
+        return self.t1 - self.t0
+
+    def mean(self) -> np.ndarray:
+        return self.integral / self.duration
+
+
+class CycleIntegrals:
+    """Integrals of a stacked per-sample vector (and of (dQ/dt)^2) between cycle
+    boundaries; ``add(t, values, q, boundary)`` takes each sample after the first,
+    ``boundary`` the fractional position within the interval just ended (or None)."""
+
+    def __init__(self, t: float, values: np.ndarray, q: float, dt: float):
+        self.dt = float(dt)
+        self.prev_t, self.prev_v, self.prev_q = float(t), np.array(values, dtype=float), float(q)
+        self.acc = np.zeros_like(self.prev_v)
+        self.acc_dq2 = 0.0
+        self.t_start: float | None = None  # None: before the first boundary
+        self.cycles: list[Cycle] = []
+
+    def add(self, t: float, values: np.ndarray, q: float, theta: float | None) -> Cycle | None:
+        """The cycle closed by this interval's boundary, if any."""
+        v = np.asarray(values, dtype=float)
+        h = t - self.prev_t
+        slope2 = ((q - self.prev_q) / h) ** 2
+        closed = None
+        if theta is None:
+            self.acc += 0.5 * h * (self.prev_v + v)
+            self.acc_dq2 += h * slope2
+        else:
+            vb = self.prev_v + theta * (v - self.prev_v)
+            tb = self.prev_t + theta * h
+            self.acc += 0.5 * theta * h * (self.prev_v + vb)
+            self.acc_dq2 += theta * h * slope2
+            if self.t_start is not None:
+                closed = Cycle(self.t_start, tb, self.acc.copy(), self.acc_dq2)
+                self.cycles.append(closed)
+            self.t_start = tb
+            self.acc = 0.5 * (1.0 - theta) * h * (vb + v)
+            self.acc_dq2 = (1.0 - theta) * h * slope2
+        self.prev_t, self.prev_v, self.prev_q = float(t), v, float(q)
+        return closed
+
+
+def relative_change(a: np.ndarray, b: np.ndarray) -> float:
+    """||a - b|| / ||b|| (0 if both are zero)."""
+    nb = float(np.linalg.norm(b))
+    d = float(np.linalg.norm(np.asarray(a) - np.asarray(b)))
+    return d / nb if nb > 0 else (0.0 if d == 0 else np.inf)
+
+
+MAX_LAG = 16  # longest repeat (in glottal cycles) of the motion that is looked for
+
+
+@dataclass
+class Settling:
+    """Whether the cycles so far have settled and which of them to average.
+
+    The motion may repeat only every few glottal cycles: the paper's unswollen fold
+    repeats its per-cell damage every 9 cycles (consecutive cycles differ by ~10% in
+    L2, cycles 9 apart by 0.1%), while period, flow and p_rms repeat every cycle. So
+    each new cycle k is compared with cycle k - P for P = 1 ... :data:`MAX_LAG`, in
+    period, mean flow, RMS dQ/dt and the damage fields (``fields``: slices of the
+    stacked vector, relative L2; ``q_index``: the position of Q in it). Settled at
+    the smallest repeat P for which the last ``pairs`` cycles all change by at most
+    ``tol`` from P cycles before; the average then starts at the earliest cycle of
+    those comparisons and takes the smallest multiple of P cycles that is at least
+    ``n_periods``."""
+
+    tol: float
+    pairs: int
+    n_periods: int
+    fields: tuple[slice, ...]
+    q_index: int
+    start: int | None = None  # index of the first averaged cycle, once settled
+    repeat: int | None = None  # cycles per repeat of the motion, once settled
+    length: int | None = None  # cycles averaged, once settled
+    changes: list[float] = field(default_factory=list)  # each cycle's smallest change over the lags
+
+    def change(self, a: Cycle, b: Cycle) -> float:
+        """The largest relative change from cycle ``b`` to a later one, ``a``."""
+        ma, mb = a.mean(), b.mean()
+        rms_a, rms_b = np.sqrt(a.dq2 / a.duration), np.sqrt(b.dq2 / b.duration)
+        scalars = [
+            abs(a.duration - b.duration) / b.duration,
+            abs(ma[self.q_index] - mb[self.q_index]) / max(abs(mb[self.q_index]), 1e-300),
+            abs(rms_a - rms_b) / max(rms_b, 1e-300),
+        ]
+        return max(scalars + [relative_change(ma[s], mb[s]) for s in self.fields])
+
+    def update(self, cycles: list[Cycle]) -> None:
+        """Take the newest cycle into account."""
+        k = len(cycles) - 1
+        if self.start is not None or k < 1:
+            return
+        lags = range(1, min(MAX_LAG, k) + 1)
+        self.changes.append(min(self.change(cycles[k], cycles[k - P]) for P in lags))
+        for P in lags:
+            if k - P - self.pairs + 1 < 0:
+                break
+            if all(self.change(cycles[j], cycles[j - P]) <= self.tol for j in range(k - self.pairs + 1, k + 1)):
+                self.repeat, self.start = P, k - self.pairs + 1 - P
+                self.length = P * -(-self.n_periods // P)
+                return
+
+    def complete(self, cycles: list[Cycle]) -> bool:
+        """Whether the settled cycles to average are all in."""
+        return self.start is not None and len(cycles) - self.start >= self.length
+
+    def window(self, cycles: list[Cycle]) -> list[Cycle]:
+        return cycles[self.start : self.start + self.length] if self.start is not None else []
+
+
+def cycle_average(cycles: list[Cycle]) -> tuple[np.ndarray, float, float, float]:
+    """(mean of the stacked values, RMS dQ/dt (units of Q per s), start, end (s)) over
+    whole cycles: their integrals summed over their durations summed."""
+    total = sum(c.duration for c in cycles)
+    mean = sum(c.integral for c in cycles) / total
+    return mean, float(np.sqrt(sum(c.dq2 for c in cycles) / total)), cycles[0].t0, cycles[-1].t1

@@ -1,0 +1,103 @@
+"""The voicing protocol (issue 14): warm starts and whole settled periods against the
+paper's protocol (from rest, latter half), its configuration, and what a tissue run
+keeps of it."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from vfedema.config import ConfigError, config_from_toml, load_config, to_toml, voicing_settings
+from vfedema.voicing.settings import ProtocolOptions, WarmStart
+
+
+def _model(cfg, average, mu=None):
+    from vfedema.mesh.from_config import mesh_from_config, swelling_from_config
+    from vfedema.solid import Discretization, cell_fields
+    from vfedema.voicing.run import VoicingModel
+
+    mesh = mesh_from_config(cfg.mesh)
+    st = voicing_settings(cfg)
+    st = dataclasses.replace(st, protocol=dataclasses.replace(st.protocol, average=average))
+    mu = swelling_from_config(cfg.swelling, mesh) if mu is None else mu
+    return VoicingModel(Discretization.build(mesh), cell_fields(mesh, st.solid, mu), st)
+
+
+def test_protocol_defaults_and_resolution():
+    """A run of its own keeps the paper's protocol; the runs of a series (tissue run,
+    growth-rate analysis) average whole periods and start warm; the reference presets
+    keep the paper's protocol everywhere."""
+    cfg = load_config("paper")
+    assert voicing_settings(cfg).protocol.average == "latter-half"
+    series = voicing_settings(cfg, series=True).protocol
+    assert (series.start, series.average) == ("warm", "periods")
+    ref = voicing_settings(load_config("reference-vd-fast"), series=True).protocol
+    assert (ref.start, ref.average) == ("rest", "latter-half")
+    assert ProtocolOptions(average="latter-half").resolved(True).average == "latter-half"
+
+
+def test_bad_protocol_values_are_named():
+    for key, value in (("start", '"hot"'), ("average", '"mean"'), ("periods", "0"), ("settle_tol", "0.0")):
+        with pytest.raises(ConfigError, match=f"voicing.{key}"):
+            load_config("paper", [f"voicing.{key}={value}"])
+
+
+def test_stored_configuration_without_protocol_keys_is_the_papers():
+    """A run stored before voicing.start/average existed ran the paper's protocol; its
+    stored configuration reads back as such (so a resume does not mix protocols)."""
+    cfg = load_config("paper-vd-fast")
+    text = to_toml(cfg)
+    assert config_from_toml(text).voicing.start == "warm"
+    old = "\n".join(line for line in text.splitlines() if not line.startswith(("start =", "average =")))
+    back = config_from_toml(old)
+    assert (back.voicing.start, back.voicing.average) == ("rest", "latter-half")
+
+
+def test_a_run_that_does_not_settle_says_so_and_uses_the_papers_window():
+    """200 steps (10 ms) from rest cannot settle: the status says so, and the damage
+    and voice measures are those of the paper's protocol, to the last bit."""
+    from vfedema.voicing.run import run_voicing
+
+    cfg = load_config("coarse", ["time.n_steps=200", "output.field_every=0"])
+    rp = run_voicing(_model(cfg, "periods"))
+    ref = run_voicing(_model(cfg, "latter-half"))
+    assert rp.status.startswith("not settled") and "latter half" in rp.status
+    assert rp.summary["protocol"]["settled"] is False and rp.summary["protocol"]["average"] == "latter-half"
+    np.testing.assert_array_equal(rp.viscous_dissipation, ref.viscous_dissipation)
+    np.testing.assert_array_equal(rp.strain_energy_rate, ref.strain_energy_rate)
+    assert rp.summary["spl_db"] == ref.summary["spl_db"] and rp.window == ref.window == (100, 201)
+
+
+def test_warm_start_carries_the_state_onto_the_new_static_state():
+    w = WarmStart(np.array([1.0, 2.0]), np.array([3.0, 4.0]), np.array([5.0, 6.0]), None, 0.0064)
+    s = w.state(np.array([10.0, 20.0]))
+    np.testing.assert_array_equal(s.u, [11.0, 22.0])
+    np.testing.assert_array_equal(s.v, [3.0, 4.0])
+    assert s.t == 0.0 and s.a_prev is None
+    with pytest.raises(ValueError, match="another mesh"):
+        w.state(np.zeros(3))
+
+
+@pytest.mark.slow
+def test_warm_start_of_an_unchanged_state_is_periodic_at_once():
+    """The coarse fold run from rest for 0.3 s, then again from its own end with whole
+    periods: settled from its first cycles (at once: the first boundary within two
+    periods, the average over the first whole repeats), and within 1% (L2) of the
+    damage and 0.05 dB of the SPL of a paper-protocol run that also starts there."""
+    from vfedema.voicing.run import run_voicing
+
+    cfg = load_config("coarse", ["time.n_steps=6000", "output.field_every=0"])
+    first = run_voicing(_model(cfg, "periods"))
+    assert first.summary["protocol"]["settled"], first.status
+    warm = run_voicing(_model(cfg, "periods"), start=first.end)
+    pr = warm.summary["protocol"]
+    assert pr["settled"] and pr["start"] == "warm" and warm.status == "complete"
+    period = pr["period_s"]
+    assert pr["settled_at_s"] <= 2 * period
+    assert pr["cycles"] == pr["periods_averaged"]  # the average starts at the first whole cycle
+    assert warm.t.size - 1 < 0.5 * 6000
+    ref = run_voicing(_model(cfg, "latter-half"), start=first.end)
+    for m in ("viscous_dissipation", "strain_energy_rate"):
+        a, b = getattr(warm, m), getattr(ref, m)
+        assert np.linalg.norm(a - b) / np.linalg.norm(b) < 1e-2, m
+    assert abs(warm.summary["spl_db"] - ref.summary["spl_db"]) < 0.05
