@@ -80,24 +80,25 @@ def test_warm_start_carries_the_state_onto_the_new_static_state():
 
 @pytest.mark.slow
 def test_warm_start_of_an_unchanged_state_is_periodic_at_once():
-    """The coarse fold run from rest for 0.3 s, then again from its own end with whole
-    periods: settled from its first cycles (at once: the first boundary within two
-    periods, the average over the first whole repeats), and within 1% (L2) of the
-    damage and 0.05 dB of the SPL of a paper-protocol run that also starts there."""
+    """The coarse fold run from rest for 0.2 s (the paper's protocol), then again from
+    its own end with whole periods: settled from its first cycles (the window starts at
+    the first whole cycle, within two periods), well short of the longest run, with the
+    SPL (0.05 dB) and mean flow (2%: it drifts too) of a paper-protocol run from the same start.
+    (The coarse fold's damage still drifts over seconds: a 2 s run's mean differs from
+    either 0.2 s window by 5-20% in L2, so the damage fields are compared on the paper
+    mesh, in benchmarks/tissue_protocol.py and the issue's note, not here.)"""
     from vfedema.voicing.run import run_voicing
 
-    cfg = load_config("coarse", ["time.n_steps=6000", "output.field_every=0"])
-    first = run_voicing(_model(cfg, "periods"))
-    assert first.summary["protocol"]["settled"], first.status
-    warm = run_voicing(_model(cfg, "periods"), start=first.end)
+    cfg = load_config("coarse", ["time.n_steps=4000", "output.field_every=0"])
+    first = run_voicing(_model(cfg, "latter-half"))
+    # the period hint a run of a series passes on (a latter-half run records none)
+    start = dataclasses.replace(first.end, period_s=1.0 / first.summary["f0_hz"])
+    warm = run_voicing(_model(cfg, "periods"), start=start)
     pr = warm.summary["protocol"]
-    assert pr["settled"] and pr["start"] == "warm" and warm.status == "complete"
-    period = pr["period_s"]
-    assert pr["settled_at_s"] <= 2 * period
+    assert pr["settled"] and pr["start"] == "warm" and warm.status == "complete", warm.status
+    assert pr["settled_at_s"] <= 2 * pr["period_s"]
     assert pr["cycles"] == pr["periods_averaged"]  # the average starts at the first whole cycle
-    assert warm.t.size - 1 < 0.5 * 6000
-    ref = run_voicing(_model(cfg, "latter-half"), start=first.end)
-    for m in ("viscous_dissipation", "strain_energy_rate"):
-        a, b = getattr(warm, m), getattr(ref, m)
-        assert np.linalg.norm(a - b) / np.linalg.norm(b) < 1e-2, m
+    assert warm.t.size - 1 < 0.5 * 4000
+    ref = run_voicing(_model(cfg, "latter-half"), start=start)
     assert abs(warm.summary["spl_db"] - ref.summary["spl_db"]) < 0.05
+    assert warm.summary["mean_flow_cm3s"] == pytest.approx(ref.summary["mean_flow_cm3s"], rel=2e-2)

@@ -61,9 +61,13 @@ def test_psub_prediction_along_the_swelling_step():
     sens = Sensitivity(d, dpsub_dmu_d_pa=500.0, dprms_dpsub=1e-4)
     s = _Stand(0.0, np.ones(n), np.zeros(n), 0.1, None, [(0.0, 400.0)], None)
     mu = np.array([1.02, 1.01, 1.0, 1.0])
-    assert _predict_psub(s, mu, 0.1, sens) == (pytest.approx(410.0), "growth-rate sensitivity")
-    assert _predict_psub(s, mu, 0.1, None) == (400.0, "time extrapolation")
+    assert _predict_psub(s, mu, 0.1, sens) == (pytest.approx(410.0), "growth-rate sensitivity", None)
+    assert _predict_psub(s, mu, 0.1, None) == (400.0, "time extrapolation", None)
     # second step: the last step moved p_sub by 10 Pa over dmu_last; this one is half of it
     s2 = _Stand(0.1, mu, np.zeros(n), 0.1, 1e-4, [(0.0, 400.0), (0.1, 410.0)], 0.0, np.ones(n))
     mu2 = mu + 0.5 * (mu - 1.0)
-    assert _predict_psub(s2, mu2, 0.2, sens) == (pytest.approx(415.0), "swelling secant")
+    assert _predict_psub(s2, mu2, 0.2, sens) == (pytest.approx(415.0), "swelling secant", pytest.approx(415.0))
+    # the secant missed by 4 Pa at the last step: half that step, r (1 + r) / 2 = 3/8 of it
+    s2.secant_error = 4.0
+    guess, how, secant = _predict_psub(s2, mu2, 0.2, sens)
+    assert (guess, how, secant) == (pytest.approx(416.5), "swelling secant + curvature", pytest.approx(415.0))

@@ -162,21 +162,28 @@ class Sensitivity:
         return cls(dmu / np.linalg.norm(dmu), float(dp), float(slope))
 
 
-def _predict_psub(s: _Stand, mu: np.ndarray, t: float, sens: Sensitivity | None) -> tuple[float, str]:
+def _predict_psub(s: _Stand, mu: np.ndarray, t: float, sens: Sensitivity | None) -> tuple[float, str, float | None]:
     """First guess of the compensated p_sub (Pa) at swelling ``mu`` and time ``t`` (h),
-    and how it was made: along the swelling step, the last step's change of p_sub
-    scaled by the projection of this step's dmu on the last step's ("swelling
-    secant"); at the first step the growth-rate sensitivity along its direction d;
-    else the linear extrapolation in time of the last two steps."""
+    how it was made, and the plain swelling secant (None if not used). Along the
+    swelling step: the last step's change of p_sub scaled by the projection r of this
+    step's dmu on the last step's (the "swelling secant"), plus the secant's error at
+    the last step scaled by r (1 + r) / 2 (the curvature: for p_sub quadratic along
+    the path, the secant misses by c h_k (h_{k-1} + h_k) with step sizes h); at the
+    first step the growth-rate sensitivity along its direction d; else the linear
+    extrapolation in time of the last two steps."""
     dmu = mu - s.mu
     if s.prev_mu is not None and len(s.history) >= 2:
         last = s.mu - s.prev_mu
         nn = float(last @ last)
         if nn > 0:
-            return s.history[-1][1] + (s.history[-1][1] - s.history[-2][1]) * float(dmu @ last) / nn, "swelling secant"
+            r = float(dmu @ last) / nn
+            secant = s.history[-1][1] + (s.history[-1][1] - s.history[-2][1]) * r
+            if s.secant_error is not None:
+                return secant + s.secant_error * r * (1 + r) / 2, "swelling secant + curvature", secant
+            return secant, "swelling secant", secant
     if sens is not None and len(s.history) == 1:
-        return s.history[-1][1] + sens.dpsub_dmu_d_pa * float(sens.d @ dmu), "growth-rate sensitivity"
-    return _extrapolate_psub(s.history, t), "time extrapolation"
+        return s.history[-1][1] + sens.dpsub_dmu_d_pa * float(sens.d @ dmu), "growth-rate sensitivity", None
+    return _extrapolate_psub(s.history, t), "time extrapolation", None
 
 
 @dataclass
@@ -185,7 +192,8 @@ class _Stand:
     and the next step's size (h; 0 at the end), the compensation slope (None if
     unknown), the last one or two steps' (t_h, p_sub_pa), the last step's p_sub minus
     its first guess (Pa; None if unknown), the swelling of the step before (None at
-    the start) and where the last voicing run ended (its warm start)."""
+    the start), where the last voicing run ended (its warm start) and how far the
+    last step's p_sub was from its swelling secant (Pa; None if unknown)."""
 
     t: float
     mu: np.ndarray
@@ -196,6 +204,7 @@ class _Stand:
     correction: float | None
     prev_mu: np.ndarray | None = None
     warm: WarmStart | None = None
+    secant_error: float | None = None  # the last step's p_sub minus its swelling secant (Pa)
 
     def finished(self, t_final_h: float) -> bool:
         return self.dt == 0.0 or self.t >= t_final_h * (1 - 1e-12)
@@ -237,6 +246,22 @@ def _compensator(cfg: Config, runs) -> Compensator:
     return one_by_one
 
 
+def _compensate_warm_or_rest(compensator: Compensator, mu, target, guess, slope, correction, warm):
+    """The compensation from the warm start; if that fails, again from rest (the
+    paper's protocol). A fold can have two limit cycles at one p_sub, and warm-started
+    runs stay on the one they start on: on the coarse demo fold at 0.079 h, p_rms jumps
+    from 0.0134 to 0.0180 Pa between p_sub = 468.4450 and 468.4455 Pa, and the target
+    0.0138 Pa lies in the gap. (The compensation, and a note of why the warm start
+    failed, or "".)"""
+    try:
+        return compensator(mu, target, guess, slope, correction, warm), ""
+    except CompensationError as exc:
+        if warm is None:
+            raise
+        log.warning("compensation from the warm start failed (%s); this step's runs start from rest", exc)
+        return compensator(mu, target, guess, slope, correction, None), str(exc)
+
+
 def _tissue_step(
     s: _Stand, compensator: Compensator, target: float, K: float, tp, sens: Sensitivity | None = None
 ) -> tuple[_Stand, object]:
@@ -246,9 +271,9 @@ def _tissue_step(
     compensation's history and guess)."""
     mu = euler_update(s.mu, s.rate, s.dt)
     t = s.t + s.dt
-    guess, how = _predict_psub(s, mu, t, sens)
+    guess, how, secant = _predict_psub(s, mu, t, sens)
     slope = s.slope if s.slope is not None or sens is None else sens.dprms_dpsub
-    comp = compensator(mu, target, guess, slope, s.correction, s.warm)
+    comp, warm_note = _compensate_warm_or_rest(compensator, mu, target, guess, slope, s.correction, s.warm)
     out = comp.result
     rate = swelling_rate(mu, out.damage(tp.measure), K, tp.H)
     dt = euler_step_size(rate, tp, t)
@@ -257,10 +282,13 @@ def _tissue_step(
         "compensation_history_pa": comp.history,
         "compensation_guess_pa": guess,
         "compensation_guess_from": how,
+        **({"compensation_warm_start_failed": warm_note} if warm_note else {}),
+        **({"compensation_secant_pa": secant} if secant is not None else {}),
     }
     rec = _record(t, out, comp.runs, comp.slope_pa_per_pa, rate, dt, mu, summary)
     history = [s.history[-1], (t, comp.psub_pa)]
-    new = _Stand(t, mu, rate, dt, comp.slope_pa_per_pa, history, comp.psub_pa - guess, s.mu, out.end)
+    secant_error = comp.psub_pa - secant if secant is not None else None
+    new = _Stand(t, mu, rate, dt, comp.slope_pa_per_pa, history, comp.psub_pa - guess, s.mu, out.end, secant_error)
     return new, rec
 
 
@@ -338,6 +366,7 @@ def _resume(cfg: Config, store, n_cells: int, out_dir: Path, ev):
     history.append((last.t_h, last.psub_pa))
     guess_last = last.summary.get("compensation_guess_pa") if isinstance(last.summary, dict) else None
     correction = last.psub_pa - guess_last if guess_last is not None else None
+    secant_last = last.summary.get("compensation_secant_pa") if isinstance(last.summary, dict) else None
     sens = None
     if prev is None and tp.K_from and (out_dir / "growth_rate.json").exists():  # the first step is next
         report = read_json(out_dir / "growth_rate.json", "growth-rate analysis")
@@ -352,6 +381,7 @@ def _resume(cfg: Config, store, n_cells: int, out_dir: Path, ev):
         correction,
         prev.mu if prev is not None else None,
         last.end,
+        last.psub_pa - secant_last if secant_last is not None else None,
     )
     return K, target, stand, sens
 

@@ -10,7 +10,7 @@ getting to the limit cycle. Here, instead:
 * **cycle boundaries** are the upward crossings of the total glottal flow Q (cm^3/s)
   through the middle of its range over the last 1.5 periods, with hysteresis (the flow
   must have fallen a fifth of that range below the middle since the last boundary, and
-  half a period must have passed) and linear interpolation between samples
+  a third of a period must have passed) and linear interpolation between samples
   (:class:`CycleDetector`);
 * **cycle integrals** of the per-sample outputs (the damage fields, the contact
   pressure, Q) by the trapezoid rule, split at the interpolated boundary, and of
@@ -35,7 +35,7 @@ import numpy as np
 # slowest voice expected without a hint of the period (Hz): the detector's first window
 F_MIN_HZ = 50.0
 HYSTERESIS = 0.2  # fraction of the flow's range it must fall below the middle to re-arm
-REFRACTORY = 0.5  # no boundary sooner than this fraction of the last period after one
+REFRACTORY = 0.3  # no boundary sooner than this fraction of the last period after one
 MIN_AC_RATIO = 1e-3  # a range below this fraction of the mean flow is no oscillation
 
 
@@ -153,7 +153,7 @@ def relative_change(a: np.ndarray, b: np.ndarray) -> float:
     return d / nb if nb > 0 else (0.0 if d == 0 else np.inf)
 
 
-MAX_LAG = 16  # longest repeat (in glottal cycles) of the motion that is looked for
+MAX_LAG = 32  # longest repeat (in glottal cycles) of the motion that is looked for
 
 
 @dataclass

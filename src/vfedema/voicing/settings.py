@@ -280,7 +280,7 @@ class DamageParameters:
 # voicing.start and voicing.average: the values a configuration may hold
 STARTS = ("rest", "warm")
 AVERAGES = ("auto", "latter-half", "periods")
-SETTLE_PAIRS = 2  # consecutive pairs of cycles that must agree within settle_tol
+SETTLE_PAIRS = 3  # consecutive cycles that must each agree within settle_tol with one repeat before
 
 
 @dataclass(frozen=True)
@@ -302,7 +302,7 @@ class ProtocolOptions:
     start: str = "warm"
     average: str = "auto"
     periods: int = 10
-    settle_tol: float = 0.01
+    settle_tol: float = 0.02
     settle_pairs: int = SETTLE_PAIRS
 
     def __post_init__(self):
