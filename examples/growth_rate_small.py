@@ -20,12 +20,18 @@
 # ## Parameters
 # The ``coarse`` preset (2,088 tets) at p_0 = 400 Pa with nu = 0.4, shortened to 400
 # steps (0.02 s, the onset of oscillation; the damage means are taken over its latter
-# half), one voicing run at a time: a quick look, not the paper's numbers.
+# half), one voicing run at a time: a quick look, not the paper's numbers. Runs this
+# short end in the transient, so each starts from rest (the paper's protocol): a warm
+# start would carry one run's transient into the next.
 
 from vfedema.tissue.growth import growth_rate_case
 
 # ## Implementation
-report = growth_rate_case("coarse", overrides=["time.n_steps=400", "output.field_every=0", "solid.nu=0.4"], workers=1)
+report = growth_rate_case(
+    "coarse",
+    overrides=["time.n_steps=400", "output.field_every=0", "solid.nu=0.4", "voicing.start=rest"],
+    workers=1,
+)
 vd = report["measures"]["viscous_dissipation"]
 print(f"D = {vd['D']:.4g} erg cm^-3 s^-1 per unit swelling")
 print(f"K_c = {vd['K_c']:.3g}, K_fast = {vd['K_fast']:.3g}, K_slow = {vd['K_slow']:.3g} cm^3/erg")

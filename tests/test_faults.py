@@ -27,6 +27,8 @@ t_final_h = 0.02
 [compensation]
 tol_pa = 1e-3
 workers = 1
+[voicing]
+start = "rest"  # 20 ms runs end in the transient: no limit cycle to start from
 """
 
 

@@ -137,6 +137,7 @@ def test_growth_rate_sweep_matches_the_analysis(tmp_path):
 
 TISSUE = (
     "time.n_steps=400",
+    "voicing.start=rest",  # 20 ms runs end in the transient: no limit cycle to start from
     "output.field_every=0",
     "tissue.dmu_max=0.003",
     "tissue.t_final_h=0.01",

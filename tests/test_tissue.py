@@ -211,10 +211,10 @@ def test_resume_with_the_real_model_is_bitwise_identical(tmp_path):
             super().__init__(cfg)
             self.after = after
 
-        def run(self, mu, psub_pa):
+        def run(self, mu, psub_pa, start=None):
             if self.runs >= self.after:
                 raise KeyboardInterrupt("killed")
-            return super().run(mu, psub_pa)
+            return super().run(mu, psub_pa, start)
 
     full = ProgressStore(run_progress(cfg, tmp_path / "full")).read_all()
     assert len(full["t_h"]) >= 3

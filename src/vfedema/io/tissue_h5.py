@@ -5,8 +5,8 @@ Layout:
   /steps/NNNNN/{mu, rate, dbar_viscous_dissipation, dbar_strain_energy_rate, u_static,
                 q_mid_latter, flow_latter}   attrs: t_h, dt_h, psub_pa, p_rms_pa, slope,
                 runs, summary (JSON)
-  /steps/NNNNN/end/{w, v, a[, a_prev]}   attrs: period_s   where the step's voicing run
-                ended (free dofs; the next step's warm start), if recorded
+  /steps/NNNNN/{end_w, end_v, end_a[, end_a_prev]}   attr: end_period_s   where the
+                step's voicing run ended (free dofs; the next step's warm start), if recorded
   attrs: config (TOML), provenance (JSON), target_p_rms_pa, measure, status
 
 Every write copies the file, adds the new step and renames it over the old one, so a
@@ -64,6 +64,22 @@ class StepRecord:
     end: WarmStart | None = None  # where the step's voicing run ended
 
 
+def _write_step(f, k: int, rec: StepRecord) -> None:
+    """Step ``k`` into the open file ``f`` (its group handles live only in here, so a
+    failed write surfaces inside the file's block, not when they are collected)."""
+    g = f.create_group(f"steps/{k:05d}")
+    for name in STEP_ARRAYS:
+        g.create_dataset(name, data=np.asarray(getattr(rec, name)), compression="gzip")
+    for name in STEP_SCALARS:
+        g.attrs[name] = getattr(rec, name)
+    g.attrs["summary"] = dumps_json(rec.summary)
+    if rec.end is not None:
+        for name in ("w", "v", "a", "a_prev"):
+            if getattr(rec.end, name) is not None:
+                g.create_dataset(f"end_{name}", data=np.asarray(getattr(rec.end, name)))
+        g.attrs["end_period_s"] = float(rec.end.period_s)
+
+
 class TissueStore:
     def __init__(self, path: str | Path):
         self.path = Path(path)
@@ -98,20 +114,11 @@ class TissueStore:
         """Add one step atomically; returns its index."""
         with atomic_path(self.path) as tmp:
             shutil.copyfile(self.path, tmp)
-            with h5py.File(tmp, "a") as f:
+            # built in memory and written out whole at close: a full disk fails that one
+            # write (not the many small ones h5py makes while it frees its handles)
+            with h5py.File(tmp, "a", driver="core", backing_store=True) as f:
                 k = len(f["steps"])
-                g = f.create_group(f"steps/{k:05d}")
-                for name in STEP_ARRAYS:
-                    g.create_dataset(name, data=np.asarray(getattr(rec, name)), compression="gzip")
-                for name in STEP_SCALARS:
-                    g.attrs[name] = getattr(rec, name)
-                g.attrs["summary"] = dumps_json(rec.summary)
-                if rec.end is not None:
-                    e = g.create_group("end")
-                    for name in ("w", "v", "a", "a_prev"):
-                        if getattr(rec.end, name) is not None:
-                            e.create_dataset(name, data=np.asarray(getattr(rec.end, name)))
-                    e.attrs["period_s"] = float(rec.end.period_s)
+                _write_step(f, k, rec)
                 f.attrs["status"] = status
         return k
 
@@ -142,10 +149,13 @@ class TissueStore:
             kw.update({name: g.attrs[name] for name in STEP_SCALARS})
             kw["runs"] = int(kw["runs"])
             kw["summary"] = json.loads(g.attrs["summary"])
-            if "end" in g:
-                e = g["end"]
+            if "end_w" in g:
                 kw["end"] = WarmStart(
-                    e["w"][()], e["v"][()], e["a"][()], e["a_prev"][()] if "a_prev" in e else None, e.attrs["period_s"]
+                    g["end_w"][()],
+                    g["end_v"][()],
+                    g["end_a"][()],
+                    g["end_a_prev"][()] if "end_a_prev" in g else None,
+                    float(g.attrs["end_period_s"]),
                 )
             return StepRecord(**kw)
 
