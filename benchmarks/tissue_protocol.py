@@ -14,7 +14,7 @@ by hand on an idle machine:
   per tissue step; end values within 1 point (peak, p_sub) and 2% (means).
 - growth: the growth-rate analysis with each protocol; wall time, D, K_fast.
 
-A run already in ``--out`` (tissue.h5 complete, growth_rate.json) is read, not re-run,
+A run already in ``--out`` (with its ``bench_wall.json``) is read, not re-run,
 so the two protocols can be run one at a time (``--only``).
 """
 
@@ -55,21 +55,31 @@ def _tissue_numbers(path: Path, wall_s: float) -> dict:
     }
 
 
+def _timed(d: Path, run) -> float:
+    """Wall time (s) of ``run()`` writing into ``d``, run once: later calls read it back
+    from ``d/bench_wall.json``."""
+    wall_file = d / "bench_wall.json"
+    if not wall_file.exists():
+        t0 = time.perf_counter()
+        run()
+        d.mkdir(parents=True, exist_ok=True)
+        wall_file.write_text(json.dumps({"wall_s": time.perf_counter() - t0}))
+    return json.loads(wall_file.read_text())["wall_s"]
+
+
+def _protocols(only: str | None):
+    return [(name, sets) for name, sets in PROTOCOLS.items() if not only or name == only]
+
+
 def tissue(preset: str, out: Path, only: str | None) -> None:
     from vfedema.api import tissue_case
 
     rows = {}
-    for name, sets in PROTOCOLS.items():
-        if only and name != only:
-            continue
+    for name, sets in _protocols(only):
         d = out / f"{preset}-{name}"
-        wall_file = d / "bench_wall.json"
-        if not wall_file.exists():
-            t0 = time.perf_counter()
-            tissue_case(preset, d, overrides=(*sets, "output.figures=never", "output.audio=false"), figures=False)
-            d.mkdir(parents=True, exist_ok=True)
-            wall_file.write_text(json.dumps({"wall_s": time.perf_counter() - t0}))
-        rows[name] = _tissue_numbers(d / "tissue.h5", json.loads(wall_file.read_text())["wall_s"])
+        sets_ = (*sets, "output.figures=never", "output.audio=false")
+        wall = _timed(d, lambda d=d, sets_=sets_: tissue_case(preset, d, overrides=sets_, figures=False))
+        rows[name] = _tissue_numbers(d / "tissue.h5", wall)
     _print_rows(rows, TARGETS.get(preset))
 
 
@@ -77,20 +87,11 @@ def growth(preset: str, out: Path, only: str | None) -> None:
     from vfedema.tissue.growth import growth_rate_case
 
     rows = {}
-    for name, sets in PROTOCOLS.items():
-        if only and name != only:
-            continue
+    for name, sets in _protocols(only):
         d = out / f"growth-{preset}-{name}"
-        f = d / "growth_rate.json"
-        if not f.exists():
-            t0 = time.perf_counter()
-            growth_rate_case(preset, d, overrides=sets)
-            wall = time.perf_counter() - t0
-            rep = json.loads(f.read_text())
-            rep["bench_wall_s"] = wall
-            f.write_text(json.dumps(rep))
-        rep = json.loads(f.read_text())
-        rows[name] = {"wall_s": rep["bench_wall_s"]}
+        wall = _timed(d, lambda d=d, sets=sets: growth_rate_case(preset, d, overrides=sets))
+        rep = json.loads((d / "growth_rate.json").read_text())
+        rows[name] = {"wall_s": wall}
         for m, g in rep["measures"].items():
             rows[name].update(
                 {f"{m}.D": g["D"], f"{m}.K_fast": g["K_fast"], f"{m}.dpsub_dmu_d_pa": g["dpsub_dmu_d_pa"]}

@@ -59,13 +59,19 @@ def test_a_steady_flow_has_no_cycles():
     assert pos.size == 0
 
 
-def _integrate(values_fn, q, t):
+def _integrate(values_fn, q, t, settling=None):
+    """Cycle integrals of ``values_fn(t)`` with boundaries from the flow ``q``; with a
+    ``settling``, updated at each closed cycle, stopping once its window is complete."""
     det = CycleDetector(DT)
     ci = CycleIntegrals(t[0], values_fn(t[0]), q[0], DT)
     det.push(q[0])
     for i in range(1, t.size):
         pos = det.push(q[i])
-        ci.add(t[i], values_fn(t[i]), q[i], None if pos is None else pos - (i - 1))
+        closed = ci.add(t[i], values_fn(t[i]), q[i], None if pos is None else pos - (i - 1))
+        if settling is not None and closed is not None:
+            settling.update(ci.cycles)
+            if settling.complete(ci.cycles):
+                break
     return ci
 
 
@@ -106,15 +112,7 @@ def test_settling_waits_for_the_cycles_to_agree():
         return np.array([1.0 - np.exp(-tt / tau), 2.0])
 
     st = Settling(tol=1e-3, pairs=2, n_periods=10, fields=(slice(0, 1),), q_index=-1)
-    det = CycleDetector(DT)
-    ci = CycleIntegrals(t[0], values(t[0]), q[0], DT)
-    det.push(q[0])
-    for i in range(1, t.size):
-        pos = det.push(q[i])
-        if ci.add(t[i], values(t[i]), q[i], None if pos is None else pos - (i - 1)) is not None:
-            st.update(ci.cycles)
-        if st.complete(ci.cycles):
-            break
+    ci = _integrate(values, q, t, st)
     assert st.start is not None and st.complete(ci.cycles)
     assert max(st.changes[-2:]) <= 1e-3 < max(st.changes[:-2])
     window = st.window(ci.cycles)
@@ -136,13 +134,7 @@ def test_a_motion_that_repeats_every_third_cycle_is_averaged_over_whole_repeats(
         return np.array([pattern[int(np.floor(tt * f0 + 0.25)) % 3], 0.0])
 
     st = Settling(tol=1e-2, pairs=2, n_periods=10, fields=(slice(0, 1),), q_index=-1)
-    det = CycleDetector(DT)
-    ci = CycleIntegrals(t[0], values(t[0]), q[0], DT)
-    det.push(q[0])
-    for i in range(1, t.size):
-        pos = det.push(q[i])
-        if ci.add(t[i], values(t[i]), q[i], None if pos is None else pos - (i - 1)) is not None:
-            st.update(ci.cycles)
+    ci = _integrate(values, q, t, st)
     assert st.repeat == 3 and st.length == 12
     mean, *_ = cycle_average(st.window(ci.cycles))
     assert mean[0] == pytest.approx(2.0, abs=5e-3)  # the pattern's jumps cost the trapezoid O(dt f0)
