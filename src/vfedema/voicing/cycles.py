@@ -180,6 +180,7 @@ class Settling:
     repeat: int | None = None  # cycles per repeat of the motion, once settled
     length: int | None = None  # cycles averaged, once settled
     changes: list[float] = field(default_factory=list)  # each cycle's smallest change over the lags
+    by_lag: dict[int, list[float]] = field(default_factory=dict)  # cycle k -> its change at lag P (index P - 1)
 
     def change(self, a: Cycle, b: Cycle) -> float:
         """The largest relative change from cycle ``b`` to a later one, ``a``."""
@@ -193,16 +194,19 @@ class Settling:
         return max(scalars + [relative_change(ma[s], mb[s]) for s in self.fields])
 
     def update(self, cycles: list[Cycle]) -> None:
-        """Take the newest cycle into account."""
+        """Take the newest cycle into account: its changes from the cycles 1 ...
+        :data:`MAX_LAG` before it, computed once (``by_lag``), then the search for the
+        smallest repeat over the last ``pairs`` cycles."""
         k = len(cycles) - 1
         if self.start is not None or k < 1:
             return
-        lags = range(1, min(MAX_LAG, k) + 1)
-        self.changes.append(min(self.change(cycles[k], cycles[k - P]) for P in lags))
-        for P in lags:
+        row = [self.change(cycles[k], cycles[k - P]) for P in range(1, min(MAX_LAG, k) + 1)]
+        self.by_lag[k] = row
+        self.changes.append(min(row))
+        for P in range(1, len(row) + 1):
             if k - P - self.pairs + 1 < 0:
                 break
-            if all(self.change(cycles[j], cycles[j - P]) <= self.tol for j in range(k - self.pairs + 1, k + 1)):
+            if all(self.by_lag[j][P - 1] <= self.tol for j in range(k - self.pairs + 1, k + 1)):
                 self.repeat, self.start = P, k - self.pairs + 1 - P
                 self.length = P * -(-self.n_periods // P)
                 return
