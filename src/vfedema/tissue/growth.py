@@ -172,21 +172,20 @@ def growth_rate_analysis(
     dp = cfg.growth.dpsub_pa
     t0 = time.perf_counter()
     warm = cfg.voicing.start == "warm"
-    if warm:
+    if warm:  # the p_sub + dp run goes with the swollen runs below, from the base run's end
         base = ev.run(mu1, p0)
-        plus = None  # runs with the swollen fields below, from the base run's end
     else:
         base, plus = ev.run_all([(mu1, p0), (mu1, p0 + dp)])
-    start = (base.end,) if warm else ()
+    start = base.end if warm else None
     measures = MEASURES
     central = cfg.growth.difference == "central"
     dmus = {
         m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, cfg.growth.cover_volume_increase) for m in measures
     }
-    jobs = [(mu1 + dmus[m], p0, *start) for m in measures]
-    jobs += [(mu1 - dmus[m], p0, *start) for m in measures] if central else []
+    jobs = [(mu1 + dmus[m], p0, start) for m in measures]
+    jobs += [(mu1 - dmus[m], p0, start) for m in measures] if central else []
     if warm:
-        plus, *done = ev.run_all([(mu1, p0 + dp, *start), *jobs])
+        plus, *done = ev.run_all([(mu1, p0 + dp, start), *jobs])
     else:
         done = ev.run_all(jobs)
     out: dict[str, GrowthRate] = {}

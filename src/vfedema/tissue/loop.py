@@ -225,8 +225,8 @@ def _compensator(cfg: Config, runs) -> Compensator:
     same wherever the runs go."""
     width = cfg.compensation.width(cfg.voicing.start == "warm")
 
-    def jobs(mu, ps, start):
-        return [(mu, p) if start is None else (mu, p, start) for p in ps]
+    def jobs(mu, ps, start):  # start None: from rest
+        return [(mu, p, start) for p in ps]
 
     if width > 1:
 
