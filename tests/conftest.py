@@ -8,6 +8,17 @@ import vfedema
 vfedema.enable_x64()
 
 SHARED = Path(__file__).resolve().parents[2] / "shared"
+# a short real tissue run on the coarse mesh: 20 ms voicing runs, two compensation
+# candidates a round, a few tiny tissue steps to 0.01 h
+SHORT_TISSUE = [
+    "time.n_steps=400",
+    "output.field_every=0",
+    "tissue.K=1e-4",
+    "tissue.dmu_max=0.003",
+    "tissue.t_final_h=0.01",
+    "compensation.tol_pa=1e-3",
+    "compensation.workers=2",
+]
 PAPER_MESH = SHARED / "reference" / "meshes" / "M5_BC--GA3.00--DZ1.50e+00--NZ15--CL7.50e-01.msh"
 
 

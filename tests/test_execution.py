@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import SHORT_TISSUE
 from vfedema.execution import (
     SCHEDULER_ENV,
     ExecutionError,
@@ -33,17 +34,8 @@ from vfedema.execution import (
 # short coarse voicing runs: long enough to be caught running, short enough for CI
 SHORT = ["time.n_steps=1200", "output.field_every=0", "output.audio=false"]
 PSUBS = "voicing.psub_pa=380,400,420,440"
-# a short real tissue run: compensation two candidates a round, one numba thread per run
-TISSUE_SETS = [
-    "time.n_steps=400",
-    "output.field_every=0",
-    "tissue.K=1e-4",
-    "tissue.dmu_max=0.003",
-    "tissue.t_final_h=0.01",
-    "compensation.tol_pa=1e-3",
-    "compensation.workers=2",
-    "execution.threads_per_run=1",
-]
+# the short real tissue run, one numba thread per run
+TISSUE_SETS = [*SHORT_TISSUE, "execution.threads_per_run=1"]
 
 
 # ------------------------------------------------------------------ without Dask

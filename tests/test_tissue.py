@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import SHORT_TISSUE
 from vfedema.config import Config, ConfigError, config_from_dict
 from vfedema.io import ProgressStore
 from vfedema.mesh import box_mesh
@@ -332,18 +333,7 @@ def test_parallel_tissue_steps_on_coarse_mesh(tmp_path):
     target SPL within tolerance."""
     from vfedema.config import load_config
 
-    cfg = load_config(
-        "coarse",
-        [
-            "time.n_steps=400",
-            "output.field_every=0",
-            "tissue.K=1e-4",
-            "tissue.dmu_max=0.003",
-            "tissue.t_final_h=0.01",
-            "compensation.tol_pa=1e-3",
-            "compensation.workers=2",
-        ],
-    )
+    cfg = load_config("coarse", SHORT_TISSUE)
     store = ProgressStore(run_progress(cfg, tmp_path / "par"))
     res = store.read_all()
     target = store.attrs()["target_p_rms_pa"]
