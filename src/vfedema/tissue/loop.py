@@ -33,30 +33,39 @@ def damage_sensitivity(cfg: Config, out_dir: Path, *, executor: Executor | None 
     return _growth_report_and_K(cfg, out_dir, executor)[1]
 
 
+def _stored_growth_report(cfg: Config, path: Path) -> dict | None:
+    """The growth-rate report at ``path`` if it exists, reads and was computed for this
+    configuration's analysis (:func:`~vfedema.tissue.growth.growth_analysis_key`);
+    else None, saying why."""
+    from ..io.checked import read_json
+
+    if not path.exists():
+        return None
+    try:
+        report = read_json(path, "growth-rate analysis")
+    except ValueError as exc:
+        log.warning("%s; the growth-rate analysis runs again", exc)
+        return None
+    if not isinstance(report, dict) or report.get("analysis_key") != growth_analysis_key(cfg):
+        log.warning("%s was computed for another configuration: the growth-rate analysis runs again", path)
+        return None
+    return report
+
+
 def _growth_report_and_K(cfg: Config, out_dir: Path, executor: Executor | None) -> tuple[dict | None, float]:
     """(the growth-rate report, or None without ``tissue.K_from``; K in cm^3/erg), as
     :func:`damage_sensitivity`."""
     from ..io import write_json
-    from ..io.checked import read_json
 
     tp = cfg.tissue
     field = K_FROM[tp.K_from]
     if field is None:
         return None, tp.K
     path = out_dir / "growth_rate.json"
-    key = growth_analysis_key(cfg)
-    report = None
-    if path.exists():
-        try:
-            report = read_json(path, "growth-rate analysis")
-        except ValueError as exc:
-            log.warning("%s; the growth-rate analysis runs again", exc)
-        if report is not None and (not isinstance(report, dict) or report.get("analysis_key") != key):
-            log.warning("%s was computed for another configuration: the growth-rate analysis runs again", path)
-            report = None
-        elif report is not None:
-            log.info("K from %s (%s)", path, tp.K_from)
-    if report is None:
+    report = _stored_growth_report(cfg, path)
+    if report is not None:
+        log.info("K from %s (%s)", path, tp.K_from)
+    else:
         log.info("tissue.K_from = %r: growth-rate analysis first (4 voicing runs)", tp.K_from)
         rates, meta = growth_rate_analysis(cfg, executor=executor)
         report = growth_rate_report(cfg, rates, meta)
@@ -342,8 +351,6 @@ def _start(cfg: Config, out_dir: Path, ev, output: _Output, executor: Executor |
 def _resume(cfg: Config, store, n_cells: int, out_dir: Path, ev):
     """A stored tissue run to continue (checked against ``cfg`` and the mesh's
     ``n_cells``): (K, target_pa, the stand after its last step, the sensitivity)."""
-    from ..io.checked import read_json
-
     tp = cfg.tissue
     attrs = store.attrs()
     _check_resume(store, attrs, cfg)
@@ -368,8 +375,8 @@ def _resume(cfg: Config, store, n_cells: int, out_dir: Path, ev):
     correction = last.psub_pa - guess_last if guess_last is not None else None
     secant_last = last.summary.get("compensation_secant_pa") if isinstance(last.summary, dict) else None
     sens = None
-    if prev is None and tp.K_from and (out_dir / "growth_rate.json").exists():  # the first step is next
-        report = read_json(out_dir / "growth_rate.json", "growth-rate analysis")
+    report = _stored_growth_report(cfg, out_dir / "growth_rate.json") if prev is None and tp.K_from else None
+    if report is not None:  # the first step is next: its p_sub from the analysis's sensitivity
         sens = Sensitivity.from_report(report, tp.measure, getattr(last, f"dbar_{tp.measure}"), ev.cover, ev.volumes)
     stand = _Stand(
         last.t_h,
