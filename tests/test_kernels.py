@@ -166,3 +166,74 @@ def test_supernodal_ldl_indefinite_and_breakdown():
         SupernodalLDL(Z, np.arange(2), np.float64)
     f = factorize(Z, method="ldl", perm=np.arange(2))
     assert np.allclose(Z @ f.solve(np.array([1.0, 2.0])), [1.0, 2.0])
+
+
+@pytest.mark.parametrize("threads", [2, 3, 4])
+def test_supernodal_ldl_on_subtree_threads(threads):
+    """The solve split over independent subtrees of the elimination tree (issue 18)
+    equals the one-thread solve to rounding. The plan puts every supernode in one
+    subtree or in the top, each subtree a contiguous range whose rows are its own up to
+    ``nown`` and the top's after, and its largest thread load is well under the whole."""
+    from vfedema.linalg import SupernodalLDL
+    from vfedema.linalg.ldl import ldl_solve_threads
+
+    mesh = box_mesh(1.0, 0.5, 0.5, 12, 6, 6, fixed=("y0",))
+    disc = Discretization.build(mesh)
+    model = SolidModel(disc, cell_fields(mesh, SolidParameters(), np.ones(mesh.n_cells)), SolidParameters())
+    J = disc.pattern.csr(model.M_data * 1e8 + model.elastic_tangent_data(np.zeros(model.n)))
+    f = SupernodalLDL(J, nested_dissection(J, disc.dofmap.free_dofs // 3), np.float64)
+    plan = f.plan(threads)
+    assert plan is not None
+    tptr, tsub, sub_lo, sub_hi, nown, top, top_cols = plan
+    ns = f.starts.size - 1
+    owner = np.full(ns, -1)
+    for i, (lo, hi) in enumerate(zip(sub_lo, sub_hi, strict=True)):
+        assert np.all(owner[lo:hi] == -1)
+        owner[lo:hi] = i
+        for s in range(lo, hi):
+            rs = f.rows[f.rptr[s] : f.rptr[s + 1]]
+            assert np.all((rs[: nown[s]] >= f.starts[lo]) & (rs[: nown[s]] < f.starts[hi]))
+            assert np.all(np.isin(rs[nown[s] :], top_cols))
+    assert np.array_equal(np.flatnonzero(owner == -1), top)
+    assert np.array_equal(np.sort(tsub), np.arange(sub_lo.size)) and tptr[-1] == sub_lo.size
+    work = np.diff(f.vptr)
+    loads = [sum(work[sub_lo[i] : sub_hi[i]].sum() for i in tsub[tptr[k] : tptr[k + 1]]) for k in range(threads)]
+    assert max(loads) + work[top].sum() < 0.8 * work.sum()
+    b = np.random.default_rng(0).standard_normal(model.n)
+    x1 = f.solve(b, threads=1)
+    x = np.empty(model.n)
+    ldl_solve_threads(f.starts, f.rptr, f.vptr, f.rows, f.vals, f.dinv, f.perm, b, x, f._zero, plan)
+    assert np.linalg.norm(f.solve(b, threads=threads) - x) == 0.0
+    assert np.linalg.norm(x - x1) <= 1e-12 * np.linalg.norm(x1)
+    assert np.linalg.norm(J @ x - b) <= 1e-10 * np.linalg.norm(b)
+
+
+def test_shared_pattern_products_equal_scipy(swollen_block):
+    """The threaded products in one CSR pattern (K x added to an offset; M a + C v in one
+    pass) equal scipy's CSR products, stored as 3x3 blocks (all nodes free or fixed as a
+    whole) and as CSR (single dofs fixed), for any number of row blocks."""
+    from vfedema.linalg import spmv
+    from vfedema.linalg.spmv import SharedPattern
+
+    mesh, disc, model, rng = swollen_block
+    part = Discretization.build(mesh, fixed_dofs=np.array([0, 4, 11, 30]))  # single dofs fixed
+    for d in (disc, part):
+        pat = d.pattern
+        prod = SharedPattern(pat.indptr, pat.indices)
+        assert prod.blocked == (d is disc)
+        m = SolidModel(d, cell_fields(mesh, SolidParameters(), np.ones(mesh.n_cells)), SolidParameters())
+        M, C = pat.csr(m.M_data), pat.csr(m.C_data)
+        a, v, off = (rng.standard_normal(m.n) for _ in range(3))
+        ref = M @ a + C @ v
+        got = prod.matvec2_add(prod.operand(m.M_data), a, prod.operand(m.C_data), v, np.zeros(m.n))
+        np.testing.assert_allclose(got, ref, rtol=1e-15, atol=1e-15 * np.abs(ref).max())
+        ref = M @ a + off
+        got = prod.matvec_add(prod.operand(m.M_data), a, off.copy())
+        np.testing.assert_allclose(got, ref, rtol=1e-15, atol=1e-15 * np.abs(ref).max())
+        for chunks in (1, 3, 7):
+            out = off.copy()
+            if prod.blocked:
+                spmv._block_matvec_add(prod.bptr, prod.bind, prod.operand(m.M_data), a, out, chunks)
+            else:
+                spmv._matvec_add(prod.indptr, prod.indices, prod.operand(m.M_data), a, out, chunks)
+            np.testing.assert_array_equal(out, got)

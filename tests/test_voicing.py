@@ -198,3 +198,59 @@ def test_every_shipped_preset_loads():
             False,
             "tukey",
         )
+
+
+def test_blas_is_serial_in_the_time_loop():
+    """During a run BLAS keeps to one thread (issue 18: above 10,000 entries OpenBLAS ran
+    the Newton test's norm on all cores, against the element loops' threads, and a step
+    cost 4x), outside it BLAS has its threads back; and the result is the unlimited
+    loop's to rounding."""
+    from threadpoolctl import threadpool_info
+
+    from vfedema.api import mesh_from_config
+    from vfedema.config import load_config, voicing_settings
+    from vfedema.solid import Discretization, cell_fields
+    from vfedema.voicing import run as vrun
+
+    def blas_threads():
+        return max(i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas")
+
+    cfg = load_config("coarse", ("output.field_every=0",))
+    mesh = mesh_from_config(cfg.mesh)
+    st = voicing_settings(cfg)
+    model = vrun.VoicingModel(Discretization.build(mesh), cell_fields(mesh, st.solid, np.ones(mesh.n_cells)), st)
+    before = blas_threads()
+    seen = []
+    res = vrun.run_voicing(model, n_steps=60, progress=lambda _: seen.append(blas_threads()))
+    assert set(seen) == {1}
+    assert blas_threads() == before
+    free = vrun._integrate(model, None, 60, None, None, None)  # the loop without the limit
+    np.testing.assert_allclose(res.flow, free.flow, rtol=1e-12, atol=1e-12 * np.abs(free.flow).max())
+    assert res.summary["newton_iters_mean"] == free.summary["newton_iters_mean"]
+
+
+# The paper case on the paper mesh, 2,048 steps, computed before the issue-18 changes
+# (serial BLAS in the loop, threaded block products, the subtree-threaded LDL^T solve,
+# int32 element dofs; commit 517b0e1): those changes move the results by 1e-11 or less.
+PAPER_2048_STEPS = {
+    "f0_hz": 157.10776061803332,
+    "spl_db": 60.76710355019777,
+    "mean_flow_cm3s": 284.4225386953334,
+    "ac_flow_cm3s": 363.2509430378616,
+    "max_abs_u_cm": 0.055629704419056326,
+    "vd_volume_mean": 8166.742215273415,
+    "ser_volume_mean": 24705.38246979696,
+    "newton_iters_mean": 1.8857421875,
+}
+
+
+@pytest.mark.slow
+def test_paper_mesh_summary_unchanged_by_the_speed_work(paper_mesh_path):
+    """The speed work of issue 18 changes the order of some sums only: the paper case's
+    summary after 2,048 steps is the one computed before it, to 1e-7 (rounding differences
+    grow over the steps and differ with the number of threads)."""
+    res = run_voicing_case(
+        "paper", None, n_steps=2048, overrides=(f"mesh.source={paper_mesh_path}", "output.field_every=0")
+    )
+    for key, value in PAPER_2048_STEPS.items():
+        assert res.summary[key] == pytest.approx(value, rel=1e-7), key

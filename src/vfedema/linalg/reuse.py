@@ -12,11 +12,28 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numba
 import numpy as np
 import scipy.sparse as sp
+from numba import njit, prange
 
 from .factorize import factorize
 from .superlu import nested_dissection
+
+
+@njit(cache=True, parallel=True)
+def _subtract_rows(U, rows, w, y, n_chunks):
+    """y -= U[rows].T w, reading the rows in place (no copy of U[rows], which on the
+    54,630-tet mesh is ~20 MB per solve), the columns split over threads."""
+    n = y.size
+    for c in prange(n_chunks):
+        lo, hi = c * n // n_chunks, (c + 1) * n // n_chunks
+        yc = y[lo:hi]
+        for k in range(rows.size):
+            u = U[rows[k], lo:hi]
+            wk = w[k]
+            for j in range(yc.size):
+                yc[j] -= u[j] * wk
 
 
 class _Ordering:
@@ -132,7 +149,7 @@ class ContactUpdatedLU(ReusedLU):
         if act.size == 0:
             return y
         self._rows(act)
-        Ut = self.Ut[act]  # (|A|, n)
-        cap = Ut[:, self.dofs[act]].T + np.diag(1.0 / d[act])
+        cap = self.Ut[np.ix_(act, self.dofs[act])].T + np.diag(1.0 / d[act])
         w = np.linalg.solve(cap, y[self.dofs[act]])
-        return y - Ut.T @ w
+        _subtract_rows(self.Ut, act.astype(np.int64), w, y, max(1, numba.get_num_threads()))
+        return y

@@ -88,8 +88,9 @@ class SolidModel:
         self._kargs = tuple(jnp.asarray(a) for a in (disc.dN, disc.vol, lam, g, fields.mu, fields.m))
         # the same per-cell data as contiguous float64 arrays for the compiled loops
         cells = mesh.n_cells
-        self.edof = disc.dofmap.element_dofs(mesh.tets)
-        self.tri_edof = disc.dofmap.element_dofs(np.asarray(disc.p_tris))
+        # int32: a fifth less memory traffic per element in the force loop than int64
+        self.edof = disc.dofmap.element_dofs(mesh.tets).astype(np.int32)
+        self.tri_edof = disc.dofmap.element_dofs(np.asarray(disc.p_tris)).astype(np.int32)
         self.lam = np.ascontiguousarray(np.broadcast_to(lam, (cells,)), dtype=float)
         self.g = np.ascontiguousarray(np.broadcast_to(g, (cells,)), dtype=float)
         self.eta = np.ascontiguousarray(np.broadcast_to(fields.eta, (cells,)), dtype=float)

@@ -13,6 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..linalg.reuse import ContactUpdatedLU, ReusedLU
+from ..linalg.spmv import SharedPattern
 from ..solid import Discretization, SolidModel, kernels
 from ..solid.properties import CellFields
 from ..solid.static import NewtonOptions, solve_static
@@ -120,8 +121,12 @@ class VoicingModel:
         self.contact = ContactCoupling(disc, settings.contact, y_mid - settings.contact.offset)
         nm = settings.newmark
         s = self.solid
-        # linear part of the step residual, (c_a M + c_v C + K_epi) u_{n+1}: one matvec
-        self.K_lin = disc.pattern.csr(nm.c_a * s.M_data + nm.c_v * s.C_data + s.Kepi_data)
+        # linear part of the step residual, (c_a M + c_v C + K_epi) u_{n+1}: one matvec,
+        # threaded, in the pattern that M and C share (so M a0 + C v0 is one pass too)
+        self._products = SharedPattern(disc.pattern.indptr, disc.pattern.indices)
+        self._K_lin = self._products.operand(nm.c_a * s.M_data + nm.c_v * s.C_data + s.Kepi_data)
+        self._M = self._products.operand(s.M_data)
+        self._C = self._products.operand(s.C_data)
 
     @property
     def n(self) -> int:
@@ -186,14 +191,13 @@ class VoicingModel:
         """Constant part M a0 + C v0 of the step residual from state ``s`` (dyn), see
         :meth:`NewmarkParameters.affine`."""
         a0, v0 = self.settings.newmark.affine(s)
-        return self.solid.M @ a0 + self.solid.C @ v0
+        return self._products.matvec2_add(self._M, a0, self._C, v0, np.zeros(self.n))
 
     def step_residual(self, x: np.ndarray, offset: np.ndarray, p_nodal: np.ndarray) -> np.ndarray:
         """The step residual R(u_{n+1}) = :meth:`residual` at the Newmark v, a of ``x``,
         written as K_lin x + offset + f_el(x) + f_p(x) + f_contact(x) (dyn)."""
         s = self.solid
-        r = self.K_lin @ x
-        r += offset
+        r = self._products.matvec_add(self._K_lin, x, offset.copy())
         s.elastic_residual(x, out=r)
         s.pressure_residual(x, p_nodal, out=r)
         r[self.contact.dofs] += self.contact.forces(x)

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError, UserError
+from ..linalg.threads import serial_blas
 from ..units import PA
 from . import acoustics
 from .contact import contact_pressure
@@ -367,7 +368,16 @@ def run_voicing(
     half's averages and a status that says it did not settle.
 
     Raises :class:`VoicingFailed` (with the history so far) on divergence.
+
+    BLAS runs on one thread meanwhile (:func:`vfedema.linalg.threads.serial_blas`): the
+    element loops own the cores.
     """
+    with serial_blas():
+        return _integrate(model, psub, n_steps, u0, start, progress)
+
+
+def _integrate(model, psub, n_steps, u0, start, progress) -> VoicingResult:
+    """:func:`run_voicing`'s time loop."""
     st_ = model.settings
     psub, n_steps = _checked(st_, psub, n_steps)
     nm, opts, proto = st_.newmark, st_.solver, st_.protocol
