@@ -27,7 +27,7 @@ LAYERS = [
     ("vfedema.voicing",),
     ("vfedema.tissue",),
     ("vfedema.sweep", "vfedema.plot"),
-    ("vfedema.reproduce",),
+    ("vfedema.convergence", "vfedema.reproduce"),
     ("vfedema.api",),
     ("vfedema.cli",),
 ]

@@ -60,6 +60,12 @@ def test_grid_is_checked_before_any_run():
         sweep_points("coarse", [parse_axis("solid.poisson=0.4")])
     with pytest.raises(ConfigError, match="swept twice"):
         sweep_points("coarse", [parse_axis("solid.nu=0.4"), parse_axis("solid.nu=0.45")])
+    # paired: the axes side by side (a mesh refinement series), as long as each other
+    axes = [parse_axis("mesh.nz=8,11,15"), parse_axis("mesh.size_factor=1.5,1,0.75")]
+    pts = sweep_points("coarse", axes, paired=True)
+    assert [(p.config.mesh.nz, p.config.mesh.size_factor) for p in pts] == [(8, 1.5), (11, 1.0), (15, 0.75)]
+    with pytest.raises(ConfigError, match="as many values on every axis"):
+        sweep_points("coarse", [axes[0], parse_axis("mesh.size_factor=1,0.75")], paired=True)
 
 
 @pytest.fixture(scope="module")

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from . import enable_x64
 from .config import Config, load_config
+from .convergence import SERIES, parse_levels, run_convergence
 from .io.checked import prepare_out_dir
 from .mesh.from_config import generate_mesh, load_mesh, medial_node, mesh_from_config, swelling_from_config
 from .progress import Progress
@@ -117,10 +118,11 @@ def sweep_case(
     scheduler=None,
     announce=None,
     progress: Progress | None = None,
+    paired: bool = False,
 ) -> dict:
     """Voicing runs (or growth-rate analyses, ``analysis="growth-rate"``, or tissue
-    runs, ``analysis="tissue"``) over a grid of configuration values; see
-    :mod:`vfedema.sweep`.
+    runs, ``analysis="tissue"``) over a grid of configuration values (``paired``: the
+    axes' values side by side instead); see :mod:`vfedema.sweep`.
 
     ``vary``: ``"section.key=v1,v2,..."`` or ``"section.key=start:stop:step"`` strings
     (or :class:`~vfedema.sweep.Axis`), e.g. ``("voicing.psub_pa=300:700:50",
@@ -133,6 +135,39 @@ def sweep_case(
         prepare_out_dir(out_dir),
         overrides=tuple(overrides),
         analysis=analysis,
+        workers=workers,
+        scheduler=scheduler,
+        announce=announce,
+        progress=progress,
+        paired=paired,
+    )
+
+
+def convergence_case(
+    config="paper",
+    out_dir="runs/convergence",
+    *,
+    levels=SERIES,
+    analysis="voicing",
+    overrides=(),
+    workers=None,
+    scheduler=None,
+    announce=None,
+    progress: Progress | None = None,
+) -> dict:
+    """Mesh convergence over M5 refinement levels (``levels``: (layers, size factor)
+    pairs or ``"11:1.0,15:0.75,..."``; default the shared series, 11 to 30 layers): the
+    voicing measures (``analysis="voicing"``) or the growth-rate terms
+    (``"growth-rate"``) per level, their observed order and h -> 0 estimate; see
+    :mod:`vfedema.convergence`. Returns the content of ``out_dir/convergence.json``."""
+    enable_x64()
+    levels = parse_levels(levels) if isinstance(levels, str) else tuple(levels)
+    return run_convergence(
+        config,
+        prepare_out_dir(out_dir),
+        levels=levels,
+        analysis=analysis,
+        overrides=tuple(overrides),
         workers=workers,
         scheduler=scheduler,
         announce=announce,

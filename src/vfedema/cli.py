@@ -226,6 +226,36 @@ def _cmd_tissue(args) -> int:
     return 0
 
 
+def _cmd_convergence(args) -> int:
+    from .api import convergence_case
+    from .plot import plot_convergence
+
+    with _progress(args) as progress:
+        out = convergence_case(
+            args.config,
+            args.out,
+            levels=args.levels,
+            analysis=args.analysis,
+            overrides=tuple(args.set or ()),
+            workers=args.workers,
+            scheduler=args.scheduler,
+            announce=_announce,
+            progress=progress,
+        )
+    for lv in sorted(out["levels"], key=lambda lv: -lv["h_cm"]):
+        mark = "  (paper mesh)" if lv["paper_mesh"] else ""
+        print(
+            f"NZ{lv['nz']} size {lv['size_factor']:g}: {lv['tets']} tets, h {lv['h_cm']:.4f} cm, {lv['status']}{mark}"
+        )
+    for m, rec in out["measures"].items():
+        if rec["order"] is None:
+            print(f"{m}: no observed order ({rec['note']})")
+        else:
+            print(f"{m}: order {rec['order']:.2f}, h -> 0 estimate {rec['h0_estimate']:.6g} ({out['units'][m]})")
+    print(f"table {Path(args.out) / 'convergence.csv'}, figure {plot_convergence(args.out)}")
+    return 0
+
+
 def _cmd_sweep(args) -> int:
     from .api import sweep_case
     from .plot import plot_sweep
@@ -241,6 +271,7 @@ def _cmd_sweep(args) -> int:
             scheduler=args.scheduler,
             announce=_announce,
             progress=progress,
+            paired=args.paired,
         )
     keys = list(out["axes"])
     if out["analysis"] == "tissue":
@@ -402,6 +433,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     w.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key for every point")
     w.add_argument(
+        "--paired",
+        action="store_true",
+        help="take the --vary axes side by side (point i: the i-th value of each; all axes as long) "
+        "instead of their grid, e.g. --vary mesh.nz=11,15,19 --vary mesh.size_factor=1,0.75,0.6",
+    )
+    w.add_argument(
         "--analysis",
         choices=["voicing", "growth-rate", "tissue", "progress"],
         default="voicing",
@@ -412,6 +449,25 @@ def build_parser() -> argparse.ArgumentParser:
     _execution_args(w)
     w.add_argument("--no-progress", action="store_true")
     w.set_defaults(func=_cmd_sweep)
+
+    cv = sub.add_parser(
+        "convergence", help="mesh convergence: voicing measures or growth-rate terms over M5 refinement levels"
+    )
+    cv.add_argument("config", help="a TOML config or a preset name (its mesh is replaced by each level's M5 mesh)")
+    cv.add_argument(
+        "--out", required=True, type=_out_dir, help="output directory; a re-run there runs only missing levels"
+    )
+    cv.add_argument(
+        "--levels",
+        default="11:1.0,12:0.94,15:0.75,19:0.6,22:0.5,24:0.47,30:0.38",
+        metavar="NZ:SIZE,...",
+        help="layers:size factor of each level (default: the shared refinement series, 11 to 30 layers)",
+    )
+    cv.add_argument("--analysis", choices=["voicing", "growth-rate"], default="voicing")
+    cv.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key for every level")
+    _execution_args(cv)
+    cv.add_argument("--no-progress", action="store_true")
+    cv.set_defaults(func=_cmd_convergence)
 
     rp = sub.add_parser(
         "reproduce",

@@ -174,16 +174,24 @@ class SweepPoint:
         return f"{self.index:04d}"
 
 
-def sweep_points(config, axes: list[Axis], overrides: tuple[str, ...] = ()) -> list[SweepPoint]:
-    """The grid (first axis varying slowest), each point's configuration checked: a
-    bad key or an out-of-range value is refused here, before any run starts."""
+def sweep_points(
+    config, axes: list[Axis], overrides: tuple[str, ...] = (), *, paired: bool = False
+) -> list[SweepPoint]:
+    """The grid (first axis varying slowest), or with ``paired`` the axes' values taken
+    side by side (point i has the i-th value of every axis; e.g. the layer count and size
+    factor of a mesh refinement series); each point's configuration checked: a bad key
+    or an out-of-range value is refused here, before any run starts."""
     keys = [a.key for a in axes]
     if len(set(keys)) != len(keys):
         raise ConfigError(f"a key is swept twice: {keys}")
     if any(k.startswith("execution.") for k in keys):
         raise ConfigError(f"--vary {keys}: the execution keys say where runs go, not what they compute")
+    lengths = {a.key: len(a.values) for a in axes}
+    if paired and len(set(lengths.values())) > 1:
+        raise ConfigError(f"a paired sweep needs as many values on every axis: {lengths}")
+    combos = zip(*(a.values for a in axes), strict=True) if paired else itertools.product(*(a.values for a in axes))
     points = []
-    for i, combo in enumerate(itertools.product(*(a.values for a in axes))):
+    for i, combo in enumerate(combos):
         sets = tuple(overrides) + tuple(f"{k}={_literal(v)}" for k, v in zip(keys, combo))
         cfg = apply_overrides(config, sets) if isinstance(config, Config) else load_config(config, sets)
         values = {k: getattr(getattr(cfg, k.split(".")[0]), k.split(".")[1]) for k in keys}  # as coerced
@@ -383,8 +391,10 @@ def run_sweep(
     scheduler: str | None = None,
     announce=None,
     progress: Progress | None = None,
+    paired: bool = False,
 ) -> dict:
-    """Run every point of the grid not yet done in ``out_dir``; write the table.
+    """Run every point of the grid (``paired``: of the axes side by side, see
+    :func:`sweep_points`) not yet done in ``out_dir``; write the table.
 
     ``analysis``: ``"voicing"`` (one run per point, points side by side),
     ``"growth-rate"`` or ``"tissue"`` (``"progress"``, its old name; one analysis or
@@ -400,7 +410,7 @@ def run_sweep(
         raise ConfigError(f"sweep analysis {analysis!r}: expected one of {sorted(ANALYSES)}")
     out_dir = Path(out_dir)
     base = config if isinstance(config, Config) else load_config(config, overrides)
-    points = sweep_points(config, axes, overrides)
+    points = sweep_points(config, axes, overrides, paired=paired)
     tomls = [to_toml(p.config) for p in points]
     records: dict[int, dict] = {}
     todo = []
@@ -432,6 +442,7 @@ def run_sweep(
     out = {
         "analysis": analysis,
         "axes": {a.key: list(a.values) for a in axes},
+        "paired": paired,
         "overrides": list(overrides),
         "units": ANALYSES[analysis],
         "points": [{k: v for k, v in records[i].items() if k != "config_toml"} for i in sorted(records)],

@@ -1,10 +1,11 @@
-"""Figures: a tissue run's (Figs. 3-9, :mod:`.tissue`), a sweep's (:mod:`.sweep`), a
+"""Figures: a tissue run's (Figs. 3-9, :mod:`.tissue`), a sweep's (:mod:`.sweep`), a mesh convergence study's (:mod:`.convergence`), a
 voicing run's (:mod:`.voicing`, :mod:`.animations`), and the run pages (:mod:`.page`);
 :mod:`.products` makes what a finished run leaves for people to see and hear.
 
 Importing it does not choose matplotlib's backend: the CLI chooses Agg.
 """
 
+from .convergence import plot_convergence
 from .products import plot_run
 from .sweep import plot_sweep
 from .tissue import (
@@ -17,6 +18,7 @@ from .tissue import (
 )
 
 __all__ = [
+    "plot_convergence",
     "fig_flow_cq",
     "fig_medial_surface",
     "fig_psub",

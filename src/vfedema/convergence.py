@@ -1,0 +1,215 @@
+"""Mesh convergence: the voicing measures (or the growth-rate terms) over an M5
+refinement series, with their observed order and a Richardson estimate of h -> 0.
+
+The levels are (layers, size factor) pairs of the mesh generator (``mesh.nz``,
+``mesh.size_factor``; default: those of the shared refinement series, 11 to 30 layers),
+run as one paired sweep (:func:`vfedema.sweep.run_sweep`, so on the executor, resumable,
+a failed level kept as a row with its message) in ``DIR/levels/``. Per level the mesh
+size h = (mean tet volume)^(1/3) (cm). Per measure, from the three finest levels that
+ran: the observed order p of f(h) = f0 + C h^p (:func:`observed_order`; none if the
+three are not monotone), the h -> 0 estimate f0 (:func:`richardson`) and each level's
+relative difference from it. Written to ``DIR/convergence.csv`` (units in the column
+names) and ``DIR/convergence.json``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .config import ConfigError
+from .io import atomic_path, provenance, write_json
+from .mesh.from_config import mesh_from_config
+from .progress import Progress
+from .sweep import GROWTH_COLUMNS, VOICING_COLUMNS, Axis, analysis_name, run_sweep, sweep_points
+
+# (layers, size factor) of the shared M5 refinement series (../shared/reference/meshes)
+SERIES = ((11, 1.0), (12, 0.94), (15, 0.75), (19, 0.6), (22, 0.5), (24, 0.47), (30, 0.38))
+PAPER_LEVEL = (15, 0.75)
+MEASURES = {
+    "voicing": (
+        "f0_hz",
+        "spl_db",
+        "mean_flow_cm3s",
+        "ac_flow_cm3s",
+        "closed_quotient",
+        "max_abs_u_cm",
+        "vd_volume_mean",
+        "ser_volume_mean",
+    ),
+    "growth-rate": ("spl_db", "vd_D", "vd_K_c", "vd_K_fast", "ser_D", "ser_K_c", "ser_K_fast"),
+}
+UNITS = {"voicing": VOICING_COLUMNS, "growth-rate": GROWTH_COLUMNS}
+
+
+def parse_levels(text: str) -> tuple[tuple[int, float], ...]:
+    """``"11:1.0,15:0.75,..."`` -> ((11, 1.0), (15, 0.75), ...): layers and size factor."""
+    levels = []
+    for item in text.split(","):
+        try:
+            nz, sf = item.split(":")
+            levels.append((int(nz), float(sf)))
+        except ValueError:
+            raise ConfigError(f"--levels {text!r}: expected LAYERS:SIZE_FACTOR,... (e.g. 11:1.0,15:0.75)") from None
+    if len(set(levels)) != len(levels):
+        raise ConfigError(f"--levels {text!r}: a level is repeated")
+    return tuple(levels)
+
+
+def mesh_size(mesh) -> float:
+    """h = (mean tet volume)^(1/3), cm."""
+    p = mesh.points[mesh.tets]
+    vol = np.abs(np.einsum("ij,ij->i", p[:, 1] - p[:, 0], np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 0]))) / 6.0
+    return float(np.cbrt(vol.mean()))
+
+
+def observed_order(h, f) -> float | None:
+    """Order p of f = f0 + C h^p through three (h, f), h decreasing: the root of
+    (h1^p - h2^p)/(h2^p - h3^p) = (f1 - f2)/(f2 - f3) in 0.05 <= p <= 10; None if the
+    three are not monotone (or equal) or no p in that range fits."""
+    from scipy.optimize import brentq
+
+    (h1, h2, h3), (f1, f2, f3) = h, f
+    d1, d2 = f1 - f2, f2 - f3
+    if not (h1 > h2 > h3 > 0) or d1 * d2 <= 0:
+        return None
+    q = d1 / d2
+
+    def g(p):
+        return (h1**p - h2**p) / (h2**p - h3**p) - q
+
+    lo, hi = 0.05, 10.0
+    if g(lo) * g(hi) > 0:
+        return None
+    return float(brentq(g, lo, hi, xtol=1e-12))
+
+
+def richardson(h, f, p: float) -> float:
+    """f0 of f = f0 + C h^p from the two finest (h, f) pairs (h decreasing)."""
+    (ha, hb), (fa, fb) = h[-2:], f[-2:]
+    return float(fb + (fb - fa) / ((ha / hb) ** p - 1.0))
+
+
+def convergence_rows(levels: list[dict], measures: tuple[str, ...]) -> dict:
+    """Per measure: the observed order, the h -> 0 estimate and each level's relative
+    difference from it, from the three finest levels that ran (``levels``: dicts with
+    ``h_cm``, ``status`` and ``summary``, any order)."""
+    ok = sorted((lv for lv in levels if lv["status"] == "complete"), key=lambda lv: -lv["h_cm"])
+    out = {}
+    for m in measures:
+        pts = [(lv["h_cm"], lv["summary"].get(m)) for lv in ok]
+        pts = [(h, v) for h, v in pts if isinstance(v, (int, float)) and math.isfinite(v)]
+        rec = {"order": None, "h0_estimate": None, "relative_error": {}, "note": ""}
+        if len(pts) < 3:
+            rec["note"] = f"{len(pts)} level(s) with a value: an order needs 3"
+        else:
+            h, f = zip(*pts[-3:], strict=True)
+            p = observed_order(h, f)
+            if p is None:
+                rec["note"] = (
+                    "the three finest levels are not monotone, or their differences fit no order in 0.05-10 "
+                    "(not yet in the asymptotic range)"
+                )
+            else:
+                f0 = richardson(h, f, p)
+                rec.update(order=p, h0_estimate=f0)
+                if f0 != 0:
+                    rec["relative_error"] = {f"{hh:.6g}": (v - f0) / abs(f0) for hh, v in pts}
+        out[m] = rec
+    return out
+
+
+def run_convergence(
+    config,
+    out_dir: str | Path,
+    *,
+    levels=SERIES,
+    analysis: str = "voicing",
+    overrides: tuple[str, ...] = (),
+    workers: int | None = None,
+    scheduler: str | None = None,
+    announce=None,
+    progress: Progress | None = None,
+) -> dict:
+    """Run the levels not yet done in ``out_dir`` (``analysis``: ``"voicing"`` or
+    ``"growth-rate"``), write ``convergence.csv`` and ``convergence.json``; returns the
+    latter's content."""
+    analysis = analysis_name(analysis)
+    if analysis not in MEASURES:
+        raise ConfigError(f"convergence analysis {analysis!r}: expected one of {sorted(MEASURES)}")
+    if len(levels) < 3:
+        raise ConfigError(f"a convergence study needs at least 3 levels (got {len(levels)})")
+    out_dir = Path(out_dir)
+    axes = [
+        Axis("mesh.nz", tuple(int(nz) for nz, _ in levels)),
+        Axis("mesh.size_factor", tuple(float(s) for _, s in levels)),
+    ]
+    overrides = ("mesh.source=m5", *overrides)
+    sizes = {}
+    for pt in sweep_points(config, axes, overrides, paired=True):  # checked before any run; h of each mesh
+        mesh = mesh_from_config(pt.config.mesh)
+        sizes[pt.index] = (mesh.n_cells, mesh_size(mesh))
+    sweep = run_sweep(
+        config,
+        axes,
+        out_dir / "levels",
+        overrides=overrides,
+        analysis=analysis,
+        workers=workers,
+        scheduler=scheduler,
+        announce=announce,
+        progress=progress,
+        paired=True,
+    )
+    rows = []
+    for rec in sweep["points"]:
+        tets, h = sizes[rec["index"]]
+        nz, sf = rec["values"]["mesh.nz"], rec["values"]["mesh.size_factor"]
+        rows.append(
+            {
+                "nz": nz,
+                "size_factor": sf,
+                "tets": tets,
+                "h_cm": h,
+                "status": rec["status"],
+                "summary": rec["summary"],
+                "message": rec["message"],
+                "paper_mesh": (nz, sf) == PAPER_LEVEL,
+            }
+        )
+    measures = MEASURES[analysis]
+    result = {
+        "analysis": analysis,
+        "levels": rows,
+        "measures": convergence_rows(rows, measures),
+        "units": {"h_cm": "cm ((mean tet volume)^(1/3))", **{m: UNITS[analysis][m] for m in measures}},
+        "provenance": provenance(),
+    }
+    write_json(out_dir / "convergence.json", result)
+    _write_csv(out_dir / "convergence.csv", rows, measures, result["units"])
+    return result
+
+
+def _write_csv(path: Path, rows: list[dict], measures: tuple[str, ...], units: dict) -> None:
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(
+                ["nz", "size_factor", "tets", "h (cm)", "status", *(f"{m} ({units[m]})" for m in measures), "message"]
+            )
+            for r in sorted(rows, key=lambda r: -r["h_cm"]):
+                s = r["summary"]
+                w.writerow(
+                    [
+                        r["nz"],
+                        r["size_factor"],
+                        r["tets"],
+                        f"{r['h_cm']:.6g}",
+                        r["status"],
+                        *(s.get(m, "") for m in measures),
+                        r["message"],
+                    ]
+                )

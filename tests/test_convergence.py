@@ -1,0 +1,65 @@
+"""Mesh convergence: the observed order and Richardson estimate on closed-form data,
+and the command on three tiny M5 levels."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from vfedema.config import ConfigError
+from vfedema.convergence import convergence_rows, observed_order, parse_levels, richardson
+
+
+def test_order_and_richardson_recover_a_known_power_law():
+    """f = 3 + 2 h^1.7 on unevenly spaced h: the order is 1.7 and h -> 0 gives 3; a
+    non-monotone triple or too few levels give no order, and say why."""
+    h = (0.1, 0.07, 0.045)
+    f = tuple(3.0 + 2.0 * x**1.7 for x in h)
+    p = observed_order(h, f)
+    assert p == pytest.approx(1.7, rel=1e-9)
+    assert richardson(h, f, p) == pytest.approx(3.0, rel=1e-12)
+    assert observed_order(h, (1.0, 2.0, 1.5)) is None
+    levels = [
+        {"h_cm": x, "status": "complete", "summary": {"a": v, "b": 1.0 + x * (i % 2)}}
+        for i, (x, v) in enumerate(zip(h, f))
+    ]
+    levels.append({"h_cm": 0.2, "status": "failed", "summary": {}, "message": "inverted"})
+    rows = convergence_rows(levels, ("a", "b", "c"))
+    assert rows["a"]["order"] == pytest.approx(1.7) and rows["a"]["h0_estimate"] == pytest.approx(3.0)
+    assert rows["a"]["relative_error"]["0.045"] == pytest.approx(2 * 0.045**1.7 / 3)
+    assert rows["b"]["order"] is None and "not monotone" in rows["b"]["note"]
+    assert rows["c"]["order"] is None and "needs 3" in rows["c"]["note"]
+
+
+def test_levels_parse_and_are_checked():
+    assert parse_levels("11:1.0,15:0.75") == ((11, 1.0), (15, 0.75))
+    with pytest.raises(ConfigError, match="LAYERS:SIZE_FACTOR"):
+        parse_levels("11,15")
+    with pytest.raises(ConfigError, match="repeated"):
+        parse_levels("11:1,11:1")
+
+
+@pytest.mark.slow
+def test_convergence_command_on_tiny_levels(tmp_path, capsys):
+    """Three tiny M5 levels, short runs: one row per level (tets growing, h shrinking),
+    the table with units, the JSON, the figure; a re-run runs nothing again."""
+    from vfedema.cli import main
+
+    out = tmp_path / "conv"
+    args = ["convergence", "coarse", "--out", str(out), "--levels", "5:2.0,6:1.75,8:1.5"]
+    args += ["--set", "time.n_steps=300", "--set", "output.field_every=0", "--workers", "1", "--no-progress"]
+    assert main(args) == 0
+    c = json.loads((out / "convergence.json").read_text())
+    lv = sorted(c["levels"], key=lambda r: -r["h_cm"])
+    assert [(r["nz"], r["size_factor"]) for r in lv] == [(5, 2.0), (6, 1.75), (8, 1.5)]
+    assert np.all(np.diff([r["tets"] for r in lv]) > 0) and all(r["status"] == "complete" for r in lv)
+    assert set(c["measures"]) >= {"f0_hz", "spl_db", "vd_volume_mean"} and c["units"]["f0_hz"] == "Hz"
+    rows = list(csv.reader((out / "convergence.csv").open()))
+    assert rows[0][:4] == ["nz", "size_factor", "tets", "h (cm)"] and "f0_hz (Hz)" in rows[0] and len(rows) == 4
+    assert (out / "convergence.png").stat().st_size > 0
+    assert "NZ8 size 1.5: 2088 tets" in capsys.readouterr().out
+    again = json.loads(json.dumps(c))
+    assert main(args) == 0
+    assert json.loads((out / "levels" / "sweep.json").read_text())["ran_now"] == 0
+    assert json.loads((out / "convergence.json").read_text())["levels"] == again["levels"]
