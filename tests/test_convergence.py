@@ -8,18 +8,23 @@ import numpy as np
 import pytest
 
 from vfedema.config import ConfigError
-from vfedema.convergence import convergence_rows, observed_order, parse_levels, richardson
+from vfedema.convergence import convergence_rows, fit_power_law, observed_order, parse_levels, richardson
 
 
 def test_order_and_richardson_recover_a_known_power_law():
-    """f = 3 + 2 h^1.7 on unevenly spaced h: the order is 1.7 and h -> 0 gives 3; a
-    non-monotone triple or too few levels give no order, and say why."""
+    """f = 3 + 2 h^1.7 on unevenly spaced h: the order is 1.7 and h -> 0 gives 3, from
+    three levels (exact) and from five (least squares); a non-monotone triple, a value
+    that grows as h -> 0, or too few levels give no order, and say why."""
     h = (0.1, 0.07, 0.045)
     f = tuple(3.0 + 2.0 * x**1.7 for x in h)
     p = observed_order(h, f)
     assert p == pytest.approx(1.7, rel=1e-9)
     assert richardson(h, f, p) == pytest.approx(3.0, rel=1e-12)
     assert observed_order(h, (1.0, 2.0, 1.5)) is None
+    h5 = (0.1, 0.08, 0.07, 0.05, 0.04)  # more levels: least squares, the same law
+    p5, f0, rms = fit_power_law(h5, [3.0 + 2.0 * x**1.7 for x in h5])
+    assert p5 == pytest.approx(1.7, rel=1e-5) and f0 == pytest.approx(3.0, rel=1e-6) and rms < 1e-8
+    assert fit_power_law(h5, [1.0 / x for x in h5]) is None  # growing as h -> 0: no order
     levels = [
         {"h_cm": x, "status": "complete", "summary": {"a": v, "b": 1.0 + x * (i % 2)}}
         for i, (x, v) in enumerate(zip(h, f))
@@ -27,6 +32,7 @@ def test_order_and_richardson_recover_a_known_power_law():
     levels.append({"h_cm": 0.2, "status": "failed", "summary": {}, "message": "inverted"})
     rows = convergence_rows(levels, ("a", "b", "c"))
     assert rows["a"]["order"] == pytest.approx(1.7) and rows["a"]["h0_estimate"] == pytest.approx(3.0)
+    assert rows["a"]["levels_used"] == 3
     assert rows["a"]["relative_error"]["0.045"] == pytest.approx(2 * 0.045**1.7 / 3)
     assert rows["b"]["order"] is None and "not monotone" in rows["b"]["note"]
     assert rows["c"]["order"] is None and "needs 3" in rows["c"]["note"]

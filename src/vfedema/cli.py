@@ -251,7 +251,9 @@ def _cmd_convergence(args) -> int:
         if rec["order"] is None:
             print(f"{m}: no observed order ({rec['note']})")
         else:
-            print(f"{m}: order {rec['order']:.2f}, h -> 0 estimate {rec['h0_estimate']:.6g} ({out['units'][m]})")
+            print(
+                f"{m}: order {rec['order']:.2f} from {rec['levels_used']} levels, h -> 0 estimate {rec['h0_estimate']:.6g} ({out['units'][m]})"
+            )
     print(f"table {Path(args.out) / 'convergence.csv'}, figure {plot_convergence(args.out)}")
     return 0
 

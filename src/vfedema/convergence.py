@@ -5,10 +5,10 @@ The levels are (layers, size factor) pairs of the mesh generator (``mesh.nz``,
 ``mesh.size_factor``; default: those of the shared refinement series, 11 to 30 layers),
 run as one paired sweep (:func:`vfedema.sweep.run_sweep`, so on the executor, resumable,
 a failed level kept as a row with its message) in ``DIR/levels/``. Per level the mesh
-size h = (mean tet volume)^(1/3) (cm). Per measure, from the three finest levels that
-ran: the observed order p of f(h) = f0 + C h^p (:func:`observed_order`; none if the
-three are not monotone), the h -> 0 estimate f0 (:func:`richardson`) and each level's
-relative difference from it. Written to ``DIR/convergence.csv`` (units in the column
+size h = (mean tet volume)^(1/3) (cm). Per measure, from the finest levels that ran
+and are monotone (at least three): the observed order p of f(h) = f0 + C h^p and the
+h -> 0 estimate f0 (:func:`fit_power_law`: Richardson's for three levels, least
+squares for more), and each level's relative difference from f0. Written to ``DIR/convergence.csv`` (units in the column
 names) and ``DIR/convergence.json``.
 """
 
@@ -93,31 +93,63 @@ def richardson(h, f, p: float) -> float:
     return float(fb + (fb - fa) / ((ha / hb) ** p - 1.0))
 
 
+def fit_power_law(h, f) -> tuple[float, float, float] | None:
+    """(p, f0, rms residual) of f = f0 + C h^p through n >= 3 monotone (h, f), h
+    decreasing: exact for three (:func:`observed_order`, :func:`richardson`), least
+    squares for more (f0, C linear for each p; p from a scan of 0.05-10 refined by a
+    bounded 1D minimisation); None if not monotone or no order fits."""
+    from scipy.optimize import minimize_scalar
+
+    h, f = np.asarray(h, float), np.asarray(f, float)
+    d = np.diff(f)
+    if h.size < 3 or not (np.all(d > 0) or np.all(d < 0)) or not np.all(np.diff(h) < 0):
+        return None
+    if h.size == 3:
+        p = observed_order(h, f)
+        return None if p is None else (p, richardson(h, f, p), 0.0)
+
+    def misfit(p):
+        A = np.column_stack([np.ones_like(h), h**p])
+        coef, *_ = np.linalg.lstsq(A, f, rcond=None)
+        return float(np.sqrt(np.mean((A @ coef - f) ** 2))), coef
+
+    grid = np.geomspace(0.05, 10.0, 200)
+    i = int(np.argmin([misfit(p)[0] for p in grid]))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+    p = float(minimize_scalar(lambda q: misfit(q)[0], bounds=(lo, hi), method="bounded").x)
+    rms, (f0, _) = misfit(p)
+    if p <= 0.051 or p >= 9.99:  # on the edge of the range: no order fits
+        return None
+    return p, float(f0), rms
+
+
 def convergence_rows(levels: list[dict], measures: tuple[str, ...]) -> dict:
-    """Per measure: the observed order, the h -> 0 estimate and each level's relative
-    difference from it, from the three finest levels that ran (``levels``: dicts with
-    ``h_cm``, ``status`` and ``summary``, any order)."""
+    """Per measure: the observed order and the h -> 0 estimate (:func:`fit_power_law`)
+    from the longest run of finest levels that is monotone (at least three), and each
+    level's relative difference from the estimate (``levels``: dicts with ``h_cm``,
+    ``status`` and ``summary``, any order)."""
     ok = sorted((lv for lv in levels if lv["status"] == "complete"), key=lambda lv: -lv["h_cm"])
     out = {}
     for m in measures:
         pts = [(lv["h_cm"], lv["summary"].get(m)) for lv in ok]
         pts = [(h, v) for h, v in pts if isinstance(v, (int, float)) and math.isfinite(v)]
-        rec = {"order": None, "h0_estimate": None, "relative_error": {}, "note": ""}
+        rec = {"order": None, "h0_estimate": None, "fit_rms": None, "levels_used": 0, "relative_error": {}, "note": ""}
+        n = 2
+        while n < len(pts) and (pts[-n - 1][1] - pts[-n][1]) * (pts[-2][1] - pts[-1][1]) > 0:
+            n += 1  # the finest levels' differences keep their sign
+        fit = fit_power_law(*zip(*pts[-n:], strict=True)) if len(pts) >= 3 and n >= 3 else None
         if len(pts) < 3:
             rec["note"] = f"{len(pts)} level(s) with a value: an order needs 3"
+        elif fit is None:
+            rec["note"] = (
+                "the three finest levels are not monotone, or their differences fit no order in 0.05-10 "
+                "(not yet in the asymptotic range)"
+            )
         else:
-            h, f = zip(*pts[-3:], strict=True)
-            p = observed_order(h, f)
-            if p is None:
-                rec["note"] = (
-                    "the three finest levels are not monotone, or their differences fit no order in 0.05-10 "
-                    "(not yet in the asymptotic range)"
-                )
-            else:
-                f0 = richardson(h, f, p)
-                rec.update(order=p, h0_estimate=f0)
-                if f0 != 0:
-                    rec["relative_error"] = {f"{hh:.6g}": (v - f0) / abs(f0) for hh, v in pts}
+            p, f0, rms = fit
+            rec.update(order=p, h0_estimate=f0, fit_rms=rms, levels_used=n)
+            if f0 != 0:
+                rec["relative_error"] = {f"{hh:.6g}": (v - f0) / abs(f0) for hh, v in pts}
         out[m] = rec
     return out
 

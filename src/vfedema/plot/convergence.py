@@ -44,7 +44,10 @@ def plot_convergence(out_dir: str | Path) -> Path:
         ax.invert_xaxis()
     for ax in axes.ravel()[len(measures) :]:
         ax.set_visible(False)
-    axes.ravel()[0].legend(fontsize=7)
+    for ax in axes.ravel()[: len(measures)]:
+        if ax.get_legend_handles_labels()[1]:
+            ax.legend(fontsize=7)
+            break
     path = out_dir / "convergence.png"
     _finish(fig, axes.ravel()[: len(measures)], path, xlabel="mesh size h (cm)")
     return path
