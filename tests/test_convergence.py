@@ -25,6 +25,8 @@ def test_order_and_richardson_recover_a_known_power_law():
     p5, f0, rms = fit_power_law(h5, [3.0 + 2.0 * x**1.7 for x in h5])
     assert p5 == pytest.approx(1.7, rel=1e-5) and f0 == pytest.approx(3.0, rel=1e-6) and rms < 1e-8
     assert fit_power_law(h5, [1.0 / x for x in h5]) is None  # growing as h -> 0: no order
+    slow = convergence_rows([{"h_cm": x, "status": "complete", "summary": {"a": 1 + x**0.5}} for x in h], ("a",))["a"]
+    assert slow["order"] == pytest.approx(0.5) and "unreliable" in slow["note"]
     levels = [
         {"h_cm": x, "status": "complete", "summary": {"a": v, "b": 1.0 + x * (i % 2)}}
         for i, (x, v) in enumerate(zip(h, f))

@@ -252,8 +252,11 @@ def _cmd_convergence(args) -> int:
             print(f"{m}: no observed order ({rec['note']})")
         else:
             print(
-                f"{m}: order {rec['order']:.2f} from {rec['levels_used']} levels, h -> 0 estimate {rec['h0_estimate']:.6g} ({out['units'][m]})"
+                f"{m}: order {rec['order']:.2f} from {rec['levels_used']} levels, "
+                f"h -> 0 estimate {rec['h0_estimate']:.6g} ({out['units'][m]})"
             )
+            if rec["note"]:
+                print(f"  {rec['note']}")
     print(f"table {Path(args.out) / 'convergence.csv'}, figure {plot_convergence(args.out)}")
     return 0
 

@@ -148,6 +148,11 @@ def convergence_rows(levels: list[dict], measures: tuple[str, ...]) -> dict:
         else:
             p, f0, rms = fit
             rec.update(order=p, h0_estimate=f0, fit_rms=rms, levels_used=n)
+            if p < 1.0:
+                rec["note"] = (
+                    f"order {p:.2f} < 1: the levels are far from h -> 0 in this measure, and the estimate "
+                    "extrapolates far beyond them (unreliable)"
+                )
             if f0 != 0:
                 rec["relative_error"] = {f"{hh:.6g}": (v - f0) / abs(f0) for hh, v in pts}
         out[m] = rec
