@@ -33,7 +33,8 @@ import sys
 import time
 from pathlib import Path
 
-SERIES = [(11, 1.0), (12, 0.94), (15, 0.75), (19, 0.6), (22, 0.5), (24, 0.47), (30, 0.38)]
+from vfedema.convergence import SERIES  # the levels of the shared refinement series
+
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "reference" / "meshes"
 TARGET_MS_PER_KTET = 0.7
 TARGET_SLOPE = 1.15

@@ -234,7 +234,7 @@ def _cmd_convergence(args) -> int:
         out = convergence_case(
             args.config,
             args.out,
-            levels=args.levels,
+            **({"levels": args.levels} if args.levels else {}),
             analysis=args.analysis,
             overrides=tuple(args.set or ()),
             workers=args.workers,
@@ -464,7 +464,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cv.add_argument(
         "--levels",
-        default="11:1.0,12:0.94,15:0.75,19:0.6,22:0.5,24:0.47,30:0.38",
+        default=None,
         metavar="NZ:SIZE,...",
         help="layers:size factor of each level (default: the shared refinement series, 11 to 30 layers)",
     )

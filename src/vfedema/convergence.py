@@ -185,9 +185,9 @@ def run_convergence(
         Axis("mesh.size_factor", tuple(float(s) for _, s in levels)),
     ]
     overrides = ("mesh.source=m5", *overrides)
-    sizes = {}
+    sizes, meshes = {}, {}
     for pt in sweep_points(config, axes, overrides, paired=True):  # checked before any run; h of each mesh
-        mesh = mesh_from_config(pt.config.mesh)
+        mesh = meshes[pt.config.mesh] = mesh_from_config(pt.config.mesh)
         sizes[pt.index] = (mesh.n_cells, mesh_size(mesh))
     sweep = run_sweep(
         config,
@@ -200,6 +200,7 @@ def run_convergence(
         announce=announce,
         progress=progress,
         paired=True,
+        meshes=meshes,  # generated once, above
     )
     rows = []
     for rec in sweep["points"]:

@@ -392,9 +392,11 @@ def run_sweep(
     announce=None,
     progress: Progress | None = None,
     paired: bool = False,
+    meshes: dict | None = None,
 ) -> dict:
     """Run every point of the grid (``paired``: of the axes side by side, see
-    :func:`sweep_points`) not yet done in ``out_dir``; write the table.
+    :func:`sweep_points`) not yet done in ``out_dir``; write the table. ``meshes``: meshes
+    already built, by mesh configuration (the others are built here).
 
     ``analysis``: ``"voicing"`` (one run per point, points side by side),
     ``"growth-rate"`` or ``"tissue"`` (``"progress"``, its old name; one analysis or
@@ -420,7 +422,8 @@ def run_sweep(
             todo.append((p, t))
         else:
             records[p.index] = rec
-    meshes = {mc: mesh_from_config(mc) for mc in {p.config.mesh for p, _ in todo}}  # each generated once
+    given = meshes or {}
+    meshes = {mc: given.get(mc) or mesh_from_config(mc) for mc in {p.config.mesh for p, _ in todo}}  # once each
     # a bad swelling field is an input error, found before any run
     mus = {p.index: swelling_from_config(p.config.swelling, meshes[p.config.mesh]) for p, _ in todo}
     t0 = time.perf_counter()

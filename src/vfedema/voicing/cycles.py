@@ -179,8 +179,12 @@ class Settling:
     start: int | None = None  # index of the first averaged cycle, once settled
     repeat: int | None = None  # cycles per repeat of the motion, once settled
     length: int | None = None  # cycles averaged, once settled
-    changes: list[float] = field(default_factory=list)  # each cycle's smallest change over the lags
     by_lag: dict[int, list[float]] = field(default_factory=dict)  # cycle k -> its change at lag P (index P - 1)
+
+    @property
+    def changes(self) -> list[float]:
+        """Each cycle's smallest change over the lags (cycles 1, 2, ...)."""
+        return [min(self.by_lag[k]) for k in sorted(self.by_lag)]
 
     def change(self, a: Cycle, b: Cycle) -> float:
         """The largest relative change from cycle ``b`` to a later one, ``a``."""
@@ -202,7 +206,6 @@ class Settling:
             return
         row = [self.change(cycles[k], cycles[k - P]) for P in range(1, min(MAX_LAG, k) + 1)]
         self.by_lag[k] = row
-        self.changes.append(min(row))
         for P in range(1, len(row) + 1):
             if k - P - self.pairs + 1 < 0:
                 break
