@@ -227,13 +227,17 @@ def start_local(workers: int, threads_per_run: int) -> DaskExecutor:
     # side), so this cluster's workers keep glibc's default; the one-thread BLAS settings stay
     env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
     env.pop("MALLOC_TRIM_THRESHOLD_", None)
+    # The workers log at CRITICAL only: a run's failure reaches the user through its
+    # future, and a worker still busy with a run when the cluster closes on that failure
+    # logs its lost scheduler heartbeat as an ERROR with a traceback (seen in CI), which
+    # is shutdown noise, not news
     with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
         cluster = LocalCluster(
             n_workers=workers,
             threads_per_worker=1,
             processes=True,
             dashboard_address=dashboard,
-            silence_logs=logging.ERROR,
+            silence_logs=logging.CRITICAL,
             host="127.0.0.1",
         )
     client = Client(cluster, set_as_default=False)
