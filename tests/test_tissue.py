@@ -429,6 +429,48 @@ def test_K_from_growth_rate_analysis_and_resume(tmp_path, monkeypatch):
     np.testing.assert_array_equal(again.read_step(0).rate, step0.rate)
 
 
+def test_K_and_H_per_layer():
+    """Each layer takes its own K and H where set, the single values elsewhere; an unset
+    key stays out of the stored TOML and reads back unset."""
+    from vfedema.config import config_from_toml, to_toml
+
+    cover = np.array([True, True, False])
+    K, Hc = TissueParameters(K=2e-5, H=0.1).cell_rates(3e-5, cover)
+    np.testing.assert_array_equal(K, [3e-5, 3e-5, 3e-5])
+    np.testing.assert_array_equal(Hc, [0.1, 0.1, 0.1])
+    tp = TissueParameters(K=2e-5, H=0.1, K_body=1e-6, H_cover=0.3)
+    K, Hc = tp.cell_rates(2e-5, cover)
+    np.testing.assert_array_equal(K, [2e-5, 2e-5, 1e-6])
+    np.testing.assert_array_equal(Hc, [0.3, 0.3, 0.1])
+    assert tp.H_swelling == 0.3 and tp.per_layer and not TissueParameters().per_layer
+    cfg = _cfg(K_body=1e-6, H_cover=0.3)
+    text = to_toml(cfg)
+    assert "K_body = 1e-06" in text and "K_cover" not in text and "H_body" not in text
+    back = config_from_toml(text)
+    assert back.tissue == cfg.tissue and back.tissue.K_cover is None
+    with pytest.raises(ConfigError, match="tissue.K_body = -1"):
+        _cfg(K_body=-1.0)
+    with pytest.raises(ConfigError, match="must be a number"):
+        _cfg(H_body="fast")
+    with pytest.raises(ConfigError, match="K_cover .* K_from"):
+        _cfg(K_cover=1e-5, K_from="fast")
+
+
+def test_tissue_run_with_a_body_that_neither_swells_nor_heals(tmp_path):
+    """K_body = H_body = 0: the body keeps mu = 1 while the cover swells as with the
+    single K and H (the synthetic damage of a cell depends only on its own mu)."""
+    single = ProgressStore(run_progress(_cfg(), tmp_path / "a", evaluator=SyntheticEvaluator())).read_all()
+    layered = _cfg(K_body=0.0, H_body=0.0)
+    ev = SyntheticEvaluator()
+    two = ProgressStore(run_progress(layered, tmp_path / "b", evaluator=ev)).read_all()
+    body = ~ev.cover
+    assert body.any() and ev.cover.any()
+    np.testing.assert_array_equal(two["mu"][:, body], 1.0)
+    assert np.all(two["mu"][-1, ev.cover] > 1.0)
+    # the compensation differs (less total swelling), so the cover agrees to the first step only
+    np.testing.assert_allclose(two["mu"][1, ev.cover], single["mu"][1, ev.cover], rtol=1e-12)
+
+
 def test_K_from_refuses_unknown_names():
     with pytest.raises(ConfigError, match="tissue.K_from"):
         config_from_dict({"tissue": {"K_from": "quick"}}, Config())

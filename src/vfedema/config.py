@@ -165,6 +165,10 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "voicing.settle_tol": (1e-6, 1.0),
     "tissue.K": (0.0, 1.0),
     "tissue.H": (0.0, 100.0),
+    "tissue.K_cover": (0.0, 1.0),
+    "tissue.K_body": (0.0, 1.0),
+    "tissue.H_cover": (0.0, 100.0),
+    "tissue.H_body": (0.0, 100.0),
     "tissue.dt_max_h": (1e-6, 100.0),
     "tissue.dmu_max": (1e-4, 0.5),
     "tissue.t_final_h": (0.0, 1000.0),
@@ -219,7 +223,11 @@ def _coerce_int_tuple(key: str, value):
 
 def _coerce_as(tp, key: str, value):
     """``value`` checked against (and converted to) the field type ``tp``: bool, int,
-    float (finite), str or a tuple of ints; other types as given."""
+    float (finite), str or a tuple of ints, or an optional one of these (unset: the key
+    left out); other types as given."""
+    args = typing.get_args(tp)
+    if type(None) in args and len(args) == 2:
+        tp = next(a for a in args if a is not type(None))
     if tp is bool:
         return _coerce_bool(key, value)
     if tp is int:
@@ -465,6 +473,8 @@ def to_toml(cfg: Config) -> str:
             continue
         lines.append(f"[{section}]")
         for k, v in values.items():
+            if v is None:  # an optional key left unset: TOML has no null
+                continue
             if isinstance(v, bool):
                 s = "true" if v else "false"
             elif isinstance(v, str):

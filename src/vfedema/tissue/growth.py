@@ -196,7 +196,7 @@ def growth_rate_analysis(
         lo = done[len(measures) + k] if central else None
         out[measure] = growth_rate_terms(
             measure,
-            cfg.tissue.H,
+            cfg.tissue.H_swelling,
             dmus[measure],
             base.damage(measure),
             plus.damage(measure),
@@ -220,7 +220,7 @@ def growth_rate_analysis(
 
 def growth_analysis_key(cfg: Config) -> str:
     """A hash of what a growth-rate analysis depends on: the configuration less the
-    tissue run's own keys (but for the healing rate ``tissue.H``), the output options
+    tissue run's own keys (but for the cover's healing rate, ``tissue.H_swelling``), the output options
     and the compensation search. Two configurations with the same key have the same
     analysis (e.g. ``paper`` and ``paper-ser-fast``), so one's result serves the other."""
     import dataclasses
@@ -231,7 +231,7 @@ def growth_analysis_key(cfg: Config) -> str:
 
     core = dataclasses.replace(
         cfg,
-        tissue=TissueParameters(H=cfg.tissue.H),
+        tissue=TissueParameters(H=cfg.tissue.H_swelling),
         output=OutputOptions(),
         compensation=CompensationOptions(),
         execution=ExecutionOptions(),

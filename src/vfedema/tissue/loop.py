@@ -272,19 +272,19 @@ def _compensate_warm_or_rest(compensator: Compensator, mu, target, guess, slope,
 
 
 def _tissue_step(
-    s: _Stand, compensator: Compensator, target: float, K: float, tp, sens: Sensitivity | None = None
+    s: _Stand, compensator: Compensator, target: float, rates: tuple, tp, sens: Sensitivity | None = None
 ) -> tuple[_Stand, object]:
     """One tissue step from ``s``: forward Euler on mu, the compensated voicing run at
     the new swelling (from the predicted p_sub, starting where the last run ended), the
     new rate and step size; the new stand and the step's record (its summary with the
-    compensation's history and guess)."""
+    compensation's history and guess); ``rates``: (K, H) per cell of eq. (12)."""
     mu = euler_update(s.mu, s.rate, s.dt)
     t = s.t + s.dt
     guess, how, secant = _predict_psub(s, mu, t, sens)
     slope = s.slope if s.slope is not None or sens is None else sens.dprms_dpsub
     comp, warm_note = _compensate_warm_or_rest(compensator, mu, target, guess, slope, s.correction, s.warm)
     out = comp.result
-    rate = swelling_rate(mu, out.damage(tp.measure), K, tp.H)
+    rate = swelling_rate(mu, out.damage(tp.measure), *rates)
     dt = euler_step_size(rate, tp, t)
     summary = {
         **out.summary,
@@ -341,7 +341,7 @@ def _start(cfg: Config, out_dir: Path, ev, output: _Output, executor: Executor |
     out = ev.run(mu0, psub)
     target = out.p_rms_pa
     output.store.create(ev.mesh, ev.volumes, to_toml(cfg), target, tp.measure, K)
-    rate = swelling_rate(mu0, out.damage(tp.measure), K, tp.H)
+    rate = swelling_rate(mu0, out.damage(tp.measure), *tp.cell_rates(K, ev.cover))
     dt = euler_step_size(rate, tp, 0.0)
     output.step_done(_record(0.0, out, 1, None, rate, dt, mu0))
     sens = Sensitivity.from_report(report, tp.measure, out.damage(tp.measure), ev.cover, ev.volumes)
@@ -448,9 +448,10 @@ def run_tissue(
     else:
         K, target, s, sens = _start(cfg, out_dir, runs, output, executor)
     compensator = _compensator(cfg, runs)
+    rates = tp.cell_rates(K, runs.cover)
     while not s.finished(tp.t_final_h):
         try:
-            s, rec = _tissue_step(s, compensator, target, K, tp, sens)
+            s, rec = _tissue_step(s, compensator, target, rates, tp, sens)
         except CompensationError as exc:
             # the steps so far stay in the store; the reason is recorded with them
             store.set_status(f"stopped at t = {s.t + s.dt:.6g} h: {exc}")

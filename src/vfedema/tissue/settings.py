@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..errors import ParameterError
 
 # the damage measures dbar of eq. (12) can be (eqs. 7-8), by their field names
@@ -22,6 +24,13 @@ class TissueParameters:
     growth-rate analysis of this very configuration (eq. 17; K_fast gives
     lambda = growth.lambda_fast, K_slow lambda = growth.lambda_slow, K_c lambda = 0),
     which is how the paper defines its cases. ``K`` is then ignored.
+
+    ``K_cover``, ``K_body`` (cm^3/erg) and ``H_cover``, ``H_body`` (1/h): K and H per
+    layer (the paper's discussion expects both to differ between cover and body);
+    unset (None), a layer takes the single ``K`` and ``H``. The growth-rate analysis
+    swells the cover only, so its rates use H_cover and its K (K_c, K_fast, K_slow) is
+    the cover's: with ``K_from`` that K is K_cover (which must then be unset), and
+    K_body is its own value if set, else the same K.
     """
 
     K: float = 1.2e-5
@@ -31,6 +40,10 @@ class TissueParameters:
     dmu_max: float = 0.05
     t_final_h: float = 0.16
     K_from: str = ""
+    K_cover: float | None = None
+    K_body: float | None = None
+    H_cover: float | None = None
+    H_body: float | None = None
 
     def __post_init__(self):
         if self.K_from not in K_FROM:
@@ -43,6 +56,39 @@ class TissueParameters:
             raise ParameterError(f"tissue.H = {self.H} must be >= 0 (1/h)")
         if not (self.dt_max_h > 0 and self.dmu_max > 0 and self.t_final_h >= 0):
             raise ParameterError("tissue.dt_max_h, tissue.dmu_max must be > 0 and tissue.t_final_h >= 0")
+        for name in ("K_cover", "K_body", "H_cover", "H_body"):
+            v = getattr(self, name)
+            if v is not None and not v >= 0:
+                unit = "cm^3/erg" if name[0] == "K" else "1/h"
+                raise ParameterError(f"tissue.{name} = {v} must be >= 0 ({unit})")
+        if self.K_from and self.K_cover is not None:
+            raise ParameterError(
+                f"tissue.K_cover = {self.K_cover} and tissue.K_from = {self.K_from!r} both set the cover's K: "
+                "unset one (with K_from, the growth-rate analysis gives K_cover)"
+            )
+
+    @property
+    def H_swelling(self) -> float:
+        """The healing rate (1/h) of the cover, where the growth-rate analysis swells."""
+        return self.H if self.H_cover is None else self.H_cover
+
+    @property
+    def per_layer(self) -> bool:
+        """Whether any layer has a K or H of its own."""
+        return any(getattr(self, n) is not None for n in ("K_cover", "K_body", "H_cover", "H_body"))
+
+    def cell_rates(self, K: float, cover: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(K per cell in cm^3/erg, H per cell in 1/h) of eq. (12) for the single K
+        ``K`` (``tissue.K`` or the growth-rate analysis's) and the cover mask ``cover``
+        (n_cells,): each layer's own value where set, else ``K`` and ``tissue.H``."""
+        cover = np.asarray(cover, dtype=bool)
+
+        def pick(v_cover, v_body, v):
+            a = v if v_cover is None else v_cover
+            b = v if v_body is None else v_body
+            return np.where(cover, float(a), float(b))
+
+        return pick(self.K_cover, self.K_body, K), pick(self.H_cover, self.H_body, self.H)
 
 
 @dataclass(frozen=True)
