@@ -139,3 +139,36 @@ def test_contact_woodbury_update_is_exact(coupled):
         J = (J0 + P @ B @ sp.diags(s) @ P.T).tocsc()
         x = lin.solve(b, np.zeros(n))
         np.testing.assert_allclose(x, sp.linalg.spsolve(J, b), rtol=1e-9, atol=1e-12)
+
+
+def test_impact_map_carries_the_contact_traction_to_the_cells_under_it():
+    """The impact stress of a cell is the mean P1 traction over its contact faces: a
+    uniform pressure reaches the cells under the surface unchanged (and no other cell),
+    a linear one gives each one-face cell its face's mean, the cells' values times their
+    face areas integrate the traction, and a node off the contact set carries nothing."""
+    from vfedema.mesh import box_mesh
+    from vfedema.mesh.core import facet_cells
+    from vfedema.solid import Discretization
+    from vfedema.voicing.contact import impact_map, surface_mass
+
+    mesh = box_mesh(1.0, 0.5, 1.0, 3, 2, 3)
+    disc = Discretization.build(mesh)
+    tris, area = np.asarray(disc.p_tris), np.asarray(disc.p_area)
+    nodes = mesh.surface_node_set("pressure")
+    M = impact_map(mesh.tets, tris, area, nodes, mesh.n_cells, mesh.n_nodes)
+    under = np.zeros(mesh.n_cells, bool)
+    cells = facet_cells(mesh.tets, tris)
+    under[cells] = True
+    np.testing.assert_allclose(M @ np.full(nodes.size, 7.0), np.where(under, 7.0, 0.0), rtol=1e-14)
+    p = 3.0 + 2.0 * mesh.points[nodes, 0] - mesh.points[nodes, 2]
+    full = np.zeros(mesh.n_nodes)
+    full[nodes] = p
+    one_face = np.bincount(cells, minlength=mesh.n_cells) == 1
+    face_mean = np.bincount(cells, weights=full[tris].mean(axis=1), minlength=mesh.n_cells)
+    np.testing.assert_allclose((M @ p)[one_face], face_mean[one_face], rtol=1e-13)
+    face_area = np.bincount(cells, weights=area, minlength=mesh.n_cells)
+    B = surface_mass(tris, area, mesh.n_nodes, nodes)
+    assert np.sum(face_area * (M @ p)) == pytest.approx(np.sum(B @ p), rel=1e-13)
+    some = nodes[1:]
+    M2 = impact_map(mesh.tets, tris, area, some, mesh.n_cells, mesh.n_nodes)
+    np.testing.assert_allclose(M2 @ p[1:], M @ np.where(np.arange(nodes.size) == 0, 0.0, p), rtol=1e-13)

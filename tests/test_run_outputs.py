@@ -75,6 +75,7 @@ def test_voicing_xdmf_time_series(run):
     np.testing.assert_array_equal(pd["v"], res.field_v[k])
     np.testing.assert_array_equal(cd["viscous_dissipation"][0], res.viscous_dissipation)
     np.testing.assert_array_equal(cd["strain_energy_rate"][0], res.strain_energy_rate)
+    np.testing.assert_array_equal(cd["impact_stress"][0], res.impact_stress)
     with h5py.File(out / "voicing.h5") as f:
         np.testing.assert_array_equal(cd["region"][0], f["mesh/cell_region"][()])
         assert f["xdmf/u/00000"].is_virtual  # views, no copy of the fields

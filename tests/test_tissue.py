@@ -127,7 +127,15 @@ class SyntheticEvaluator:
         prms = 0.024 * (psub_pa / 400.0) ** 1.5 * (1 - 2 * s)
         n = self.mesh.n_nodes
         return VoicingOutcome(
-            psub_pa, prms, dbar, 0.5 * dbar, {"p_rms_pa": prms}, np.zeros((n, 3)), np.zeros(4), np.zeros(4)
+            psub_pa,
+            prms,
+            dbar,
+            0.5 * dbar,
+            {"p_rms_pa": prms},
+            np.zeros((n, 3)),
+            np.zeros(4),
+            np.zeros(4),
+            impact_stress=np.where(self.cover, 0.1 * dbar, 0.0),
         )
 
 
@@ -469,6 +477,34 @@ def test_tissue_run_with_a_body_that_neither_swells_nor_heals(tmp_path):
     assert np.all(two["mu"][-1, ev.cover] > 1.0)
     # the compensation differs (less total swelling), so the cover agrees to the first step only
     np.testing.assert_allclose(two["mu"][1, ev.cover], single["mu"][1, ev.cover], rtol=1e-12)
+
+
+def test_impact_stress_is_a_damage_measure_of_the_tissue_run(tmp_path):
+    """tissue.measure = "impact_stress" drives eq. (12) with the impact stress (only the
+    cover carries it here, so the body only heals), stored per step; the growth-rate
+    analysis adds its terms (one more swollen run) only for that measure."""
+    from vfedema.tissue.growth import growth_analysis_key, growth_measures, runs_side_by_side
+
+    cfg = _cfg(measure="impact_stress", K=2e-4)
+    ev = SyntheticEvaluator()
+    rec = ProgressStore(run_progress(cfg, tmp_path / "is", evaluator=ev)).read_all()
+    assert rec["measure"] == "impact_stress"
+    assert rec["dbar_impact_stress"].shape == rec["mu"].shape
+    assert np.all(rec["mu"][-1, ev.cover] > 1.0) and np.all(rec["mu"][:, ~ev.cover] == 1.0)
+    rate0 = 2e-4 * rec["dbar_impact_stress"][0]
+    np.testing.assert_allclose(rec["rate"][0], rate0, rtol=1e-12)
+    assert growth_measures(cfg) == ("viscous_dissipation", "strain_energy_rate", "impact_stress")
+    vd = _cfg()
+    assert growth_measures(vd) == ("viscous_dissipation", "strain_energy_rate")
+    assert runs_side_by_side(cfg) == 4 and runs_side_by_side(vd) == 3  # warm: the base run first
+    rest = {"voicing": {"start": "rest"}}
+    assert runs_side_by_side(config_from_dict(rest, cfg)) == 3 and runs_side_by_side(config_from_dict(rest, vd)) == 2
+    central = _cfg(measure="impact_stress")
+    central = config_from_dict({"growth": {"difference": "central"}, "voicing": {"start": "warm"}}, central)
+    assert runs_side_by_side(central) == 7
+    # the paper measures share one analysis; the impact stress's is another
+    assert growth_analysis_key(vd) == growth_analysis_key(_cfg(measure="strain_energy_rate"))
+    assert growth_analysis_key(vd) != growth_analysis_key(cfg)
 
 
 def test_K_from_refuses_unknown_names():

@@ -5,8 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from vfedema.api import run_voicing_case
+from vfedema.api import mesh_from_config, run_voicing_case
+from vfedema.config import load_config
 from vfedema.io import read_voicing_h5
+from vfedema.voicing.contact import surface_mass
 from vfedema.voicing.newmark import NewmarkState
 from vfedema.voicing.run import VoicingFailed
 
@@ -35,6 +37,19 @@ def test_coarse_m5_self_oscillates(coarse_run):
     assert res.viscous_dissipation.max() > 0
     # contact pressure is recorded and no node penetrates beyond the penalty scale
     assert res.contact_pressure_mean.max() > 0
+    # the impact stress sits in the cells under the contact surface, and their values
+    # times their face areas add up to the mean contact force
+    from vfedema.mesh.core import facet_cells
+    from vfedema.solid import Discretization
+
+    disc = Discretization.build(mesh_from_config(load_config("coarse", ()).mesh))
+    cells = facet_cells(disc.mesh.tets, np.asarray(disc.p_tris))
+    face_area = np.bincount(cells, weights=np.asarray(disc.p_area), minlength=disc.mesh.n_cells)
+    assert np.all(res.impact_stress[face_area == 0] == 0) and res.impact_stress.max() > 0
+    assert s["impact_stress_max_dyn_cm2"] == pytest.approx(res.impact_stress.max())
+    B = surface_mass(np.asarray(disc.p_tris), np.asarray(disc.p_area), disc.mesh.n_nodes, res.contact_nodes)
+    force = np.sum(B @ res.contact_pressure_mean)
+    assert np.sum(face_area * res.impact_stress) == pytest.approx(force, rel=1e-12)
     k = 1e15
     g_max = (4 * 4000.0 / k) ** (1 / 3)  # penetration where t = 4 p_sub
     u = read_voicing_h5(out / "voicing.h5")

@@ -65,6 +65,7 @@ VOICING_COLUMNS = {
     "vd_volume_mean": "erg cm^-3 s^-1 (viscous dissipation, volume mean)",
     "vd_max": "erg cm^-3 s^-1 (viscous dissipation, cell max)",
     "ser_volume_mean": "erg cm^-3 s^-1 (strain energy rate, volume mean)",
+    "impact_stress_max_dyn_cm2": "dyn/cm^2 (impact stress, cell max)",
     "newton_iters_mean": "1",
     "wall_s": "s",
 }
@@ -78,11 +79,22 @@ _GROWTH_TERMS = {
     "d_ddbar_dmu_d": "erg cm^-3 s^-1 (swelling term d . dd/dmu . d)",
     "dpsub_dmu_d_pa": "Pa (compensation: dp_sub/dmu . d)",
 }
-_SHORT = dict(zip(("vd", "ser"), MEASURES))
+# the impact stress's terms (is_*; where the analysis computed them: tissue.measure =
+# "impact_stress") are in dyn/cm^2 where the others are in erg cm^-3 s^-1, K in cm^2/dyn
+_SHORT = dict(zip(("vd", "ser", "is"), MEASURES))
+_IS_UNITS = {"erg cm^-3 s^-1": "dyn cm^-2", "cm^3/erg": "cm^2/dyn"}
+
+
+def _is_unit(u: str) -> str:
+    for a, b in _IS_UNITS.items():
+        u = u.replace(a, b)
+    return u
+
+
 GROWTH_COLUMNS = {
     "f0_hz": "Hz (unswollen base run)",
     "spl_db": "dB SPL (unswollen base run)",
-    **{f"{m}_{t}": u for m in _SHORT for t, u in _GROWTH_TERMS.items()},
+    **{f"{m}_{t}": (_is_unit(u) if m == "is" else u) for m in _SHORT for t, u in _GROWTH_TERMS.items()},
     "wall_s": "s",
 }
 # "tissue": a tissue run (to tissue.t_final_h), measured at its last
@@ -205,8 +217,8 @@ def _growth_summary(report: dict) -> dict:
     base = report["runs"]["base"]
     out = {"f0_hz": base.get("f0_hz"), "spl_db": base.get("spl_db")}
     for short, measure in _SHORT.items():
-        g = report["measures"][measure]
-        out.update({f"{short}_{t}": g[t] for t in _GROWTH_TERMS})
+        g = report["measures"].get(measure, {})
+        out.update({f"{short}_{t}": g.get(t) for t in _GROWTH_TERMS})
     return out
 
 

@@ -18,6 +18,8 @@ def write_growth_h5(path: Path, outcomes: dict) -> None:
                 g["mu"] = mu
                 g["viscous_dissipation"] = o.viscous_dissipation
                 g["strain_energy_rate"] = o.strain_energy_rate
+                if o.impact_stress is not None:
+                    g["impact_stress"] = o.impact_stress
                 g["flow_latter"] = o.flow_latter
                 g["q_mid_latter"] = o.q_mid_latter
                 g.attrs["psub_pa"] = o.psub_pa

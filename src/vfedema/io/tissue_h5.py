@@ -2,8 +2,8 @@
 
 Layout:
   /mesh/{points, tets, cell_region, surface_nodes, plane_z, volumes}
-  /steps/NNNNN/{mu, rate, dbar_viscous_dissipation, dbar_strain_energy_rate, u_static,
-                q_mid_latter, flow_latter}   attrs: t_h, dt_h, psub_pa, p_rms_pa, slope,
+  /steps/NNNNN/{mu, rate, dbar_viscous_dissipation, dbar_strain_energy_rate,
+                [dbar_impact_stress,] u_static, q_mid_latter, flow_latter}   attrs: t_h, dt_h, psub_pa, p_rms_pa, slope,
                 runs, summary (JSON)
   /steps/NNNNN/{end_w, end_v, end_a[, end_a_prev]}   attr: end_period_s   where the
                 step's voicing run ended (free dofs; the next step's warm start), if recorded
@@ -41,6 +41,8 @@ STEP_ARRAYS = (
     "flow_latter",
 )
 STEP_SCALARS = ("t_h", "dt_h", "psub_pa", "p_rms_pa", "slope", "runs")
+# arrays a step holds when its run gave them (stores written before the impact stress lack it)
+OPTIONAL_ARRAYS = ("dbar_impact_stress",)
 
 
 @dataclass
@@ -62,13 +64,14 @@ class StepRecord:
     flow_latter: np.ndarray
     summary: dict
     end: WarmStart | None = None  # where the step's voicing run ended
+    dbar_impact_stress: np.ndarray | None = None  # dyn/cm^2 per cell
 
 
 def _write_step(f, k: int, rec: StepRecord) -> None:
     """Step ``k`` into the open file ``f`` (its group handles live only in here, so a
     failed write surfaces inside the file's block, not when they are collected)."""
     g = f.create_group(f"steps/{k:05d}")
-    for name in STEP_ARRAYS:
+    for name in STEP_ARRAYS + tuple(n for n in OPTIONAL_ARRAYS if getattr(rec, n) is not None):
         g.create_dataset(name, data=np.asarray(getattr(rec, name)), compression="gzip")
     for name in STEP_SCALARS:
         g.attrs[name] = getattr(rec, name)
@@ -145,7 +148,7 @@ class TissueStore:
         with open_h5(self.path, "tissue run store") as f:
             name = f"{k:05d}" if k >= 0 else sorted(f["steps"])[k]
             g = f[f"steps/{name}"]
-            kw = {name: g[name][()] for name in STEP_ARRAYS}
+            kw = {name: g[name][()] for name in STEP_ARRAYS + OPTIONAL_ARRAYS if name in g}
             kw.update({name: g.attrs[name] for name in STEP_SCALARS})
             kw["runs"] = int(kw["runs"])
             kw["summary"] = json.loads(g.attrs["summary"])
@@ -166,7 +169,8 @@ class TissueStore:
             for name in ("points", "tets", "cell_region", "surface_nodes", "plane_z", "volumes"):
                 out[name] = f[f"mesh/{name}"][()]
             keys = sorted(f["steps"])
-            for name in STEP_ARRAYS:
+            present = [n for n in OPTIONAL_ARRAYS if keys and all(n in f[f"steps/{k}"] for k in keys)]
+            for name in STEP_ARRAYS + tuple(present):
                 arrs = [f[f"steps/{k}/{name}"][()] for k in keys]
                 out[name] = np.stack(arrs) if arrs and len({a.shape for a in arrs}) == 1 else arrs
             for name in STEP_SCALARS:

@@ -3,7 +3,8 @@
 Layout (CGS units in each dataset's ``units`` attribute):
   /history/{t, q, flow, p_surface, probe_u, max_abs_u, max_norm_u}
   /fields/{t, u, v}          decimated nodal fields
-  /damage/{viscous_dissipation, strain_energy_rate}   per cell, latter-half means
+  /damage/{viscous_dissipation, strain_energy_rate, impact_stress}   per cell, means
+                             over the averaging window (latter half or whole periods)
   /contact/{nodes, pressure_mean}
   /state/{u0, u_final, v_final, a_final}   nodal (cm, cm/s, cm/s^2)
   /mesh/{points, tets, cell_region}
@@ -37,6 +38,7 @@ UNITS = {
     "fields/v": "cm/s",
     "damage/viscous_dissipation": "erg/(cm^3 s)",
     "damage/strain_energy_rate": "erg/(cm^3 s)",
+    "damage/impact_stress": "dyn/cm^2",
     "contact/pressure_mean": "dyn/cm^2",
     "state/u0": "cm",
     "state/u_final": "cm",
@@ -70,6 +72,7 @@ def write_voicing_h5(path: str | Path, res, model, config_toml: str = "", radiat
         "fields/v": res.field_v,
         "damage/viscous_dissipation": res.viscous_dissipation,
         "damage/strain_energy_rate": res.strain_energy_rate,
+        "damage/impact_stress": res.impact_stress,
         "contact/nodes": res.contact_nodes,
         "contact/pressure_mean": res.contact_pressure_mean,
         "state/u0": res.u0,

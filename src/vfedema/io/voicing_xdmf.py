@@ -2,8 +2,8 @@
 
 One grid per stored frame (``output.field_every``; the static swollen state at t = 0
 if none were stored) on the run's mesh, with the node vectors ``u`` (cm) and ``v``
-(cm/s), and per cell ``viscous_dissipation`` and ``strain_energy_rate`` (latter-half
-means, erg cm^-3 s^-1) and ``region`` (the ids of ``voicing.h5``'s ``region_names``).
+(cm/s), and per cell ``viscous_dissipation`` and ``strain_energy_rate`` (means over
+the averaging window, erg cm^-3 s^-1), ``impact_stress`` (dyn/cm^2) and ``region`` (the ids of ``voicing.h5``'s ``region_names``).
 "Warp By Vector" on ``u`` shows the fold moving.
 
 The frames point at ``/xdmf/{u,v}/NNNNN`` in ``voicing.h5``: HDF5 virtual datasets, each
@@ -58,6 +58,7 @@ def write_voicing_xdmf(h5_path: str | Path, xdmf_path: str | Path | None = None)
     cell = [
         ("viscous_dissipation", "/damage/viscous_dissipation", "Float"),
         ("strain_energy_rate", "/damage/strain_energy_rate", "Float"),
+        ("impact_stress", "/damage/impact_stress", "Float"),
         ("region", "/mesh/cell_region", "Int"),
     ]
     for k, (t, u, v) in enumerate(frames):

@@ -157,20 +157,27 @@ def _orient_tets(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
     return tets
 
 
+def facet_cells(tets: np.ndarray, tri: np.ndarray, name: str = "boundary") -> np.ndarray:
+    """The tetrahedron each triangle of ``tri`` (n_tri, 3), a surface ``name``, is a
+    face of (n_tri,); a :class:`MeshError` names a triangle that is no tet's face."""
+    tets = np.asarray(tets)
+    faces = np.sort(np.concatenate([tets[:, [0, 1, 2]], tets[:, [0, 1, 3]], tets[:, [0, 2, 3]], tets[:, [1, 2, 3]]]), 1)
+    owner = np.tile(np.arange(tets.shape[0]), 4)
+    lookup = {tuple(f): c for f, c in zip(faces.tolist(), owner.tolist())}
+    out = np.empty(len(tri), dtype=np.int64)
+    for k, t in enumerate(np.sort(np.asarray(tri), axis=1).tolist()):
+        c = lookup.get(tuple(t))
+        if c is None:
+            raise MeshError(f"surface {name!r} triangle {k} is not a face of any tetrahedron")
+        out[k] = c
+    return out
+
+
 def _orient_facets(points: np.ndarray, tets: np.ndarray, tri: np.ndarray, name: str) -> np.ndarray:
     """Orient boundary triangles so their normal points out of the adjacent tet."""
-    faces = np.sort(
-        np.concatenate([tets[:, [0, 1, 2]], tets[:, [0, 1, 3]], tets[:, [0, 2, 3]], tets[:, [1, 2, 3]]]), axis=1
-    )
-    opposite = np.concatenate([tets[:, 3], tets[:, 2], tets[:, 1], tets[:, 0]])
-    key_faces = {tuple(f): o for f, o in zip(faces.tolist(), opposite.tolist())}
     tri = tri.copy()
-    opp = np.empty(tri.shape[0], dtype=np.int64)
-    for k, t in enumerate(np.sort(tri, axis=1).tolist()):
-        o = key_faces.get(tuple(t))
-        if o is None:
-            raise MeshError(f"surface {name!r} triangle {k} is not a face of any tetrahedron")
-        opp[k] = o
+    owner = tets[facet_cells(tets, tri, name)]
+    opp = owner[~(owner[:, :, None] == tri[:, None, :]).any(axis=2)]  # the vertex off the face
     p = points[tri]
     n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     inward = np.einsum("ij,ij->i", n, points[opp] - p[:, 0]) > 0

@@ -46,6 +46,7 @@ _DATASETS = (
     "fields/t",
     "damage/viscous_dissipation",
     "damage/strain_energy_rate",
+    "damage/impact_stress",
     "mesh/points",
     "mesh/tets",
     "mesh/cell_region",
@@ -255,12 +256,18 @@ def fig_damage_sections(d, path, n_cols: int = 4):
     n_layers = z.size - 1
     cols = np.unique(np.round(np.linspace(0, n_layers - 1, min(n_cols, n_layers))).astype(int))
     sections = dict(zip(cols, coronal_sections(pts, tets, z, cols)))
-    measures = (("viscous_dissipation", "viscous dissipation"), ("strain_energy_rate", "positive strain energy rate"))
+    measures = [
+        ("viscous_dissipation", "viscous dissipation", "erg cm$^{-3}$ s$^{-1}$"),
+        ("strain_energy_rate", "positive strain energy rate", "erg cm$^{-3}$ s$^{-1}$"),
+    ]
+    if "damage/impact_stress" in d:  # runs written before the impact stress lack it
+        measures.append(("impact_stress", "impact stress", "dyn cm$^{-2}$"))
+    rows = len(measures)
     fig, axes = plt.subplots(
-        2, cols.size, figsize=(2.6 * cols.size + 1.4, 5.0), squeeze=False, sharex=True, sharey=True
+        rows, cols.size, figsize=(2.6 * cols.size + 1.4, 2.5 * rows), squeeze=False, sharex=True, sharey=True
     )
     _margins(fig, left=0.09, right=0.86, top=0.88, bottom=0.1, hspace=0.25, wspace=0.08)
-    for i, (key, label) in enumerate(measures):
+    for i, (key, label, unit) in enumerate(measures):
         vals_all = d[f"damage/{key}"]
         vmax = max(float(np.max(vals_all)), 1e-30)
         for j, L in enumerate(cols):
@@ -272,15 +279,15 @@ def fig_damage_sections(d, path, n_cols: int = 4):
             ax.set_xlim(pts[:, 0].min(), pts[:, 0].max())
             ax.set_ylim(pts[:, 1].min(), pts[:, 1].max() * 1.02)
             ax.set_aspect("equal")
-            if i == 1:
+            if i == rows - 1:
                 ax.set_xlabel("x (cm)")
             if j == 0:
                 ax.set_ylabel(f"{label}\ny (cm)")
             if i == 0:
                 ax.set_title(f"layer z = {0.5 * (z[L] + z[L + 1]):.2f} cm")
         box = axes[i, -1].get_position()
-        fig.colorbar(pc, cax=fig.add_axes([0.88, box.y0, 0.015, box.height]), label="erg cm$^{-3}$ s$^{-1}$")
-    fig.suptitle("damage rates, latter-half means, in coronal sections")
+        fig.colorbar(pc, cax=fig.add_axes([0.88, box.y0, 0.015, box.height]), label=unit)
+    fig.suptitle("damage measures, means over the averaging window, in coronal sections")
     return _save(fig, path, grid=False)
 
 

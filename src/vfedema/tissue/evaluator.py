@@ -41,9 +41,14 @@ class VoicingOutcome:
     q_mid_latter: np.ndarray  # mid-plane flow per unit depth over the averaging window (cm^2/s)
     flow_latter: np.ndarray  # total flow over the averaging window (cm^3/s)
     end: WarmStart | None = None  # where the run ended, for a warm start of the next
+    impact_stress: np.ndarray | None = None  # time-averaged contact pressure per cell (dyn/cm^2)
 
     def damage(self, measure: str) -> np.ndarray:
-        return getattr(self, measure)
+        """The run's field of damage measure ``measure`` per cell (:data:`MEASURES`)."""
+        out = getattr(self, measure)
+        if out is None:
+            raise ValueError(f"this voicing outcome has no {measure!r} field")
+        return out
 
 
 class VoicingEvaluator:
@@ -98,6 +103,7 @@ class VoicingEvaluator:
             q_mid_latter=res.q[i0:i1, mid].copy(),
             flow_latter=res.flow[i0:i1].copy(),
             end=res.end,
+            impact_stress=res.impact_stress,
         )
 
 

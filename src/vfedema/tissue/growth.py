@@ -28,8 +28,7 @@ from ..errors import ParameterError
 from ..execution import ExecutionOptions, Executor, open_executor
 from ..io import write_growth_h5, write_json
 from .evaluator import VoicingRuns
-from .ode import MEASURES
-from .settings import GrowthParameters
+from .settings import MEASURES, PAPER_MEASURES, GrowthParameters, TissueParameters
 
 # Table II of the paper: K (cm^3/erg) of its four cases, as printed
 TABLE_II = {
@@ -145,12 +144,20 @@ def growth_rate_terms(
     )
 
 
+def growth_measures(cfg: Config) -> tuple[str, ...]:
+    """The damage measures an analysis computes its terms for: the paper's two, and the
+    impact stress too when it is ``tissue.measure`` (one more swollen run)."""
+    return MEASURES if cfg.tissue.measure not in PAPER_MEASURES else PAPER_MEASURES
+
+
 def runs_side_by_side(cfg: Config) -> int:
-    """The most voicing runs a growth-rate analysis has side by side: 2, or 4 with
-    central differences; from warm starts (``voicing.start = "warm"``) the base run
-    comes first and the others, which start from its end, follow side by side (3, or 5)."""
-    n = 4 if cfg.growth.difference == "central" else 2
-    return n + 1 if cfg.voicing.start == "warm" else n
+    """The most voicing runs a growth-rate analysis has side by side: from rest the base
+    and p_sub + dp runs, then the swollen runs (one per measure, two with central
+    differences): 2, or 4 with central differences (3 and 6 with the impact stress);
+    from warm starts (``voicing.start = "warm"``) the base run comes first and the
+    others, which start from its end, follow side by side (3, or 5)."""
+    swollen = len(growth_measures(cfg)) * (2 if cfg.growth.difference == "central" else 1)
+    return 1 + swollen if cfg.voicing.start == "warm" else max(2, swollen)
 
 
 def growth_rate_analysis(
@@ -177,7 +184,7 @@ def growth_rate_analysis(
     else:
         base, plus = ev.run_all([(mu1, p0), (mu1, p0 + dp)])
     start = base.end if warm else None
-    measures = MEASURES
+    measures = growth_measures(cfg)
     central = cfg.growth.difference == "central"
     dmus = {
         m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, cfg.growth.cover_volume_increase) for m in measures
@@ -218,6 +225,11 @@ def growth_rate_analysis(
     return out, meta
 
 
+def _key_measure(cfg: Config) -> str:
+    """The measure that enters the analysis key: which measures it computes."""
+    return cfg.tissue.measure if cfg.tissue.measure not in PAPER_MEASURES else TissueParameters().measure
+
+
 def growth_analysis_key(cfg: Config) -> str:
     """A hash of what a growth-rate analysis depends on: the configuration less the
     tissue run's own keys (but for the cover's healing rate, ``tissue.H_swelling``), the output options
@@ -227,11 +239,11 @@ def growth_analysis_key(cfg: Config) -> str:
     import hashlib
 
     from ..voicing.settings import OutputOptions
-    from .settings import CompensationOptions, TissueParameters
+    from .settings import CompensationOptions
 
     core = dataclasses.replace(
         cfg,
-        tissue=TissueParameters(H=cfg.tissue.H_swelling),
+        tissue=TissueParameters(H=cfg.tissue.H_swelling, measure=_key_measure(cfg)),
         output=OutputOptions(),
         compensation=CompensationOptions(),
         execution=ExecutionOptions(),

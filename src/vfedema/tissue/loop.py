@@ -128,6 +128,7 @@ def _record(t_h, out: VoicingOutcome, comp_runs, slope, rate, dt_h, mu, summary=
         rate=np.asarray(rate, dtype=float),
         dbar_viscous_dissipation=out.viscous_dissipation,
         dbar_strain_energy_rate=out.strain_energy_rate,
+        dbar_impact_stress=out.impact_stress,
         u_static=out.u_static,
         q_mid_latter=out.q_mid_latter,
         flow_latter=out.flow_latter,

@@ -10,15 +10,25 @@ import numpy as np
 
 from ..errors import ParameterError
 
-# the damage measures dbar of eq. (12) can be (eqs. 7-8), by their field names
-MEASURES = ("viscous_dissipation", "strain_energy_rate")
+# the damage measures dbar of eq. (12) can be, by their field names: the paper's two
+# (eqs. 7-8, erg cm^-3 s^-1) and the impact stress (the time-averaged contact pressure
+# per cell, dyn/cm^2: voicing.contact.impact_map), which the paper names as the usual one
+PAPER_MEASURES = ("viscous_dissipation", "strain_energy_rate")
+MEASURES = (*PAPER_MEASURES, "impact_stress")
+# the unit of each measure, and so of 1/K (K dbar is a rate per hour)
+MEASURE_UNITS = {
+    "viscous_dissipation": "erg/(cm^3 s)",
+    "strain_energy_rate": "erg/(cm^3 s)",
+    "impact_stress": "dyn/cm^2",
+}
 # tissue.K_from -> the GrowthRate field it reads ("" = use tissue.K as given)
 K_FROM = {"": None, "fast": "K_fast", "slow": "K_slow", "critical": "K_c"}
 
 
 @dataclass(frozen=True)
 class TissueParameters:
-    """K (cm^3/erg, Table II), H (1/h), measure, Euler step limits, final time (h).
+    """K (cm^3/erg, Table II; for the impact stress cm^2/dyn), H (1/h), measure, Euler
+    step limits, final time (h).
 
     ``K_from``: "" (use ``K``), or "fast", "slow", "critical": take K from the
     growth-rate analysis of this very configuration (eq. 17; K_fast gives

@@ -15,12 +15,18 @@ mesh (reference switches, 4,096 steps) it reproduces the reference code's per-ce
 viscous dissipation to 1.7e-4 (relative L2; maximum 91,098 vs 91,072 erg/cm^3/s),
 where "lumped" differs by 16% (maximum 153,120): lumped forces concentrate the
 collision on single nodes and raise the damage of the medial-surface cells by ~50%.
+
+The **impact stress** (``tissue.measure = "impact_stress"``, the literature's usual
+proxy for phonotrauma) is the time-averaged contact pressure carried to the cells: see
+:func:`impact_map`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+
+from ..mesh.core import facet_cells
 
 
 def contact_pressure(y: np.ndarray, y_c: float, k: float) -> np.ndarray:
@@ -51,3 +57,24 @@ def surface_mass(tris: np.ndarray, area: np.ndarray, n_nodes: int, nodes: np.nda
     vals = (np.asarray(area)[:, None, None] * local[None]).ravel()
     M = sp.csr_matrix((vals, (rows, cols)), shape=(n_nodes, n_nodes))
     return M[nodes][:, nodes].tocsr()
+
+
+def impact_map(tets, tris, area, nodes, n_cells: int, n_nodes: int) -> sp.csr_matrix:
+    """The (n_cells, len(nodes)) matrix that carries a contact pressure per contact node
+    ``nodes`` (dyn/cm^2) to the cells: the impact stress of a cell (dyn/cm^2) is the
+    mean of the P1 contact traction over the cell's faces on the contact surface
+    (triangles ``tris`` with areas ``area``, cm^2), i.e. each face's average of its three
+    nodal pressures, area-weighted over the cell's faces; 0 for a cell with no face on
+    it. A node not in ``nodes`` (its y dof fixed) carries no pressure. The map is
+    linear, so the time average of the impact stress is the map of the time-averaged
+    nodal pressure."""
+    tris, area = np.asarray(tris), np.asarray(area, dtype=float)
+    cells = facet_cells(tets, tris)
+    face_area = np.bincount(cells, weights=area, minlength=n_cells)
+    col = np.full(n_nodes, -1, dtype=np.int64)
+    col[np.asarray(nodes)] = np.arange(len(nodes))
+    rows = np.repeat(cells, 3)
+    cols = col[tris.ravel()]
+    vals = np.repeat(area / (3.0 * face_area[cells]), 3)
+    keep = cols >= 0
+    return sp.csr_matrix((vals[keep], (rows[keep], cols[keep])), shape=(n_cells, len(nodes)))

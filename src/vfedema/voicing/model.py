@@ -17,7 +17,7 @@ from ..linalg.spmv import SharedPattern
 from ..solid import Discretization, SolidModel, kernels
 from ..solid.properties import CellFields
 from ..solid.static import NewtonOptions, solve_static
-from .contact import contact_force_y, contact_pressure, contact_stiffness_y, surface_mass
+from .contact import contact_force_y, contact_pressure, contact_stiffness_y, impact_map, surface_mass
 from .fluid import bernoulli, channel_area
 from .newmark import NewmarkState
 from .settings import SER_FORMS, NewmarkParameters, VoicingSettings
@@ -69,6 +69,12 @@ class ContactCoupling:
             if settings.distribution == "consistent"
             else None
         )
+        self.cell_map = impact_map(mesh.tets, disc.p_tris, disc.p_area, self.nodes, mesh.n_cells, mesh.n_nodes)
+
+    def impact_stress(self, t_nodes: np.ndarray) -> np.ndarray:
+        """Impact stress per cell (dyn/cm^2) of the contact pressure ``t_nodes`` per
+        contact node (dyn/cm^2): :func:`~.contact.impact_map`."""
+        return self.cell_map @ t_nodes
 
     def y(self, x: np.ndarray) -> np.ndarray:
         """The contact nodes' y (cm) at free displacement ``x``."""

@@ -49,7 +49,8 @@ class VoicingResult:
     p_surface (n_samples, n_planes, n_surf) dyn/cm^2; probe_u (n_samples, n_probes, 3) cm;
     field_t, field_u, field_v decimated nodal fields (cm, cm/s); damage means per cell
     over the latter half (erg cm^-3 s^-1); contact_pressure_mean per pressure node
-    (dyn/cm^2); max_abs_u (n_samples,) max |u_i| over nodes and components and
+    (dyn/cm^2) and the impact stress per cell it gives (dyn/cm^2,
+    :func:`~.contact.impact_map`); max_abs_u (n_samples,) max |u_i| over nodes and components and
     max_norm_u (n_samples,) max nodal |u| (cm).
     """
 
@@ -65,6 +66,7 @@ class VoicingResult:
     field_v: np.ndarray
     viscous_dissipation: np.ndarray
     strain_energy_rate: np.ndarray
+    impact_stress: np.ndarray
     contact_nodes: np.ndarray
     contact_pressure_mean: np.ndarray
     u0: np.ndarray
@@ -144,6 +146,7 @@ def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
             vd_volume_mean=float(np.sum(res.viscous_dissipation * model.disc.vol) / model.disc.vol.sum()),
             vd_max=float(np.max(res.viscous_dissipation)),
             ser_volume_mean=float(np.sum(res.strain_energy_rate * model.disc.vol) / model.disc.vol.sum()),
+            impact_stress_max_dyn_cm2=float(np.max(res.impact_stress, initial=0.0)),
         )
         out.update(voice_status(Q))
     st = res.stats
@@ -290,6 +293,7 @@ class _Recorder:
         """The fields of :class:`VoicingResult` the recorder holds, for the first
         ``keep`` samples (a failed run keeps what it computed)."""
         fields_kept = sum(1 for i in self.field_idx if i < keep)
+        means = self.averages(keep)
         return dict(
             t=self.t[:keep],
             q=self.q[:keep],
@@ -306,7 +310,8 @@ class _Recorder:
             contact_force=self.c_force[:keep],
             contact_pmax=self.c_pmax[:keep],
             contact_area=self.c_area[:keep],
-            **self.averages(keep),
+            **means,
+            impact_stress=self.model.contact.impact_stress(means["contact_pressure_mean"]),
         )
 
 
