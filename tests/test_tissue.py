@@ -507,6 +507,19 @@ def test_impact_stress_is_a_damage_measure_of_the_tissue_run(tmp_path):
     assert growth_analysis_key(vd) != growth_analysis_key(cfg)
 
 
+def test_apriori_swelling_peak_is_capped():
+    """A damage field concentrated in one cover cell gives a dmu* with a huge peak at 1%
+    of the cover volume; growth.dmu_peak_max scales it down, keeping the direction."""
+    cover, vol, d0, dmu = _synthetic_damage(0, 50, 30)
+    spike = np.where(np.arange(d0.size) == np.flatnonzero(cover)[0], 1.0, 0.0)
+    big = apriori_swelling(spike, cover, vol, 0.01)
+    assert big.max() > 0.2
+    capped = apriori_swelling(spike, cover, vol, 0.01, 0.2)
+    assert capped.max() == pytest.approx(0.2)
+    np.testing.assert_allclose(capped / np.linalg.norm(capped), big / np.linalg.norm(big))
+    np.testing.assert_array_equal(apriori_swelling(d0, cover, vol, 0.01, 0.2), dmu)  # below the cap: unchanged
+
+
 def test_K_from_refuses_unknown_names():
     with pytest.raises(ConfigError, match="tissue.K_from"):
         config_from_dict({"tissue": {"K_from": "quick"}}, Config())

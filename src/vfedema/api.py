@@ -24,6 +24,7 @@ from .solid.static import static_swollen
 from .sweep import Axis, parse_axis, run_sweep
 from .tissue.growth import growth_rate_case
 from .tissue.loop import run_tissue
+from .tissue.modes import modes_case as _modes_case
 from .voicing.case import run_voicing_case as _run_voicing_case
 
 __all__ = [
@@ -33,6 +34,7 @@ __all__ = [
     "load_mesh",
     "medial_node",
     "mesh_from_config",
+    "modes_case",
     "progress_case",
     "reproduce",
     "run_voicing_case",
@@ -141,6 +143,18 @@ def sweep_case(
         progress=progress,
         paired=paired,
     )
+
+
+def modes_case(config="paper", out_dir="runs/modes", *, figures: bool = True, **kw) -> dict:
+    """The growth-mode analysis (:func:`vfedema.tissue.modes.modes_case`: ``modes.json``,
+    ``modes.h5``, ``modes.xdmf``), then its figures (``modes_sections.png``,
+    ``modes_spectrum.png``). Returns the report."""
+    from .plot.modes import plot_modes_figures
+
+    out = _modes_case(config, out_dir, **kw)
+    if figures and out_dir is not None:
+        plot_modes_figures(out_dir)
+    return out
 
 
 def convergence_case(

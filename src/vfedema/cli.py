@@ -201,6 +201,38 @@ def _cmd_growth_rate(args) -> int:
     return 0
 
 
+def _cmd_modes(args) -> int:
+    from .api import modes_case
+
+    sets = list(args.set or ())
+    sets += [f"modes.count={args.count}"] if args.count is not None else []
+    sets += [f"modes.region={args.region}"] if args.region is not None else []
+    out = modes_case(
+        args.config,
+        args.out,
+        overrides=tuple(sets),
+        workers=args.workers,
+        scheduler=args.scheduler,
+        announce=_announce,
+    )
+    unit = out["units"]["sigma"]
+    for i, ((re, im), r) in enumerate(zip(out["sigma"], out["residuals"])):
+        rs = f"{r:.1%}" if r is not None else "unchecked"
+        print(f"mode {i + 1}: sigma = {re:.4g}{im:+.3g}i {unit}  residual {rs}")
+    a = out.get("apriori") or {}
+    K_c = out.get("critical_K")
+    print(
+        f"K_c* = {K_c:.4g} {out['units']['K']}" if K_c else "K_c*: none (the leading mode decays for every K)",
+        f"(paper's K_c along dmu*: {a['paper_K_c']:.4g}; cosine of mode 1 with dmu*: {a['cosine_mode1']:.3f})"
+        if a.get("paper_K_c")
+        else "",
+    )
+    c = out["cost"]
+    print(f"{out['status']}: {c['matvecs']} matvecs, {c['voicing_runs']} voicing runs, {c['wall_s']:.0f} s")
+    print(f"wrote {args.out}/modes.json, modes.h5, modes.xdmf and the figures")
+    return 0 if out["status"] == "converged" else 1
+
+
 def _cmd_tissue(args) -> int:
     from .api import tissue_case
 
@@ -406,6 +438,17 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--set", action="append", metavar="KEY=VALUE")
     _execution_args(g)
     g.set_defaults(func=_cmd_growth_rate)
+
+    md = sub.add_parser(
+        "modes", help="growth modes: leading eigenpairs of the compensated damage Jacobian, true K_c* (issue 16)"
+    )
+    md.add_argument("config", help="a TOML config or a preset name")
+    md.add_argument("--out", required=True, type=_out_dir)
+    md.add_argument("--count", type=int, default=None, help="number of leading modes (modes.count, default 4)")
+    md.add_argument("--region", choices=["cover", "body", "all"], default=None, help="cells perturbed (modes.region)")
+    md.add_argument("--set", action="append", metavar="KEY=VALUE")
+    _execution_args(md)
+    md.set_defaults(func=_cmd_modes)
 
     for name, text in (
         ("tissue", "the tissue run: compensated voicing -> damage -> swelling (tissue.h5)"),

@@ -19,7 +19,7 @@ from pathlib import Path
 from .errors import UserError
 from .execution.settings import ExecutionOptions
 from .solid.settings import MU_RANGE, NU_RANGE, SolidParameters
-from .tissue.settings import CompensationOptions, GrowthParameters, TissueParameters
+from .tissue.settings import CompensationOptions, GrowthParameters, ModesOptions, TissueParameters
 from .units import PA
 from .voicing.settings import (
     BETA_RANGE,
@@ -115,6 +115,7 @@ class Config:
     tissue: TissueParameters = TissueParameters()
     compensation: CompensationOptions = CompensationOptions()
     growth: GrowthParameters = GrowthParameters()
+    modes: ModesOptions = ModesOptions()
     execution: ExecutionOptions = ExecutionOptions()
 
 
@@ -183,6 +184,11 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "growth.dpsub_pa": (0.01, 500.0),
     "growth.lambda_fast": (-100.0, 100.0),
     "growth.lambda_slow": (-100.0, 100.0),
+    "growth.dmu_peak_max": (1e-3, 2.0),
+    "modes.count": (1, 200),
+    "modes.tol": (1e-12, 1.0),
+    "modes.max_matvecs": (6, 100_000),
+    "modes.step": (1e-3, 10.0),
     "execution.workers": (0, 4096),
     "execution.threads_per_run": (0, 1024),
 }
@@ -469,7 +475,12 @@ def to_toml(cfg: Config) -> str:
     what they compute, is left out when it holds the defaults."""
     lines = []
     for section, values in config_to_dict(cfg).items():
+        # where the runs go, and the growth-mode analysis's options, are left out when
+        # they hold the defaults (so that the text, a stored run's identity, is the same
+        # as before these sections existed)
         if section == "execution" and getattr(cfg, "execution", None) == ExecutionOptions():
+            continue
+        if section == "modes" and getattr(cfg, "modes", None) == ModesOptions():
             continue
         lines.append(f"[{section}]")
         for k, v in values.items():

@@ -28,7 +28,7 @@ from ..errors import ParameterError
 from ..execution import ExecutionOptions, Executor, open_executor
 from ..io import write_growth_h5, write_json
 from .evaluator import VoicingRuns
-from .settings import MEASURES, PAPER_MEASURES, GrowthParameters, TissueParameters
+from .settings import MEASURES, PAPER_MEASURES, GrowthParameters, ModesOptions, TissueParameters
 
 # Table II of the paper: K (cm^3/erg) of its four cases, as printed
 TABLE_II = {
@@ -39,14 +39,25 @@ TABLE_II = {
 }
 
 
-def apriori_swelling(dbar0: np.ndarray, cover: np.ndarray, vol: np.ndarray, increase: float) -> np.ndarray:
+def apriori_swelling(
+    dbar0: np.ndarray, cover: np.ndarray, vol: np.ndarray, increase: float, peak_max: float | None = None
+) -> np.ndarray:
     """dmu* (n_cells,): cover only, proportional to the unswollen damage field, with
-    sum_cover dmu* vol = increase * V_cover (so the cover volume rises by ``increase``)."""
+    sum_cover dmu* vol = increase * V_cover (so the cover volume rises by ``increase``),
+    and scaled down, if its peak exceeds ``peak_max``, to that peak (the direction is
+    kept, and D is a directional derivative: only the finite-difference step shrinks).
+
+    Measured on the paper's fold at 1% of the cover volume: peaks 0.103 (viscous
+    dissipation) and 0.089 (strain energy rate), spread over the cover; 9.24 for the
+    impact stress, which lives in the 56 cells under the contact strip (0.3% of the
+    cover volume), where the cap (``growth.dmu_peak_max``, 0.2) applies."""
     w = np.where(cover, np.maximum(dbar0, 0.0), 0.0)
     total = float(np.sum(w * vol))
     if total <= 0:
         raise ParameterError("a-priori swelling: the unswollen damage field is zero in the cover")
-    return w * increase * float(np.sum(vol[cover])) / total
+    dmu = w * increase * float(np.sum(vol[cover])) / total
+    peak = float(dmu.max())
+    return dmu * (peak_max / peak) if peak_max is not None and peak > peak_max else dmu
 
 
 @dataclass(frozen=True)
@@ -186,9 +197,7 @@ def growth_rate_analysis(
     start = base.end if warm else None
     measures = growth_measures(cfg)
     central = cfg.growth.difference == "central"
-    dmus = {
-        m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, cfg.growth.cover_volume_increase) for m in measures
-    }
+    dmus = {m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, *cfg.growth.apriori_size()) for m in measures}
     jobs = [(mu1 + dmus[m], p0, start) for m in measures]
     jobs += [(mu1 - dmus[m], p0, start) for m in measures] if central else []
     if warm:
@@ -247,6 +256,7 @@ def growth_analysis_key(cfg: Config) -> str:
         output=OutputOptions(),
         compensation=CompensationOptions(),
         execution=ExecutionOptions(),
+        modes=ModesOptions(),
     )
     return hashlib.sha256(to_toml(core).encode()).hexdigest()[:16]
 

@@ -135,13 +135,21 @@ class CompensationOptions:
 @dataclass(frozen=True)
 class GrowthParameters:
     """cover_volume_increase (fraction), dpsub_pa (FD step, Pa), lambda_fast/slow (1/h),
-    difference: "forward" (the paper's) or "central" for the derivatives in swelling."""
+    difference: "forward" (the paper's) or "central" for the derivatives in swelling;
+    dmu_peak_max: the largest a-priori swelling of a cell (a volume-ratio increase):
+    a dmu* whose peak is above it is scaled down to it (the impact stress, which lives
+    in a few cells; the paper's measures peak at ~0.1 and are not affected)."""
 
     cover_volume_increase: float = 0.01
     dpsub_pa: float = 10.0
     lambda_fast: float = 1.0
     lambda_slow: float = -0.1
     difference: str = "forward"
+    dmu_peak_max: float = 0.2
+
+    def apriori_size(self) -> tuple[float, float]:
+        """(cover volume increase, peak cap) of the a-priori swelling dmu*."""
+        return self.cover_volume_increase, self.dmu_peak_max
 
     def __post_init__(self):
         if self.difference not in ("forward", "central"):
@@ -150,3 +158,38 @@ class GrowthParameters:
             raise ParameterError(f"growth.cover_volume_increase = {self.cover_volume_increase} must be in (0, 0.5)")
         if not self.dpsub_pa > 0:
             raise ParameterError(f"growth.dpsub_pa = {self.dpsub_pa} must be > 0")
+        if not 0 < self.dmu_peak_max <= 2.0:
+            raise ParameterError(f"growth.dmu_peak_max = {self.dmu_peak_max} must be in (0, 2]")
+
+
+# the cells a growth-mode analysis perturbs (and whose damage it reads)
+MODE_REGIONS = ("cover", "body", "all")
+
+
+@dataclass(frozen=True)
+class ModesOptions:
+    """The growth-mode analysis (``vfedema modes``): the ``count`` leading eigenpairs of
+    the compensated damage Jacobian G on the cells of ``region`` (cover, body or all),
+    by ARPACK to the relative tolerance ``tol`` within ``max_matvecs`` matvecs; each
+    matvec is one voicing run (``difference = "forward"``) or two side by side
+    ("central") at the swelling 1 +- s v, with s such that s v has the volume-weighted
+    norm of the growth-rate analysis's a-priori dmu* times ``step`` (1 = the same size)."""
+
+    count: int = 4
+    region: str = "cover"
+    tol: float = 0.1
+    max_matvecs: int = 60
+    difference: str = "central"
+    step: float = 1.0
+
+    def __post_init__(self):
+        if self.region not in MODE_REGIONS:
+            raise ParameterError(f"modes.region = {self.region!r} must be one of {list(MODE_REGIONS)}")
+        if self.difference not in ("forward", "central"):
+            raise ParameterError(f"modes.difference = {self.difference!r} must be 'forward' or 'central'")
+        if self.count < 1:
+            raise ParameterError(f"modes.count = {self.count} must be >= 1")
+        if not (self.tol > 0 and self.step > 0):
+            raise ParameterError("modes.tol and modes.step must be > 0")
+        if self.max_matvecs < self.count + 5:
+            raise ParameterError(f"modes.max_matvecs = {self.max_matvecs} must be >= modes.count + 5")

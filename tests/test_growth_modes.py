@@ -1,0 +1,152 @@
+"""The growth-mode analysis on a stand-in model whose compensated damage Jacobian is
+known in closed form, then on the coarse M5 fold."""
+
+import json
+
+import numpy as np
+import pytest
+
+from vfedema.config import Config, config_from_dict
+from vfedema.errors import ParameterError
+from vfedema.mesh import box_mesh
+from vfedema.tissue.evaluator import VoicingOutcome
+from vfedema.tissue.modes import growth_modes, modes_case
+
+
+class LinearFold:
+    """Damage linear in the swelling, dbar = b(p) + A (mu - 1), with b quadratic in
+    p_sub, and p_rms falling with the volume-mean swelling: G is known exactly."""
+
+    def __init__(self, seed=0):
+        self.mesh = box_mesh(1.0, 0.5, 1.0, 3, 2, 2)
+        self.volumes = self.mesh.cell_volumes()
+        self.cover = self.mesh.region_mask("cover")
+        n = self.mesh.n_cells
+        rng = np.random.default_rng(seed)
+        x = self.mesh.points[self.mesh.tets].mean(axis=1)
+        self.shape = 1e4 * (1 + x[:, 1])
+        # a few well separated leading eigenvalues plus a random rest
+        S = np.eye(n) + 0.1 * rng.standard_normal((n, n))
+        lam = np.concatenate([[9e4, 6e4, 4e4], rng.uniform(-1e4, 1e4, n - 3)])
+        self.A = S @ np.diag(lam) @ np.linalg.inv(S)
+        self.runs = 0
+
+    def unswollen_mu(self):
+        return np.ones(self.mesh.n_cells)
+
+    def dbar(self, mu, p):
+        return self.shape * (p / 400.0) ** 2 + self.A @ (mu - 1)
+
+    def prms(self, mu, p):
+        s = float(np.sum((mu - 1) * self.volumes) / self.volumes.sum())
+        return 0.024 * (p / 400.0) ** 1.5 * (1 - 2 * s)
+
+    def run(self, mu, psub_pa):
+        self.runs += 1
+        d, pr = self.dbar(mu, psub_pa), self.prms(mu, psub_pa)
+        z = np.zeros(4)
+        return VoicingOutcome(psub_pa, pr, d, 0.5 * d, {"p_rms_pa": pr}, np.zeros((self.mesh.n_nodes, 3)), z, z)
+
+    def jacobian(self, cells, p=400.0, dp=10.0):
+        """G on ``cells`` with the p_sub derivatives as forward differences (as the analysis)."""
+        mu1 = self.unswollen_mu()
+        dd_dp = (self.dbar(mu1, p + dp) - self.dbar(mu1, p)) / dp
+        dpr_dp = (self.prms(mu1, p + dp) - self.prms(mu1, p)) / dp
+        dpr_dmu = -2 * 0.024 * self.volumes / self.volumes.sum()
+        G = self.A - np.outer(dd_dp, dpr_dmu) / dpr_dp
+        return G[np.ix_(cells, cells)]
+
+
+def _cfg(**modes):
+    return config_from_dict({"modes": {"count": 3, "tol": 1e-8, "max_matvecs": 200, **modes}}, Config())
+
+
+@pytest.mark.parametrize("region", ["cover", "all"])
+def test_modes_of_a_known_compensated_jacobian(region):
+    """The modes are the eigenpairs of the exact G (damage Jacobian plus the
+    compensation's rank-one term), with residuals at rounding level; the paper's D along
+    dmu* is d . G d; K_c* = H / sigma_1."""
+    ev = LinearFold()
+    cells = ev.cover if region == "cover" else np.ones(ev.mesh.n_cells, bool)
+    G = ev.jacobian(cells)
+    ref = np.linalg.eigvals(G)
+    ref = ref[np.argsort(-ref.real)][:3]
+    report, arrays = growth_modes(_cfg(region=region), None, evaluator=ev)
+    sig = np.array([complex(*s) for s in report["sigma"]])
+    np.testing.assert_allclose(sig, ref, rtol=1e-6)
+    assert max(report["residuals"]) < 1e-6
+    res = arrays["result"]
+    for i in range(3):
+        v = res.vectors[:, i]
+        np.testing.assert_allclose(G @ v, sig[i] * v, atol=1e-6 * abs(sig[i]))
+    d = arrays["dmu_star"][cells]
+    d = d / np.linalg.norm(d)
+    a = report["apriori"]
+    assert a["D_paper_forward"] == pytest.approx(d @ G @ d, rel=1e-8)
+    assert a["D_matvec"] == pytest.approx(d @ G @ d, rel=1e-8)  # linear model: no step dependence
+    assert report["noise"]["step_spread"] < 1e-8
+    H = Config().tissue.H
+    assert report["critical_K"] == pytest.approx(H / ref[0].real, rel=1e-6)
+    assert a["paper_K_c"] == pytest.approx(H / (d @ G @ d), rel=1e-8)
+    lam = report["lambda_per_h"]["config_tissue_K"][0]
+    assert lam[0] == pytest.approx(Config().tissue.K * ref[0].real - H, rel=1e-6)
+    assert report["status"] == "converged" and report["region_cells"] == int(cells.sum())
+    assert report["cost"]["voicing_runs"] == ev.runs
+
+
+def test_modes_resume_from_their_stored_matvecs(tmp_path):
+    """A second analysis into the same directory takes every matvec from the store (no
+    voicing run but the base pair) and gives the same numbers; modes.h5 holds the modes
+    per cell, zero off the region."""
+    import h5py
+
+    first = LinearFold()
+    a = modes_case(_cfg(), tmp_path / "m", evaluator=first)
+    assert a["cost"]["matvecs_from_store"] == 0 and list((tmp_path / "m" / "matvecs").glob("*.npz"))
+    again = LinearFold()
+    b = modes_case(_cfg(), tmp_path / "m", evaluator=again)
+    assert b["cost"]["matvecs_from_store"] == b["cost"]["matvecs"] == a["cost"]["matvecs"]
+    assert again.runs == 2  # the base run and the p_sub + dp run
+    assert b["sigma"] == a["sigma"]
+    stored = json.loads((tmp_path / "m" / "modes.json").read_text())
+    assert stored["sigma"] == a["sigma"]
+    with h5py.File(tmp_path / "m" / "modes.h5") as f:
+        re = f["modes/real"][()]
+        region = f["region"][()].astype(bool)
+    assert re.shape == (3, first.mesh.n_cells) and np.all(re[:, ~region] == 0)
+    assert (tmp_path / "m" / "modes.xdmf").read_text().count("mode") >= 6
+    # another step size is another analysis: its matvecs are not reused
+    c = modes_case(_cfg(step=0.5), tmp_path / "m", evaluator=LinearFold())
+    assert c["cost"]["matvecs_from_store"] == 0
+
+
+def test_modes_refuse_a_region_with_two_healing_rates():
+    cfg = config_from_dict({"modes": {"region": "all"}, "tissue": {"H_body": 0.01}}, Config())
+    with pytest.raises(ParameterError, match="one healing rate"):
+        growth_modes(cfg, None, evaluator=LinearFold())
+    with pytest.raises(ValueError, match="modes.region"):
+        config_from_dict({"modes": {"region": "epithelium"}}, Config())
+
+
+@pytest.mark.slow
+def test_modes_of_the_coarse_fold(tmp_path):
+    """On the coarse M5 fold (short warm-started runs): the paper's D along dmu*, as the
+    analysis recomputes it, is the growth-rate analysis's own D (the same runs); the
+    modes come with checked residuals, their growth rates, cosines and cost; the
+    figures are drawn."""
+    from vfedema.api import growth_rate_case
+    from vfedema.api import modes_case as modes_with_figures
+
+    sets = ("time.n_steps=1200", "output.field_every=0", "output.audio=false")
+    mode_sets = (*sets, "modes.count=2", "modes.max_matvecs=30", "modes.tol=0.2")
+    rep = modes_with_figures("coarse", tmp_path / "m", overrides=mode_sets, workers=2)
+    g = growth_rate_case("coarse", overrides=sets, workers=2)
+    D = g["measures"]["viscous_dissipation"]["D"]
+    assert rep["apriori"]["D_paper_forward"] == pytest.approx(D, rel=1e-9)
+    assert rep["apriori"]["paper_K_c"] == pytest.approx(g["measures"]["viscous_dissipation"]["K_c"], rel=1e-9)
+    assert len(rep["sigma"]) == 2 and all(r is not None and np.isfinite(r) for r in rep["residuals"])
+    assert 0.0 <= rep["apriori"]["cosine_mode1"] <= 1.0
+    assert rep["cost"]["voicing_runs"] >= 2 + 2 * rep["cost"]["matvecs"] - 2 * rep["cost"]["matvecs_from_store"] - 2
+    assert rep["noise"]["step_spread"] >= 0
+    for name in ("modes_sections.png", "modes_spectrum.png"):
+        assert (tmp_path / "m" / name).stat().st_size > 5000
