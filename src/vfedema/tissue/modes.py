@@ -351,13 +351,13 @@ def growth_modes(
     Ks.update({f"table_ii_{s}": TABLE_II[(measure, s)] for s in ("fast", "slow") if (measure, s) in TABLE_II})
     if "paper_forward" in rq:
         D = rq["paper_forward"]["D"]
-        Ks["paper_K_c"] = H / D if D > 0 else None
+        Ks["paper_K_c"] = H / D if D != 0 else None  # negative: no K makes dmu* grow (as eq. 17)
         lam1 = float(res.sigma[0].real)
         report["apriori"] = {
             "D_paper_forward": D,
             "D_matvec": rq["matvec"]["D"],
             "D_matvec_half_step": rq["matvec_half_step"]["D"],
-            "paper_K_c": H / D if D > 0 else None,
+            "paper_K_c": H / D if D != 0 else None,
             "critical_K_over_paper_K_c": (H / lam1) / (H / D) if D > 0 and lam1 > 0 else None,
             "cosine_mode1": res.cosine(d_reg),
             "cosines": [res.cosine(d_reg, mode=i) for i in range(len(res.sigma))],
@@ -370,7 +370,9 @@ def growth_modes(
             "step_dmu_weighted_norm": scale,
         }
     report["lambda_per_h"] = {
-        name: [[float(x.real), float(x.imag)] for x in res.growth_rates(K, H)] for name, K in Ks.items() if K
+        name: [[float(x.real), float(x.imag)] for x in res.growth_rates(K, H)]
+        for name, K in Ks.items()
+        if K is not None and K > 0
     }
     report["K_values"] = Ks
     arrays = {"result": res, "cells": cells, "dmu_star": dmu_star, "mesh": runs.mesh, "volumes": vol}
