@@ -150,3 +150,51 @@ def test_modes_of_the_coarse_fold(tmp_path):
     assert rep["noise"]["step_spread"] >= 0
     for name in ("modes_sections.png", "modes_spectrum.png"):
         assert (tmp_path / "m" / name).stat().st_size > 5000
+
+
+def test_sweep_summary_and_stability_map(tmp_path):
+    """A modes point's table row comes from its report; a two-key growth-rate sweep draws
+    the stability map, marking per point whether Table II's K lie above K_c."""
+    from vfedema.plot.sweep import plot_stability_map
+    from vfedema.sweep import MODES_COLUMNS, _modes_summary
+
+    report = modes_case(_cfg(), None, evaluator=LinearFold())
+    row = _modes_summary(report)
+    assert set(row) <= set(MODES_COLUMNS)
+    assert row["sigma1_re"] == report["sigma"][0][0] and row["critical_K"] == report["critical_K"]
+    assert row["lambda1_fast_per_h"] == report["lambda_per_h"]["table_ii_fast"][0][0]
+    points = []
+    for i, nu in enumerate((0.40, 0.44, 0.48)):
+        for j, p in enumerate((300.0, 600.0)):
+            K_c = {0: 1e-6, 1: 1e-5, 2: -1e-5}[i] * (1 + j)
+            status = "failed" if (i, j) == (2, 1) else "complete"
+            points.append(
+                {
+                    "values": {"solid.nu": nu, "voicing.psub_pa": p},
+                    "status": status,
+                    "summary": {"vd_K_c": K_c, "ser_K_c": 1e-9},
+                }
+            )
+    s = {"analysis": "growth-rate", "axes": {"solid.nu": [], "voicing.psub_pa": []}, "points": points}
+    out = plot_stability_map(s, tmp_path / "stability_map.png")
+    assert out.stat().st_size > 10_000
+
+
+def test_step_keeps_every_cell_change_below_the_cap():
+    """A direction concentrated in one cell gets a step cut so that no cell's volume
+    ratio changes by more than growth.dmu_peak_max; a spread one keeps the weighted norm."""
+    from vfedema.tissue.modes import CompensatedJacobian, MatvecStore
+
+    ev = LinearFold()
+    cells = np.ones(ev.mesh.n_cells, bool)
+    G = CompensatedJacobian(
+        ev, "viscous_dissipation", cells, None, 400.0, None, None, 1.0, 0.1, True, MatvecStore(None, ""), 0.2
+    )
+    w = ev.volumes
+    spread = np.ones(cells.size)
+    s, capped = G.step_size(spread, 0.1)
+    assert not capped and np.sqrt(np.sum(w * (s * spread) ** 2)) == pytest.approx(0.1)
+    spike = np.zeros(cells.size)
+    spike[3] = 1.0
+    s, capped = G.step_size(spike, 0.1)
+    assert capped and s * np.max(np.abs(spike)) == pytest.approx(0.2)

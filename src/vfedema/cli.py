@@ -488,11 +488,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     w.add_argument(
         "--analysis",
-        choices=["voicing", "growth-rate", "tissue", "progress"],
+        choices=["voicing", "growth-rate", "tissue", "progress", "modes"],
         default="voicing",
         help="what each point runs: one voicing run; the growth-rate analysis (K_c, K_fast, K_slow "
-        "in cm^3/erg for both damage measures; 4 runs per point); or a tissue run to "
-        "tissue.t_final_h (its measures at the last step; resumes part-way; 'progress' is its old name)",
+        "in cm^3/erg for both damage measures; 4 runs per point); a tissue run to "
+        "tissue.t_final_h (its measures at the last step; resumes part-way; 'progress' is its old name); "
+        "or the growth-mode analysis ([modes]: K_c* against the paper's K_c). With two --vary axes a "
+        "growth-rate or modes sweep also draws stability_map.png",
     )
     _execution_args(w)
     w.add_argument("--no-progress", action="store_true")

@@ -45,6 +45,7 @@ from .solid.static import NewtonError
 from .tissue.compensation import CompensationError
 from .tissue.growth import growth_rate_case, runs_side_by_side
 from .tissue.loop import run_tissue
+from .tissue.modes import modes_case
 from .tissue.ode import MEASURES
 from .tissue.statistics import statistics_at
 from .voicing.case import run_voicing_case
@@ -115,11 +116,29 @@ PROGRESS_COLUMNS = {
     "wall_s": "s",
 }
 TISSUE_COLUMNS = PROGRESS_COLUMNS
-ANALYSES = {"voicing": VOICING_COLUMNS, "growth-rate": GROWTH_COLUMNS, "tissue": TISSUE_COLUMNS}
+# "modes": the growth-mode analysis ([modes]; tissue.measure), its leading mode against
+# the paper's one direction; K in the unit of 1/measure (cm^3/erg, or cm^2/dyn)
+MODES_COLUMNS = {
+    "f0_hz": "Hz (unswollen base run)",
+    "spl_db": "dB SPL (unswollen base run)",
+    "sigma1_re": "measure unit (Re of the leading eigenvalue of G)",
+    "sigma1_im": "measure unit (Im of the leading eigenvalue)",
+    "residual1": "1 (fresh-matvec residual of mode 1)",
+    "critical_K": "1/measure (K_c* = H / Re sigma_1; empty: no K makes a mode grow)",
+    "paper_K_c": "1/measure (H / D along the a-priori dmu*, eq. 17)",
+    "critical_K_over_paper_K_c": "1",
+    "cosine_mode1": "1 (|cos| between mode 1 and dmu*, volume-weighted)",
+    "lambda1_fast_per_h": "1/h (Re lambda_1 at Table II's fast K)",
+    "lambda1_slow_per_h": "1/h (Re lambda_1 at Table II's slow K)",
+    "step_spread": "1 (finite-difference error of a matvec)",
+    "matvecs": "1",
+    "wall_s": "s",
+}
+ANALYSES = {"voicing": VOICING_COLUMNS, "growth-rate": GROWTH_COLUMNS, "tissue": TISSUE_COLUMNS, "modes": MODES_COLUMNS}
 # old names of analyses, still accepted (and read back from existing sweeps)
 ALIASES = {"progress": "tissue"}
 # analyses that run one point at a time, each using the cores for its own runs
-_SERIAL = ("growth-rate", "tissue")
+_SERIAL = ("growth-rate", "tissue", "modes")
 
 
 def analysis_name(analysis: str) -> str:
@@ -222,6 +241,22 @@ def _growth_summary(report: dict) -> dict:
     return out
 
 
+def _modes_summary(report: dict) -> dict:
+    base, a = report.get("base_run", {}), report.get("apriori") or {}
+    lam = report.get("lambda_per_h", {})
+    out = {"f0_hz": base.get("f0_hz"), "spl_db": base.get("spl_db")}
+    out["sigma1_re"], out["sigma1_im"] = report["sigma"][0]
+    out["residual1"] = report["residuals"][0]
+    out["critical_K"] = report.get("critical_K")
+    out.update({k: a.get(k) for k in ("paper_K_c", "critical_K_over_paper_K_c", "cosine_mode1")})
+    for speed in ("fast", "slow"):
+        rates = lam.get(f"table_ii_{speed}")
+        out[f"lambda1_{speed}_per_h"] = rates[0][0] if rates else None
+    out["step_spread"] = (report.get("noise") or {}).get("step_spread")
+    out["matvecs"] = report["cost"]["matvecs"]
+    return out
+
+
 def _tissue_summary(path: Path) -> dict:
     """The tissue run's measures at its last completed step (see TISSUE_COLUMNS)."""
     store = TissueStore(path)
@@ -262,6 +297,11 @@ def run_point(cfg_toml: str, out_dir: str, values: dict, index: int, analysis: s
     try:
         if analysis == "growth-rate":
             summary = _growth_summary(growth_rate_case(cfg, out_dir, executor=executor))
+        elif analysis == "modes":
+            report = modes_case(cfg, out_dir, executor=executor)
+            summary = _modes_summary(report)
+            if report["status"] != "converged":
+                rec.update(status="not converged", message=report.get("note", ""))
         elif analysis == "tissue":
             _start_tissue(cfg, Path(out_dir), executor)
             summary = _tissue_summary(tissue_file(out_dir))
@@ -347,6 +387,8 @@ def _per_point(analysis: str, cfg: Config) -> int:
         return runs_side_by_side(cfg)
     if analysis == "tissue":
         return cfg.compensation.width(cfg.voicing.start == "warm")
+    if analysis == "modes":
+        return 2 if cfg.modes.difference == "central" else 1
     return 1
 
 

@@ -38,6 +38,15 @@ def plot_sweep(sweep_dir: str | Path) -> list[Path]:
             ("ser_K_fast", "K$_{fast}$, strain energy rate (cm$^3$/erg)"),
             ("spl_db", "SPL, unswollen (dB)"),
         ]
+    elif analysis == "modes":
+        panels = [
+            ("critical_K", "K$_c^*$ = H / Re $\\sigma_1$"),
+            ("paper_K_c", "paper's K$_c$ along $\\Delta\\mu^*$"),
+            ("sigma1_re", "Re $\\sigma_1$"),
+            ("cosine_mode1", "cos(mode 1, $\\Delta\\mu^*$)"),
+            ("residual1", "residual of mode 1"),
+            ("lambda1_fast_per_h", "Re $\\lambda_1$ at Table II's fast K (1/h)"),
+        ]
     else:
         panels = [
             ("spl_db", "SPL (dB)"),
@@ -55,7 +64,7 @@ def plot_sweep(sweep_dir: str | Path) -> list[Path]:
         label = ", ".join(f"{k} = {v}" for k, v in zip(others, g)) or None
         recs = sorted(recs, key=lambda r: r["values"][x_key])
         # a stopped tissue run is a result (at the time it reached); a failed run is not
-        ok = [r for r in recs if r["status"] in ("complete", "stopped")]
+        ok = [r for r in recs if r["status"] in ("complete", "stopped", "not converged")]
         bad = [r for r in recs if r["status"] == "failed"]
         for ax, (m, ylabel) in zip(axes.ravel(), panels):
             (line,) = ax.plot(
@@ -84,4 +93,65 @@ def plot_sweep(sweep_dir: str | Path) -> list[Path]:
     fig.suptitle(title, fontsize=9)
     out = sweep_dir / "sweep.png"
     _finish(fig, axes, out, xlabel=x_key)
-    return [out]
+    made = [out]
+    if len(keys) == 2 and analysis in ("growth-rate", "modes"):
+        made.append(plot_stability_map(s, sweep_dir / "stability_map.png"))
+    return made
+
+
+def _map_panels(s: dict) -> list[tuple[str, str, str]]:
+    """(column, measure, title) of each panel of the stability map."""
+    if s.get("analysis") == "modes":
+        cfg = s["points"][0].get("config_toml", "") if s["points"] else ""
+        measure = "strain_energy_rate" if 'measure = "strain_energy_rate"' in cfg else "viscous_dissipation"
+        return [("critical_K", measure, "K$_c^*$ of the leading growth mode")]
+    return [
+        ("vd_K_c", "viscous_dissipation", "K$_c$, viscous dissipation (eq. 17)"),
+        ("ser_K_c", "strain_energy_rate", "K$_c$, strain energy rate (eq. 17)"),
+    ]
+
+
+def plot_stability_map(s: dict, path: Path) -> Path:
+    """``stability_map.png`` of a two-key growth-rate or modes sweep: the critical K
+    over the grid (color: log10 K_c), and per point where Table II's fast and slow K
+    of the measure lie: above K_c (filled: the vicious cycle can start at that K),
+    below it, or no K > 0 grows (K_c <= 0 or none: x)."""
+    from ..tissue.growth import TABLE_II
+
+    (kx, ky) = list(s["axes"])
+    xs, ys = sorted({r["values"][kx] for r in s["points"]}), sorted({r["values"][ky] for r in s["points"]})
+    panels = _map_panels(s)
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.6 * len(panels), 4.6), squeeze=False, layout="constrained")
+    for ax, (col, measure, title) in zip(axes[0], panels):
+        grid = np.full((len(ys), len(xs)), np.nan)
+        for r in s["points"]:
+            v = r["summary"].get(col) if r["status"] != "failed" else None
+            if v is not None and v > 0:
+                grid[ys.index(r["values"][ky]), xs.index(r["values"][kx])] = np.log10(v)
+        im = ax.pcolormesh(np.arange(len(xs)), np.arange(len(ys)), grid, cmap="viridis", shading="nearest")
+        fig.colorbar(im, ax=ax, label="log$_{10}$ K$_c$ (cm$^3$/erg)")
+        fast, slow = TABLE_II[(measure, "fast")], TABLE_II[(measure, "slow")]
+        for r in s["points"]:
+            i, j = xs.index(r["values"][kx]), ys.index(r["values"][ky])
+            v = r["summary"].get(col) if r["status"] != "failed" else None
+            if r["status"] == "failed":
+                ax.text(i, j, "failed", ha="center", va="center", fontsize=7, color="r")
+            elif v is None or v <= 0:
+                ax.plot(i, j, "x", color="w", ms=9)
+            else:
+                ax.plot(i - 0.15, j, "o", ms=8, mfc="C3" if fast > v else "none", mec="C3")
+                ax.plot(i + 0.15, j, "s", ms=7, mfc="C2" if slow > v else "none", mec="C2")
+        ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
+        ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
+        ax.set_xlabel(kx)
+        ax.set_ylabel(ky)
+        ax.set_title(title, fontsize=9)
+        ax.plot([], [], "o", mfc="C3", mec="C3", label=f"Table II fast K = {fast:.2g} > K$_c$ (grows)")
+        ax.plot([], [], "s", mfc="C2", mec="C2", label=f"Table II slow K = {slow:.2g} > K$_c$ (grows)")
+        ax.plot([], [], "o", mfc="none", mec="0.3", label="open: K < K$_c$ (decays)")
+        ax.plot([], [], "x", color="0.3", label="no K > 0 grows")
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0, -0.14), ncol=2)
+    fig.suptitle("where the vicious cycle can start: Table II's K against the critical K", fontsize=10)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -166,7 +166,8 @@ def runs_side_by_side(cfg: Config) -> int:
     and p_sub + dp runs, then the swollen runs (one per measure, two with central
     differences): 2, or 4 with central differences (3 and 6 with the impact stress);
     from warm starts (``voicing.start = "warm"``) the base run comes first and the
-    others, which start from its end, follow side by side (3, or 5)."""
+    others, which start from its end, follow side by side (3, or 5; 4, or 7, with the
+    impact stress)."""
     swollen = len(growth_measures(cfg)) * (2 if cfg.growth.difference == "central" else 1)
     return 1 + swollen if cfg.voicing.start == "warm" else max(2, swollen)
 
@@ -174,8 +175,10 @@ def runs_side_by_side(cfg: Config) -> int:
 def growth_rate_analysis(
     cfg: Config, *, executor: Executor | None = None, workers: int | None = None
 ) -> tuple[dict[str, GrowthRate], dict]:
-    """Eqs. (13)-(17) for both damage measures from four voicing runs: the base run and
-    the p_sub + dp run side by side, then the runs with each measure's a-priori swelling
+    """Eqs. (13)-(17) for both damage measures (and the impact stress, when it is
+    ``tissue.measure``: :func:`growth_measures`) from four voicing runs (five with the
+    impact stress): the base run and the p_sub + dp run side by side, then the runs with
+    each measure's a-priori swelling
     (and, with ``growth.difference = "central"``, with the opposite swelling). With
     ``voicing.start = "warm"`` the base run (from rest) comes first and every other run
     starts from its end, so that the differences are those of p_sub and swelling, not

@@ -122,7 +122,9 @@ class MatvecStore:
 class CompensatedJacobian:
     """v (region cells) -> G v (region cells), G the compensated damage Jacobian of
     ``measure`` (module docstring), by voicing runs at 1 +- s v around the base run.
-    ``scale``: the volume-weighted norm of each perturbation s v (same for every v)."""
+    ``scale``: the volume-weighted norm of each perturbation s v (the same for every v,
+    but for a v so concentrated that a cell would change by more than ``peak_max``:
+    :meth:`step_size`)."""
 
     runs: VoicingRuns
     measure: str
@@ -135,6 +137,7 @@ class CompensatedJacobian:
     scale: float
     central: bool
     store: MatvecStore
+    peak_max: float = 0.2  # largest |s v| of a cell (growth.dmu_peak_max)
     calls: int = 0
     voicing_runs: int = 0
 
@@ -149,22 +152,29 @@ class CompensatedJacobian:
         v = np.asarray(v, dtype=float)
         scale = self.scale if scale is None else float(scale)
         central = self.central if central is None else central
-        tag = f"{scale!r}:{central}"
+        s, capped = self.step_size(v, scale)
+        tag = f"{scale!r}:{central}" + (f":peak{self.peak_max!r}" if capped else "")
         hit = self.store.get(tag, v)
         if hit is None:
-            hit = self._run(v, scale, central)
+            hit = self._run(v, s, central)
             self.store.put(tag, v, **hit)
         self.calls += 1
         dp_dmu = -float(hit["dprms"]) / self.dprms_dp
         g = hit["dd"] + self.ddbar_dp * dp_dmu
         return {"dd": hit["dd"], "dprms": float(hit["dprms"]), "gv": g[self.cells], "dpsub_dmu_pa": dp_dmu}
 
-    def _run(self, v: np.ndarray, scale: float, central: bool) -> dict:
-        w = self.weights
-        nv = float(np.sqrt(np.sum(w * v * v)))
+    def step_size(self, v: np.ndarray, scale: float) -> tuple[float, bool]:
+        """(s, capped): s v has the weighted norm ``scale``, unless its largest cell
+        change would exceed ``peak_max`` (a Krylov vector concentrated in a few small
+        cells), where s is cut to that peak."""
+        nv = float(np.sqrt(np.sum(self.weights * v * v)))
         if nv == 0:
             raise ParameterError("growth modes: a zero direction cannot be perturbed")
         s = scale / nv
+        peak = s * float(np.max(np.abs(v)))
+        return (s * self.peak_max / peak, True) if peak > self.peak_max else (s, False)
+
+    def _run(self, v: np.ndarray, s: float, central: bool) -> dict:
         dmu = np.zeros(self.cells.size)
         dmu[self.cells] = s * v
         start = self.base.end
@@ -291,7 +301,18 @@ def growth_modes(
     scale = mo.step * float(np.sqrt(np.sum(vol * dmu_star**2)))
     store = MatvecStore(Path(out_dir) / "matvecs" if out_dir is not None else None, modes_key(cfg))
     G = CompensatedJacobian(
-        runs, measure, cells, mu1, p0, base, ddbar_dp, dprms_dp, scale, mo.difference == "central", store
+        runs,
+        measure,
+        cells,
+        mu1,
+        p0,
+        base,
+        ddbar_dp,
+        dprms_dp,
+        scale,
+        mo.difference == "central",
+        store,
+        cfg.growth.dmu_peak_max,
     )
     w = G.weights
     # the a-priori direction, as the paper's growth-rate analysis takes it (forward, at

@@ -173,7 +173,8 @@ class ModesOptions:
     by ARPACK to the relative tolerance ``tol`` within ``max_matvecs`` matvecs; each
     matvec is one voicing run (``difference = "forward"``) or two side by side
     ("central") at the swelling 1 +- s v, with s such that s v has the volume-weighted
-    norm of the growth-rate analysis's a-priori dmu* times ``step`` (1 = the same size)."""
+    norm of the growth-rate analysis's a-priori dmu* times ``step`` (1 = the same size),
+    and no cell changes by more than ``growth.dmu_peak_max``."""
 
     count: int = 4
     region: str = "cover"
