@@ -53,10 +53,13 @@ def fig_modes_sections(d: dict, path, n_cols: int = 4, n_modes: int = 4):
     )
     fig.subplots_adjust(left=0.16, right=0.88, top=0.92, bottom=0.06, hspace=0.15, wspace=0.06)
     for i, (label, field) in enumerate(rows):
-        vmax = max(float(np.max(np.abs(field))), 1e-30)
+        # the color range of a row: the largest value shown (a mode concentrated in a
+        # few cells would otherwise be invisible under its cells' own maximum)
+        shown = {L: section_means(field, sections[L][1], len(sections[L][0]), vol) for L in cols}
+        vmax = max(max(float(np.max(np.abs(v))) for v in shown.values()), 1e-30)
         for j, L in enumerate(cols):
-            tris, tri_of = sections[L]
-            vals = section_means(field, tri_of, len(tris), vol)
+            tris = sections[L][0]
+            vals = shown[L]
             ax = axes[i, j]
             pc = PolyCollection(tris, array=vals, cmap="RdBu_r", clim=(-vmax, vmax), edgecolors="none")
             ax.add_collection(pc)
