@@ -101,13 +101,18 @@ def plot_sweep(sweep_dir: str | Path) -> list[Path]:
 
 def _map_panels(s: dict) -> list[tuple[str, str, str]]:
     """(column, measure, title) of each panel of the stability map."""
+    cfg = s["points"][0].get("config_toml", "") if s["points"] else ""
     if s.get("analysis") == "modes":
-        cfg = s["points"][0].get("config_toml", "") if s["points"] else ""
         measure = "strain_energy_rate" if 'measure = "strain_energy_rate"' in cfg else "viscous_dissipation"
         return [("critical_K", measure, "K$_c^*$ of the leading growth mode")]
+    ser = "K$_c$, strain energy rate (eq. 17)"
+    if 'ser_form = "reference-code"' not in cfg:
+        # Table II's strain-energy K belong to the research code's form of the measure
+        # (damage.ser_form = "reference-code"): against eq. (8)'s K_c they do not compare
+        ser += "\nTable II's K are for damage.ser_form = 'reference-code'"
     return [
         ("vd_K_c", "viscous_dissipation", "K$_c$, viscous dissipation (eq. 17)"),
-        ("ser_K_c", "strain_energy_rate", "K$_c$, strain energy rate (eq. 17)"),
+        ("ser_K_c", "strain_energy_rate", ser),
     ]
 
 
@@ -137,7 +142,7 @@ def plot_stability_map(s: dict, path: Path) -> Path:
             if r["status"] == "failed":
                 ax.text(i, j, "failed", ha="center", va="center", fontsize=7, color="r")
             elif v is None or v <= 0:
-                ax.plot(i, j, "x", color="w", ms=9)
+                ax.plot(i, j, "x", color="k", ms=9)
             else:
                 ax.plot(i - 0.15, j, "o", ms=8, mfc="C3" if fast > v else "none", mec="C3")
                 ax.plot(i + 0.15, j, "s", ms=7, mfc="C2" if slow > v else "none", mec="C2")
