@@ -193,9 +193,12 @@ def _cmd_growth_rate(args) -> int:
         scheduler=args.scheduler,
         announce=_announce,
     )
+    from .tissue.settings import K_UNITS
+
     for measure, g in out["measures"].items():
         print(
-            f"{measure}: D = {g['D']:.4g}  K_c = {g['K_c']:.3g}  K_fast = {g['K_fast']:.3g}  K_slow = {g['K_slow']:.3g} cm^3/erg"
+            f"{measure}: D = {g['D']:.4g}  K_c = {g['K_c']:.3g}  K_fast = {g['K_fast']:.3g}  "
+            f"K_slow = {g['K_slow']:.3g} {K_UNITS[measure]}"
         )
     print(f"wrote {args.out}/growth_rate.json ({out['wall_s']:.0f} s)")
     return 0

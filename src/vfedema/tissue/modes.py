@@ -36,15 +36,12 @@ from ..execution import Executor, open_executor
 from .evaluator import InProcessRuns, VoicingOutcome, VoicingRuns
 from .growth import TABLE_II, apriori_swelling, growth_analysis_key
 from .modes_core import ModeResult, ModesError, leading_modes
+from .settings import K_UNITS, MEASURE_UNITS
 
 log = logging.getLogger(__name__)
 
 # the unit of sigma (that of the damage measure per unit volume ratio) and of K
-UNITS = {
-    "viscous_dissipation": ("erg cm^-3 s^-1", "cm^3/erg"),
-    "strain_energy_rate": ("erg cm^-3 s^-1", "cm^3/erg"),
-    "impact_stress": ("dyn cm^-2", "cm^2/dyn"),
-}
+UNITS = {m: (MEASURE_UNITS[m], K_UNITS[m]) for m in MEASURE_UNITS}
 
 
 def region_cells(runs, region: str) -> np.ndarray:

@@ -15,12 +15,13 @@ from ..errors import ParameterError
 # per cell, dyn/cm^2: voicing.contact.impact_map), which the paper names as the usual one
 PAPER_MEASURES = ("viscous_dissipation", "strain_energy_rate")
 MEASURES = (*PAPER_MEASURES, "impact_stress")
-# the unit of each measure, and so of 1/K (K dbar is a rate per hour)
+# the unit of each measure, and of K (K dbar is read as a rate per hour, as in Table II)
 MEASURE_UNITS = {
-    "viscous_dissipation": "erg/(cm^3 s)",
-    "strain_energy_rate": "erg/(cm^3 s)",
-    "impact_stress": "dyn/cm^2",
+    "viscous_dissipation": "erg cm^-3 s^-1",
+    "strain_energy_rate": "erg cm^-3 s^-1",
+    "impact_stress": "dyn cm^-2",
 }
+K_UNITS = {"viscous_dissipation": "cm^3/erg", "strain_energy_rate": "cm^3/erg", "impact_stress": "cm^2/dyn"}
 # tissue.K_from -> the GrowthRate field it reads ("" = use tissue.K as given)
 K_FROM = {"": None, "fast": "K_fast", "slow": "K_slow", "critical": "K_c"}
 
