@@ -138,7 +138,7 @@ def test_modes_of_the_coarse_fold(tmp_path):
     from vfedema.api import modes_case as modes_with_figures
 
     sets = ("time.n_steps=1200", "output.field_every=0", "output.audio=false")
-    mode_sets = (*sets, "modes.count=2", "modes.max_matvecs=30", "modes.tol=0.2")
+    mode_sets = (*sets, "modes.count=2", "modes.max_matvecs=20", "modes.tol=0.2")
     rep = modes_with_figures("coarse", tmp_path / "m", overrides=mode_sets, workers=2)
     g = growth_rate_case("coarse", overrides=sets, workers=2)
     D = g["measures"]["viscous_dissipation"]["D"]
