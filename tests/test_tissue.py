@@ -450,7 +450,7 @@ def test_K_and_H_per_layer():
     K, Hc = tp.cell_rates(2e-5, cover)
     np.testing.assert_array_equal(K, [2e-5, 2e-5, 1e-6])
     np.testing.assert_array_equal(Hc, [0.3, 0.3, 0.1])
-    assert tp.H_swelling == 0.3 and tp.per_layer and not TissueParameters().per_layer
+    assert tp.H_swelling == 0.3 and tp.layer("body", 2e-5) == (1e-6, 0.1)
     cfg = _cfg(K_body=1e-6, H_cover=0.3)
     text = to_toml(cfg)
     assert "K_body = 1e-06" in text and "K_cover" not in text and "H_body" not in text

@@ -53,9 +53,7 @@ def region_cells(runs, region: str) -> np.ndarray:
 def region_K(cfg: Config, region: str) -> float:
     """The configured K (cm^3/erg) over ``region``: the layer's own (tissue.K_cover,
     K_body) where set, else tissue.K; for "all", the cover's."""
-    tp = cfg.tissue
-    own = tp.K_body if region == "body" else tp.K_cover
-    return tp.K if own is None else own
+    return cfg.tissue.layer("body" if region == "body" else "cover", cfg.tissue.K)[0]
 
 
 def region_healing(cfg: Config, region: str) -> float:
@@ -63,8 +61,7 @@ def region_healing(cfg: Config, region: str) -> float:
     growth rates K sigma - H of its modes (a :class:`ParameterError` names the layers
     when the cover and the body heal at different rates and the region spans both)."""
     tp = cfg.tissue
-    hc = tp.H if tp.H_cover is None else tp.H_cover
-    hb = tp.H if tp.H_body is None else tp.H_body
+    hc, hb = tp.layer("cover", tp.K)[1], tp.layer("body", tp.K)[1]
     if region == "all" and hc != hb:
         raise ParameterError(
             f"modes.region = 'all' needs one healing rate over the fold: tissue H_cover = {hc}, "

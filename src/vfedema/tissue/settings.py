@@ -78,28 +78,24 @@ class TissueParameters:
                 "unset one (with K_from, the growth-rate analysis gives K_cover)"
             )
 
+    def layer(self, name: str, K: float) -> tuple[float, float]:
+        """(K in cm^3/erg, H in 1/h) of layer ``name`` ("cover" or "body"): its own
+        values where set, else the single K ``K`` (``tissue.K`` or the growth-rate
+        analysis's) and ``tissue.H``."""
+        own_K, own_H = (self.K_cover, self.H_cover) if name == "cover" else (self.K_body, self.H_body)
+        return (K if own_K is None else own_K), (self.H if own_H is None else own_H)
+
     @property
     def H_swelling(self) -> float:
         """The healing rate (1/h) of the cover, where the growth-rate analysis swells."""
-        return self.H if self.H_cover is None else self.H_cover
-
-    @property
-    def per_layer(self) -> bool:
-        """Whether any layer has a K or H of its own."""
-        return any(getattr(self, n) is not None for n in ("K_cover", "K_body", "H_cover", "H_body"))
+        return self.layer("cover", self.K)[1]
 
     def cell_rates(self, K: float, cover: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(K per cell in cm^3/erg, H per cell in 1/h) of eq. (12) for the single K
-        ``K`` (``tissue.K`` or the growth-rate analysis's) and the cover mask ``cover``
-        (n_cells,): each layer's own value where set, else ``K`` and ``tissue.H``."""
+        ``K`` and the cover mask ``cover`` (n_cells,): :meth:`layer` of each cell's layer."""
         cover = np.asarray(cover, dtype=bool)
-
-        def pick(v_cover, v_body, v):
-            a = v if v_cover is None else v_cover
-            b = v if v_body is None else v_body
-            return np.where(cover, float(a), float(b))
-
-        return pick(self.K_cover, self.K_body, K), pick(self.H_cover, self.H_body, self.H)
+        (kc, hc), (kb, hb) = self.layer("cover", K), self.layer("body", K)
+        return np.where(cover, float(kc), float(kb)), np.where(cover, float(hc), float(hb))
 
 
 @dataclass(frozen=True)
