@@ -178,6 +178,13 @@ def test_sweep_summary_and_stability_map(tmp_path):
     s = {"analysis": "growth-rate", "axes": {"solid.nu": [], "voicing.psub_pa": []}, "points": points}
     out = plot_stability_map(s, tmp_path / "stability_map.png")
     assert out.stat().st_size > 10_000
+    # a modes sweep of the impact stress (no Table II K for it): the map of K_c* alone
+    from vfedema.config import to_toml
+
+    toml = to_toml(config_from_dict({"tissue": {"measure": "impact_stress"}}, Config()))
+    modes = [{**p, "config_toml": toml, "summary": {"critical_K": p["summary"]["vd_K_c"]}} for p in points]
+    out = plot_stability_map({**s, "analysis": "modes", "points": modes}, tmp_path / "modes_map.png")
+    assert out.stat().st_size > 10_000
 
 
 def test_step_keeps_every_cell_change_below_the_cap():

@@ -100,13 +100,17 @@ def plot_sweep(sweep_dir: str | Path) -> list[Path]:
 
 
 def _map_panels(s: dict) -> list[tuple[str, str, str]]:
-    """(column, measure, title) of each panel of the stability map."""
-    cfg = s["points"][0].get("config_toml", "") if s["points"] else ""
+    """(column, measure, title) of each panel of the stability map, from the sweep's
+    analysis and its points' configuration (their measure and form of the strain
+    energy rate)."""
+    from ..config import Config, config_from_toml
+
+    text = s["points"][0].get("config_toml") if s["points"] else None
+    cfg = config_from_toml(text) if text else Config()
     if s.get("analysis") == "modes":
-        measure = "strain_energy_rate" if 'measure = "strain_energy_rate"' in cfg else "viscous_dissipation"
-        return [("critical_K", measure, "K$_c^*$ of the leading growth mode")]
+        return [("critical_K", cfg.tissue.measure, "K$_c^*$ of the leading growth mode")]
     ser = "K$_c$, strain energy rate (eq. 17)"
-    if 'ser_form = "reference-code"' not in cfg:
+    if cfg.damage.ser_form != "reference-code":
         # Table II's strain-energy K belong to the research code's form of the measure
         # (damage.ser_form = "reference-code"): against eq. (8)'s K_c they do not compare
         ser += "\nTable II's K are for damage.ser_form = 'reference-code'"
@@ -122,6 +126,7 @@ def plot_stability_map(s: dict, path: Path) -> Path:
     of the measure lie: above K_c (filled: the vicious cycle can start at that K),
     below it, or no K > 0 grows (K_c <= 0 or none: x)."""
     from ..tissue.growth import TABLE_II
+    from ..tissue.settings import K_UNITS
 
     (kx, ky) = list(s["axes"])
     xs, ys = sorted({r["values"][kx] for r in s["points"]}), sorted({r["values"][ky] for r in s["points"]})
@@ -134,8 +139,9 @@ def plot_stability_map(s: dict, path: Path) -> Path:
             if v is not None and v > 0:
                 grid[ys.index(r["values"][ky]), xs.index(r["values"][kx])] = np.log10(v)
         im = ax.pcolormesh(np.arange(len(xs)), np.arange(len(ys)), grid, cmap="viridis", shading="nearest")
-        fig.colorbar(im, ax=ax, label="log$_{10}$ K$_c$ (cm$^3$/erg)")
-        fast, slow = TABLE_II[(measure, "fast")], TABLE_II[(measure, "slow")]
+        fig.colorbar(im, ax=ax, label=f"log$_{{10}}$ K$_c$ ({K_UNITS[measure]})")
+        # Table II has no K for the impact stress: its map shows K_c alone
+        fast, slow = TABLE_II.get((measure, "fast")), TABLE_II.get((measure, "slow"))
         for r in s["points"]:
             i, j = xs.index(r["values"][kx]), ys.index(r["values"][ky])
             v = r["summary"].get(col) if r["status"] != "failed" else None
@@ -143,7 +149,7 @@ def plot_stability_map(s: dict, path: Path) -> Path:
                 ax.text(i, j, "failed", ha="center", va="center", fontsize=7, color="r")
             elif v is None or v <= 0:
                 ax.plot(i, j, "x", color="k", ms=9)
-            else:
+            elif fast is not None:
                 ax.plot(i - 0.15, j, "o", ms=8, mfc="C3" if fast > v else "none", mec="C3")
                 ax.plot(i + 0.15, j, "s", ms=7, mfc="C2" if slow > v else "none", mec="C2")
         ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
@@ -151,9 +157,10 @@ def plot_stability_map(s: dict, path: Path) -> Path:
         ax.set_xlabel(kx)
         ax.set_ylabel(ky)
         ax.set_title(title, fontsize=9)
-        ax.plot([], [], "o", mfc="C3", mec="C3", label=f"Table II fast K = {fast:.2g} > K$_c$ (grows)")
-        ax.plot([], [], "s", mfc="C2", mec="C2", label=f"Table II slow K = {slow:.2g} > K$_c$ (grows)")
-        ax.plot([], [], "o", mfc="none", mec="0.3", label="open: K < K$_c$ (decays)")
+        if fast is not None:
+            ax.plot([], [], "o", mfc="C3", mec="C3", label=f"Table II fast K = {fast:.2g} > K$_c$ (grows)")
+            ax.plot([], [], "s", mfc="C2", mec="C2", label=f"Table II slow K = {slow:.2g} > K$_c$ (grows)")
+            ax.plot([], [], "o", mfc="none", mec="0.3", label="open: K < K$_c$ (decays)")
         ax.plot([], [], "x", color="0.3", label="no K > 0 grows")
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0, -0.14), ncol=2)
     fig.suptitle("where the vicious cycle can start: Table II's K against the critical K", fontsize=10)
