@@ -47,6 +47,7 @@ from .tissue.growth import growth_rate_case, runs_side_by_side
 from .tissue.loop import run_tissue
 from .tissue.modes import modes_case
 from .tissue.ode import MEASURES
+from .tissue.settings import K_UNITS, MEASURE_UNITS
 from .tissue.statistics import statistics_at
 from .voicing.case import run_voicing_case
 from .voicing.run import VoicingFailed
@@ -72,30 +73,25 @@ VOICING_COLUMNS = {
 }
 # "growth-rate": the growth-rate analysis (eqs. 13-17) for both damage measures
 # (vd: viscous dissipation, ser: strain energy rate), and the unswollen base run.
-_GROWTH_TERMS = {
-    "D": "erg cm^-3 s^-1 (eq. 17)",
-    "K_c": "cm^3/erg (lambda = 0)",
-    "K_fast": "cm^3/erg (lambda = growth.lambda_fast)",
-    "K_slow": "cm^3/erg (lambda = growth.lambda_slow)",
-    "d_ddbar_dmu_d": "erg cm^-3 s^-1 (swelling term d . dd/dmu . d)",
+_GROWTH_TERMS = {  # the unit of each term: {d} the measure's, {K} that of its K
+    "D": "{d} (eq. 17)",
+    "K_c": "{K} (lambda = 0)",
+    "K_fast": "{K} (lambda = growth.lambda_fast)",
+    "K_slow": "{K} (lambda = growth.lambda_slow)",
+    "d_ddbar_dmu_d": "{d} (swelling term d . dd/dmu . d)",
     "dpsub_dmu_d_pa": "Pa (compensation: dp_sub/dmu . d)",
 }
-# the impact stress's terms (is_*; where the analysis computed them: tissue.measure =
-# "impact_stress") are in dyn/cm^2 where the others are in erg cm^-3 s^-1, K in cm^2/dyn
+# the impact stress's terms (is_*) are filled where the analysis computed them
+# (tissue.measure = "impact_stress")
 _SHORT = dict(zip(("vd", "ser", "is"), MEASURES))
-_IS_UNITS = {"erg cm^-3 s^-1": "dyn cm^-2", "cm^3/erg": "cm^2/dyn"}
-
-
-def _is_unit(u: str) -> str:
-    for a, b in _IS_UNITS.items():
-        u = u.replace(a, b)
-    return u
-
-
 GROWTH_COLUMNS = {
     "f0_hz": "Hz (unswollen base run)",
     "spl_db": "dB SPL (unswollen base run)",
-    **{f"{m}_{t}": (_is_unit(u) if m == "is" else u) for m in _SHORT for t, u in _GROWTH_TERMS.items()},
+    **{
+        f"{short}_{t}": u.format(d=MEASURE_UNITS[m], K=K_UNITS[m])
+        for short, m in _SHORT.items()
+        for t, u in _GROWTH_TERMS.items()
+    },
     "wall_s": "s",
 }
 # "tissue": a tissue run (to tissue.t_final_h), measured at its last
