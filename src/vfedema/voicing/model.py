@@ -7,6 +7,7 @@ residual and Jacobian, its linear solver, the damage rates and the static swolle
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
@@ -69,7 +70,14 @@ class ContactCoupling:
             if settings.distribution == "consistent"
             else None
         )
-        self.cell_map = impact_map(mesh.tets, disc.p_tris, disc.p_area, self.nodes, mesh.n_cells, mesh.n_nodes)
+        self._disc = disc
+
+    @functools.cached_property
+    def cell_map(self):
+        """:func:`~.contact.impact_map` of this surface, built when a run first asks for
+        its impact stress (at its end), not with every model."""
+        d, mesh = self._disc, self._disc.mesh
+        return impact_map(mesh.tets, d.p_tris, d.p_area, self.nodes, mesh.n_cells, mesh.n_nodes)
 
     def impact_stress(self, t_nodes: np.ndarray) -> np.ndarray:
         """Impact stress per cell (dyn/cm^2) of the contact pressure ``t_nodes`` per
