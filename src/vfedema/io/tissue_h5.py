@@ -83,6 +83,19 @@ def _write_step(f, k: int, rec: StepRecord) -> None:
         g.attrs["end_period_s"] = float(rec.end.period_s)
 
 
+def write_mesh_group(f, mesh, volumes: np.ndarray) -> None:
+    """The mesh into the open file ``f``: ``/mesh/{points (cm), tets, cell_region,
+    surface_nodes, plane_z, volumes (cm^3)}`` and the ``region_names`` attribute."""
+    f["mesh/points"] = mesh.points
+    f["mesh/tets"] = mesh.tets
+    f["mesh/cell_region"] = mesh.cell_region
+    f["mesh/surface_nodes"] = mesh.planes.surface_nodes
+    f["mesh/plane_z"] = mesh.planes.z
+    f["mesh/volumes"] = volumes
+    f["mesh/points"].attrs["units"] = "cm"
+    f.attrs["region_names"] = json.dumps(list(mesh.region_names))
+
+
 class TissueStore:
     def __init__(self, path: str | Path):
         self.path = Path(path)
@@ -97,14 +110,7 @@ class TissueStore:
         with (cm^3/erg; from the growth-rate analysis when ``tissue.K_from`` is set)."""
         with atomic_path(self.path) as tmp:
             with h5py.File(tmp, "w") as f:
-                f["mesh/points"] = mesh.points
-                f["mesh/tets"] = mesh.tets
-                f["mesh/cell_region"] = mesh.cell_region
-                f["mesh/surface_nodes"] = mesh.planes.surface_nodes
-                f["mesh/plane_z"] = mesh.planes.z
-                f["mesh/volumes"] = volumes
-                f["mesh/points"].attrs["units"] = "cm"
-                f.attrs["region_names"] = json.dumps(list(mesh.region_names))
+                write_mesh_group(f, mesh, volumes)
                 f.attrs["config"] = config_toml
                 f.attrs["provenance"] = json.dumps(provenance())
                 f.attrs["target_p_rms_pa"] = target_p_rms_pa

@@ -33,6 +33,9 @@ from .. import enable_x64
 from ..config import Config, load_config, to_toml
 from ..errors import ParameterError
 from ..execution import Executor, open_executor
+from ..io import write_json
+from ..io.files import atomic_path, dumps_json, provenance
+from ..io.tissue_h5 import write_mesh_group
 from .evaluator import InProcessRuns, VoicingOutcome, VoicingRuns
 from .growth import TABLE_II, apriori_swelling, growth_analysis_key
 from .modes_core import ModeResult, ModesError, leading_modes
@@ -103,8 +106,6 @@ class MatvecStore:
     def put(self, tag: str, v: np.ndarray, **arrays) -> None:
         if self.path is None:
             return
-        from ..io.files import atomic_path
-
         self.path.mkdir(parents=True, exist_ok=True)
         f = self._file(tag, v)
         with atomic_path(f) as tmp:
@@ -195,16 +196,9 @@ def _modes_h5(path: Path, mesh, volumes, cells, res: ModeResult, dmu_star, confi
     zero off the region, unit volume-weighted norm) and the a-priori dmu*."""
     import h5py
 
-    from ..io.files import atomic_path, dumps_json, provenance
-
     with atomic_path(path) as tmp:
         with h5py.File(tmp, "w") as f:
-            f["mesh/points"] = mesh.points
-            f["mesh/tets"] = mesh.tets
-            f["mesh/cell_region"] = mesh.cell_region
-            f["mesh/volumes"] = volumes
-            f["mesh/plane_z"] = mesh.planes.z
-            f["mesh/points"].attrs["units"] = "cm"
+            write_mesh_group(f, mesh, volumes)
             f["region"] = cells.astype(np.int8)
             full = np.zeros((res.vectors.shape[1], cells.size), dtype=complex)
             full[:, cells] = res.vectors.T
@@ -251,8 +245,6 @@ def _modes_xdmf(h5: Path, path: Path, n_modes: int, n_nodes: int, n_cells: int) 
         lines += [f'<Attribute Name="{label}" AttributeType="Scalar" Center="Cell">', item(n_cells, nt, where)]
         lines.append("</Attribute>")
     lines += ["</Grid>", "</Domain>", "</Xdmf>", ""]
-    from ..io.files import atomic_path
-
     with atomic_path(path) as tmp:
         Path(tmp).write_text("\n".join(lines))
 
@@ -292,7 +284,8 @@ def growth_modes(
         raise ParameterError(f"growth modes: dp_rms/dp_sub = {dprms_dp:.3g} <= 0, the compensation is undefined")
     vol = np.asarray(runs.volumes)
     dmu_star = apriori_swelling(base.damage(measure), runs.cover, vol, *cfg.growth.apriori_size())
-    scale = mo.step * float(np.sqrt(np.sum(vol * dmu_star**2)))
+    star_norm = float(np.sqrt(np.sum(vol * dmu_star**2)))  # volume-weighted |dmu*|
+    scale = mo.step * star_norm
     store = MatvecStore(Path(out_dir) / "matvecs" if out_dir is not None else None, modes_key(cfg))
     G = CompensatedJacobian(
         runs,
@@ -318,7 +311,7 @@ def growth_modes(
         d_unit = d_reg / nd
         wn = float(np.sqrt(np.sum(w * d_unit**2)))
         for label, sc, central in (
-            ("paper_forward", float(np.sqrt(np.sum(vol * dmu_star**2))), False),
+            ("paper_forward", star_norm, False),
             ("matvec", scale, G.central),
             ("matvec_half_step", 0.5 * scale, G.central),
         ):
@@ -412,8 +405,6 @@ def modes_case(
     ``out_dir/matvecs/`` so that a killed analysis resumes. The runs go to ``executor``,
     else to one opened for them (``scheduler``, ``workers``, ``[execution]``), or to
     ``evaluator`` in this process (:func:`growth_modes`). Returns the report."""
-    from ..io import write_json
-
     enable_x64()
     cfg = config if isinstance(config, Config) else load_config(config, overrides)
     if out_dir is not None:
