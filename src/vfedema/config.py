@@ -469,6 +469,10 @@ def config_to_dict(cfg) -> dict:
     return out
 
 
+# sections to_toml leaves out when they hold these defaults
+_LEFT_OUT_AT_DEFAULT = {"execution": ExecutionOptions(), "modes": ModesOptions()}
+
+
 def to_toml(cfg: Config) -> str:
     """Serialise a config to TOML text (used for provenance in outputs, and as the
     identity of a stored run). The ``[execution]`` section, where the runs go and not
@@ -478,9 +482,7 @@ def to_toml(cfg: Config) -> str:
         # where the runs go, and the growth-mode analysis's options, are left out when
         # they hold the defaults (so that the text, a stored run's identity, is the same
         # as before these sections existed)
-        if section == "execution" and getattr(cfg, "execution", None) == ExecutionOptions():
-            continue
-        if section == "modes" and getattr(cfg, "modes", None) == ModesOptions():
+        if section in _LEFT_OUT_AT_DEFAULT and getattr(cfg, section) == _LEFT_OUT_AT_DEFAULT[section]:
             continue
         lines.append(f"[{section}]")
         for k, v in values.items():
