@@ -172,3 +172,19 @@ def test_impact_map_carries_the_contact_traction_to_the_cells_under_it():
     some = nodes[1:]
     M2 = impact_map(mesh.tets, tris, area, some, mesh.n_cells, mesh.n_nodes)
     np.testing.assert_allclose(M2 @ p[1:], M @ np.where(np.arange(nodes.size) == 0, 0.0, p), rtol=1e-13)
+
+
+def test_contact_cells_are_the_cells_with_a_vertex_under_mean_contact_pressure():
+    from vfedema.mesh import box_mesh
+    from vfedema.voicing.contact import contact_cells
+
+    mesh = box_mesh(1.0, 0.5, 1.0, 3, 2, 3)
+    nodes = mesh.surface_node_set("pressure")
+    p = np.zeros(nodes.size)
+    p[[2, 5]] = [3.0, 1e-9]  # two nodes touched; the others never (0) or pulled (< 0: none)
+    p[7] = -1.0
+    got = contact_cells(mesh.tets, nodes, p)
+    want = np.array([nodes[2] in t or nodes[5] in t for t in mesh.tets])
+    assert want.any() and not want.all()
+    np.testing.assert_array_equal(got, want)
+    assert not contact_cells(mesh.tets, nodes, np.zeros(nodes.size)).any()

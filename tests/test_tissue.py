@@ -102,6 +102,27 @@ def test_growth_rate_is_linear_in_K():
     assert g.D == pytest.approx(g.d_dbar_dmu + g.d_dbar_dpsub_term)
 
 
+def test_growth_rate_split_over_the_contact_cells():
+    """D_contact + D_interior = D, the interior part is both terms summed over the other
+    cells, and without contact cells D_interior is D (K_c_interior = K_c)."""
+    cover, vol, d0, dmu = _synthetic_damage(1, 50, 30)
+    args = ("viscous_dissipation", H, dmu, d0, d0 * 1.02, d0 + 3e3 * dmu, 0.024, 0.0246, 0.0236, 10.0)
+    contact = np.zeros(50, bool)
+    contact[[3, 4, 17]] = True
+    g = growth_rate_terms(*args, contact=contact)
+    assert g.contact_cells == 3
+    assert g.D_contact + g.D_interior == pytest.approx(g.D, rel=1e-12)
+    n = np.linalg.norm(dmu)
+    d = dmu / n
+    t1 = d[~contact] @ (3e3 * dmu[~contact] / n)
+    t2 = (d[~contact] @ (0.02 * d0[~contact] / 10.0)) * g.dpsub_dmu
+    assert g.D_interior == pytest.approx(t1 + t2, rel=1e-12)
+    assert g.K_c_interior == pytest.approx(H / g.D_interior)
+    none = growth_rate_terms(*args, contact=np.zeros(50, bool))
+    assert none.D_interior == pytest.approx(none.D, rel=1e-12) and none.K_c_interior == pytest.approx(none.K_c)
+    assert np.isnan(growth_rate_terms(*args).D_interior)
+
+
 class SyntheticEvaluator:
     """A cheap stand-in for the voicing model with the same interface: damage grows with
     p_sub and swelling, the SPL falls with swelling and rises with p_sub."""

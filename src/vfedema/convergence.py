@@ -40,7 +40,17 @@ MEASURES = {
         "vd_volume_mean",
         "ser_volume_mean",
     ),
-    "growth-rate": ("spl_db", "vd_D", "vd_K_c", "vd_K_fast", "ser_D", "ser_K_c", "ser_K_fast"),
+    "growth-rate": (
+        "spl_db",
+        "vd_D",
+        "vd_K_c",
+        "vd_K_fast",
+        "vd_D_interior",
+        "ser_D",
+        "ser_K_c",
+        "ser_K_fast",
+        "ser_D_interior",
+    ),
 }
 UNITS = {"voicing": VOICING_COLUMNS, "growth-rate": GROWTH_COLUMNS}
 

@@ -80,6 +80,8 @@ _GROWTH_TERMS = {  # the unit of each term: {d} the measure's, {K} that of its K
     "K_slow": "{K} (lambda = growth.lambda_slow)",
     "d_ddbar_dmu_d": "{d} (swelling term d . dd/dmu . d)",
     "dpsub_dmu_d_pa": "Pa (compensation: dp_sub/dmu . d)",
+    "D_interior": "{d} (D less the cells in contact)",
+    "K_c_interior": "{K} (H / D_interior)",
 }
 # the impact stress's terms (is_*) are filled where the analysis computed them
 # (tissue.measure = "impact_stress")

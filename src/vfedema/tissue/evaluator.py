@@ -42,6 +42,9 @@ class VoicingOutcome:
     flow_latter: np.ndarray  # total flow over the averaging window (cm^3/s)
     end: WarmStart | None = None  # where the run ended, for a warm start of the next
     impact_stress: np.ndarray | None = None  # time-averaged contact pressure per cell (dyn/cm^2)
+    contact_cells: np.ndarray | None = (
+        None  # cells the collision reaches (bool, :func:`~vfedema.voicing.contact.contact_cells`)
+    )
 
     def damage(self, measure: str) -> np.ndarray:
         """The run's field of damage measure ``measure`` per cell (:data:`MEASURES`)."""
@@ -81,6 +84,7 @@ class VoicingEvaluator:
         """The run at swelling ``mu`` and ``psub_pa`` (Pa), from rest or, if given and
         ``voicing.start = "warm"``, from ``start``."""
         from ..solid import cell_fields
+        from ..voicing.contact import contact_cells
         from ..voicing.run import VoicingModel, run_voicing
 
         mu = np.asarray(mu, dtype=float)
@@ -104,6 +108,7 @@ class VoicingEvaluator:
             flow_latter=res.flow[i0:i1].copy(),
             end=res.end,
             impact_stress=res.impact_stress,
+            contact_cells=contact_cells(self.mesh.tets, res.contact_nodes, res.contact_pressure_mean),
         )
 
 

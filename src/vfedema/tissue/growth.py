@@ -79,6 +79,13 @@ class GrowthRate:
     K_slow: float
     lambda_fast: float
     lambda_slow: float
+    # D split over the cells the collision reaches in the base run (``contact``) and the
+    # rest of the fold (``interior``), each with both terms; K_c_interior = H / D_interior.
+    # NaN (and contact_cells = -1) without the base run's contact cells.
+    contact_cells: int = -1
+    D_contact: float = float("nan")
+    D_interior: float = float("nan")
+    K_c_interior: float = float("nan")
 
     def growth_rate(self, K: float) -> float:
         """lambda(K) = K D - H (1/h), eq. (16)."""
@@ -101,6 +108,10 @@ class GrowthRate:
             "K_slow": self.K_slow,
             "lambda_fast_per_h": self.lambda_fast,
             "lambda_slow_per_h": self.lambda_slow,
+            "contact_cells": self.contact_cells,
+            "D_contact": self.D_contact,
+            "D_interior": self.D_interior,
+            "K_c_interior": self.K_c_interior,
         }
 
 
@@ -118,10 +129,20 @@ def growth_rate_terms(
     gp: GrowthParameters = GrowthParameters(),
     dbar_minus: np.ndarray | None = None,
     prms_minus: float | None = None,
+    contact: np.ndarray | None = None,
 ) -> GrowthRate:
     """Eqs. (14)-(17) from the three runs: base (dbar0, prms0), p_sub + dp (dbar_p,
     prms_p) and swollen mu* (dbar_mu, prms_mu). Pressures in Pa. Given the run at
-    1 - dmu* (dbar_minus, prms_minus), the swelling derivatives are central differences."""
+    1 - dmu* (dbar_minus, prms_minus), the swelling derivatives are central differences.
+
+    Given ``contact`` (bool per cell: the cells the collision reaches in the base run,
+    :func:`~vfedema.voicing.contact.contact_cells`), D is also split into the sums of
+    both terms over those cells and over the rest (``D_contact + D_interior = D``).
+    Why (measured on the paper fold, Δμ* at 0.25-2% of the cover volume, 56-cycle
+    averages): the contact cells (0.22% of the volume, 157 cells) carry ~70% of the
+    viscous-dissipation D, and their response jumps with the size of Δμ* (D_contact
+    6.0e4-9.8e4 erg cm^-3 s^-1, central), while D_interior is steady to 3.4% (0.25-1%)
+    with central differences."""
     nrm = float(np.linalg.norm(dmu_star))
     d = dmu_star / nrm
     if dbar_minus is None:
@@ -136,6 +157,16 @@ def growth_rate_terms(
     t1 = float(d @ ddbar_dmu_d)
     t2 = float(d @ ddbar_dp) * dp_dmu
     D = t1 + t2
+    split = {}
+    if contact is not None:
+        c = np.asarray(contact, dtype=bool)
+        D_in = float(d[~c] @ ddbar_dmu_d[~c]) + float(d[~c] @ ddbar_dp[~c]) * dp_dmu
+        split = dict(
+            contact_cells=int(c.sum()),
+            D_contact=D - D_in,
+            D_interior=D_in,
+            K_c_interior=H / D_in if D_in else float("inf"),
+        )
     return GrowthRate(
         measure=measure,
         H=H,
@@ -152,6 +183,7 @@ def growth_rate_terms(
         K_slow=(gp.lambda_slow + H) / D,
         lambda_fast=gp.lambda_fast,
         lambda_slow=gp.lambda_slow,
+        **split,
     )
 
 
@@ -227,6 +259,7 @@ def growth_rate_analysis(
             cfg.growth,
             dbar_minus=lo.damage(measure) if lo is not None else None,
             prms_minus=lo.p_rms_pa if lo is not None else None,
+            contact=base.contact_cells,
         )
         runs[f"swollen_{measure}"] = sw.summary
         outcomes[f"swollen_{measure}"] = (mu1 + dmus[measure], sw)

@@ -78,3 +78,21 @@ def impact_map(tets, tris, area, nodes, n_cells: int, n_nodes: int) -> sp.csr_ma
     vals = np.repeat(area / (3.0 * face_area[cells]), 3)
     keep = cols >= 0
     return sp.csr_matrix((vals[keep], (rows[keep], cols[keep])), shape=(n_cells, len(nodes)))
+
+
+def contact_cells(tets: np.ndarray, nodes: np.ndarray, p_mean: np.ndarray) -> np.ndarray:
+    """The cells (bool, (n_cells,)) with a vertex among the contact ``nodes`` whose
+    time-averaged contact pressure ``p_mean`` (dyn/cm^2) is positive: the cells that the
+    collision reaches in a run.
+
+    Measured on the paper fold (unswollen, 400 Pa): 21 nodes, 157 cells, 0.22% of the
+    fold's volume. Their time-averaged damage is not a smooth function of the swelling:
+    the impact sets off a ringing there whose phase locks with the glottal cycle at
+    ratios that change with mu (motions that repeat every 4 to 21 cycles within 1% of
+    cover swelling), so a finite difference over them jumps by tens of percent between
+    step sizes, while the rest of the fold responds smoothly (issue 14's measurements:
+    ``tissue.growth``)."""
+    tets = np.asarray(tets)
+    hit = np.zeros(int(tets.max()) + 1, dtype=bool)
+    hit[np.asarray(nodes)[np.asarray(p_mean) > 0]] = True
+    return hit[tets].any(axis=1)
