@@ -25,6 +25,7 @@ class LinearFold:
         rng = np.random.default_rng(seed)
         x = self.mesh.points[self.mesh.tets].mean(axis=1)
         self.shape = 1e4 * (1 + x[:, 1])
+        self.contact = self.cover & (x[:, 1] > np.median(x[self.cover, 1]))  # stands for the cells in contact
         # a few well separated leading eigenvalues plus a random rest
         S = np.eye(n) + 0.1 * rng.standard_normal((n, n))
         lam = np.concatenate([[9e4, 6e4, 4e4], rng.uniform(-1e4, 1e4, n - 3)])
@@ -45,7 +46,8 @@ class LinearFold:
         self.runs += 1
         d, pr = self.dbar(mu, psub_pa), self.prms(mu, psub_pa)
         z = np.zeros(4)
-        return VoicingOutcome(psub_pa, pr, d, 0.5 * d, {"p_rms_pa": pr}, np.zeros((self.mesh.n_nodes, 3)), z, z)
+        u = np.zeros((self.mesh.n_nodes, 3))
+        return VoicingOutcome(psub_pa, pr, d, 0.5 * d, {"p_rms_pa": pr}, u, z, z, contact_cells=self.contact)
 
     def jacobian(self, cells, p=400.0, dp=10.0):
         """G on ``cells`` with the p_sub derivatives as forward differences (as the analysis)."""
@@ -61,13 +63,15 @@ def _cfg(**modes):
     return config_from_dict({"modes": {"count": 3, "tol": 1e-8, "max_matvecs": 200, **modes}}, Config())
 
 
-@pytest.mark.parametrize("region", ["cover", "all"])
+@pytest.mark.parametrize("region", ["cover", "all", "cover-interior"])
 def test_modes_of_a_known_compensated_jacobian(region):
     """The modes are the eigenpairs of the exact G (damage Jacobian plus the
     compensation's rank-one term), with residuals at rounding level; the paper's D along
-    dmu* is d . G d; K_c* = H / sigma_1."""
+    dmu* is d . G d; K_c* = H / sigma_1. "cover-interior" is the cover less the base
+    run's contact cells."""
     ev = LinearFold()
-    cells = ev.cover if region == "cover" else np.ones(ev.mesh.n_cells, bool)
+    cells = {"cover": ev.cover, "all": np.ones(ev.mesh.n_cells, bool), "cover-interior": ev.cover & ~ev.contact}[region]
+    assert 0 < cells.sum() < ev.cover.sum() or region != "cover-interior"
     G = ev.jacobian(cells)
     ref = np.linalg.eigvals(G)
     ref = ref[np.argsort(-ref.real)][:3]
@@ -118,6 +122,15 @@ def test_modes_resume_from_their_stored_matvecs(tmp_path):
     # another step size is another analysis: its matvecs are not reused
     c = modes_case(_cfg(step=0.5), tmp_path / "m", evaluator=LinearFold())
     assert c["cost"]["matvecs_from_store"] == 0
+
+
+def test_cover_interior_needs_the_contact_cells():
+    from vfedema.tissue.modes import region_cells
+
+    ev = LinearFold()
+    with pytest.raises(ParameterError, match="contact cells"):
+        region_cells(ev, "cover-interior", None)
+    np.testing.assert_array_equal(region_cells(ev, "cover-interior", ev.contact), ev.cover & ~ev.contact)
 
 
 def test_modes_refuse_a_region_with_two_healing_rates():

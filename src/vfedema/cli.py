@@ -448,7 +448,12 @@ def build_parser() -> argparse.ArgumentParser:
     md.add_argument("config", help="a TOML config or a preset name")
     md.add_argument("--out", required=True, type=_out_dir)
     md.add_argument("--count", type=int, default=None, help="number of leading modes (modes.count, default 4)")
-    md.add_argument("--region", choices=["cover", "body", "all"], default=None, help="cells perturbed (modes.region)")
+    md.add_argument(
+        "--region",
+        choices=["cover", "body", "all", "cover-interior"],
+        default=None,
+        help="cells perturbed (modes.region)",
+    )
     md.add_argument("--set", action="append", metavar="KEY=VALUE")
     _execution_args(md)
     md.set_defaults(func=_cmd_modes)

@@ -9,7 +9,7 @@ Linearised about the unswollen state the tissue model (eq. 12) reads
 so a swelling pattern v with G v = sigma v grows at lambda(K) = K sigma - H (1/h), and
 K_c* = H / Re sigma_1 is the true critical K, where the paper's K_c = H / D (eq. 17)
 takes one a-priori direction (D = d . G d, d the unit dmu* of eq. 13). G acts on the
-cells of one region (cover, body, all) and is known through matvecs only: each one is a
+cells of one region (cover, body, all, cover-interior) and is known through matvecs only: each one is a
 voicing run at 1 + s v (forward difference) or two side by side at 1 +- s v (central),
 all from the end of the unswollen base run (with ``voicing.start = "warm"``), with the
 p_sub derivatives of a run at p_sub + dp shared by all matvecs. The leading pairs come
@@ -47,16 +47,25 @@ log = logging.getLogger(__name__)
 UNITS = {m: (MEASURE_UNITS[m], K_UNITS[m]) for m in MEASURE_UNITS}
 
 
-def region_cells(runs, region: str) -> np.ndarray:
-    """The mask (n_cells,) of the cells of ``region``: "cover", "body" or "all"."""
+def region_cells(runs, region: str, contact: np.ndarray | None = None) -> np.ndarray:
+    """The mask (n_cells,) of the cells of ``region``: "cover", "body", "all", or
+    "cover-interior": the cover less ``contact``, the cells the collision reaches in the
+    base run (:func:`~vfedema.voicing.contact.contact_cells`), whose time-averaged
+    damage jumps with the swelling rather than following it smoothly."""
     cover = np.asarray(runs.cover, dtype=bool)
+    if region == "cover-interior":
+        if contact is None:
+            raise ParameterError(
+                "modes.region = 'cover-interior' needs the base run's contact cells; this run has none"
+            )
+        return cover & ~np.asarray(contact, dtype=bool)
     return {"cover": cover, "body": ~cover, "all": np.ones_like(cover)}[region]
 
 
 def region_K(cfg: Config, region: str) -> float:
     """The configured K (cm^3/erg) over ``region``: the layer's own (tissue.K_cover,
     K_body) where set, else tissue.K; for "all", the cover's."""
-    return cfg.tissue.layer("body" if region == "body" else "cover", cfg.tissue.K)[0]
+    return cfg.tissue.layer("body" if region == "body" else "cover", cfg.tissue.K)[0]  # cover-interior: the cover's
 
 
 def region_healing(cfg: Config, region: str) -> float:
@@ -70,7 +79,7 @@ def region_healing(cfg: Config, region: str) -> float:
             f"modes.region = 'all' needs one healing rate over the fold: tissue H_cover = {hc}, "
             f"H_body = {hb} (1/h); use modes.region = 'cover' or 'body'"
         )
-    return hc if region == "cover" else hb
+    return hb if region == "body" else hc
 
 
 @dataclass
@@ -249,6 +258,14 @@ def _modes_xdmf(h5: Path, path: Path, n_modes: int, n_nodes: int, n_cells: int) 
         Path(tmp).write_text("\n".join(lines))
 
 
+def _region_size(cells: np.ndarray, mo) -> int:
+    """The number of cells of the region, which must hold at least ``count + 2``."""
+    n = int(cells.sum())
+    if n < mo.count + 2:
+        raise ParameterError(f"modes.region = {mo.region!r} has {n} cells: too few for {mo.count} modes")
+    return n
+
+
 def modes_key(cfg: Config) -> str:
     """What the stored matvecs depend on: the growth-rate analysis's key (the physics)
     plus the measure and the modes' region, difference and step."""
@@ -268,15 +285,15 @@ def growth_modes(
     measure = cfg.tissue.measure
     t0 = time.perf_counter()
     runs = InProcessRuns(evaluator) if evaluator is not None else VoicingRuns(cfg, executor)
-    cells = region_cells(runs, mo.region)
     H = region_healing(cfg, mo.region)
-    n = int(cells.sum())
-    if n < mo.count + 2:
-        raise ParameterError(f"modes.region = {mo.region!r} has {n} cells: too few for {mo.count} modes")
+    if mo.region != "cover-interior":  # known before any run: a region too small fails at once
+        _region_size(region_cells(runs, mo.region), mo)
     mu1 = runs.unswollen_mu()
     p0, dp = cfg.voicing.psub_pa, cfg.growth.dpsub_pa
     warm = cfg.voicing.start == "warm"
     base = runs.run(mu1, p0)
+    cells = region_cells(runs, mo.region, base.contact_cells)
+    n = _region_size(cells, mo)
     plus = runs.run_all([(mu1, p0 + dp, base.end if warm else None)])[0]
     ddbar_dp = (plus.damage(measure) - base.damage(measure)) / dp
     dprms_dp = (plus.p_rms_pa - base.p_rms_pa) / dp

@@ -160,13 +160,14 @@ class GrowthParameters:
 
 
 # the cells a growth-mode analysis perturbs (and whose damage it reads)
-MODE_REGIONS = ("cover", "body", "all")
+MODE_REGIONS = ("cover", "body", "all", "cover-interior")
 
 
 @dataclass(frozen=True)
 class ModesOptions:
     """The growth-mode analysis (``vfedema modes``): the ``count`` leading eigenpairs of
-    the compensated damage Jacobian G on the cells of ``region`` (cover, body or all),
+    the compensated damage Jacobian G on the cells of ``region`` (cover, body, all, or
+    cover-interior: the cover less the cells the collision reaches in the base run),
     by ARPACK to the relative tolerance ``tol`` within ``max_matvecs`` matvecs; each
     matvec is one voicing run (``difference = "forward"``) or two side by side
     ("central") at the swelling 1 +- s v, with s such that s v has the volume-weighted
