@@ -485,6 +485,31 @@ def test_K_and_H_per_layer():
         _cfg(K_cover=1e-5, K_from="fast")
 
 
+def test_tissue_run_from_a_swollen_start_can_hold_the_unswollen_loudness(tmp_path):
+    """compensation.target = "unswollen": the SPL target is the unswollen fold's at the
+    nominal p_sub, and step 0 (the swollen start state) is compensated to it; the
+    default ("start") takes the start state's own p_rms at the nominal p_sub."""
+
+    class Swollen(SyntheticEvaluator):
+        def unswollen_mu(self):  # the start state of [swelling]: a 3% swollen cover
+            return np.where(self.cover, 1.03, 1.0)
+
+    ev = Swollen()
+    p_unswollen = ev.run(np.ones(ev.mesh.n_cells), 400.0).p_rms_pa
+    p_start = ev.run(ev.unswollen_mu(), 400.0).p_rms_pa
+    assert p_start < p_unswollen
+    held = config_from_dict({"tissue": {"K": 2e-5, "t_final_h": 0.05}, "compensation": {"target": "unswollen"}}, _cfg())
+    d = ProgressStore(run_progress(held, tmp_path / "u", evaluator=Swollen())).read_all()
+    prms = [x["p_rms_pa"] for x in d["summary"]]
+    assert d["psub_pa"][0] > 400.0 and d["runs"][0] > 2  # step 0 compensated: reference + search
+    np.testing.assert_allclose(prms, p_unswollen, rtol=1e-6)
+    own = ProgressStore(run_progress(_cfg(t_final_h=0.05), tmp_path / "s", evaluator=Swollen())).read_all()
+    assert own["psub_pa"][0] == 400.0 and own["runs"][0] == 1
+    np.testing.assert_allclose([x["p_rms_pa"] for x in own["summary"]], p_start, rtol=1e-6)
+    with pytest.raises(ConfigError, match="compensation.target"):
+        config_from_dict({"compensation": {"target": "loud"}}, Config())
+
+
 def test_tissue_run_with_a_body_that_neither_swells_nor_heals(tmp_path):
     """K_body = H_body = 0: the body keeps mu = 1 while the cover swells as with the
     single K and H (the synthetic damage of a cell depends only on its own mu)."""

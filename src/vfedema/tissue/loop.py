@@ -332,21 +332,30 @@ class _Output:
         )
 
 
-def _start(cfg: Config, out_dir: Path, ev, output: _Output, executor: Executor | None):
-    """A new tissue run: its K, then step 0, the unswollen fold at the nominal p_sub,
-    which sets the SPL target; (K, target_pa, stand, sensitivity), step 0 stored."""
+def _start(cfg: Config, out_dir: Path, ev, output: _Output, executor: Executor | None, compensator: Compensator):
+    """A new tissue run: its K, then step 0, the start state ([swelling]; unswollen
+    unless a file is given) at the nominal p_sub, which sets the SPL target; or, with
+    ``compensation.target = "unswollen"``, the unswollen fold's run at the nominal
+    p_sub sets the target and step 0 is the start state compensated to it.
+    (K, target_pa, stand, sensitivity), step 0 stored."""
     tp = cfg.tissue
     report, K = _growth_report_and_K(cfg, out_dir, executor)
     mu0 = ev.unswollen_mu()
     psub = cfg.voicing.psub_pa
-    out = ev.run(mu0, psub)
-    target = out.p_rms_pa
+    ref = ev.run(np.ones_like(mu0), psub) if cfg.compensation.target == "unswollen" else None
+    if ref is None or np.array_equal(mu0, np.ones_like(mu0)):
+        out, runs, slope = ref or ev.run(mu0, psub), 1, None
+    else:
+        warm = ref.end if cfg.voicing.start == "warm" else None
+        comp = compensator(mu0, ref.p_rms_pa, psub, None, None, warm)
+        out, runs, slope, psub = comp.result, comp.runs + 1, comp.slope_pa_per_pa, comp.psub_pa
+    target = ref.p_rms_pa if ref is not None else out.p_rms_pa
     output.store.create(ev.mesh, ev.volumes, to_toml(cfg), target, tp.measure, K)
     rate = swelling_rate(mu0, out.damage(tp.measure), *tp.cell_rates(K, ev.cover))
     dt = euler_step_size(rate, tp, 0.0)
-    output.step_done(_record(0.0, out, 1, None, rate, dt, mu0))
+    output.step_done(_record(0.0, out, runs, slope, rate, dt, mu0))
     sens = Sensitivity.from_report(report, tp.measure, out.damage(tp.measure), ev.cover, ev.volumes)
-    return K, target, _Stand(0.0, mu0, rate, dt, None, [(0.0, psub)], None, None, out.end), sens
+    return K, target, _Stand(0.0, mu0, rate, dt, slope, [(0.0, psub)], None, None, out.end), sens
 
 
 def _resume(cfg: Config, store, n_cells: int, out_dir: Path, ev):
@@ -439,6 +448,7 @@ def run_tissue(
     tp = cfg.tissue
     runs = InProcessRuns(evaluator) if evaluator is not None else VoicingRuns(cfg, executor, progress=progress)
     output = _Output(store, progress, tp.t_final_h)
+    compensator = _compensator(cfg, runs)
     if store.exists():
         if not resume:
             raise TissueRunError(f"{store.path} exists: pass --resume to continue it, or choose another --out")
@@ -447,8 +457,7 @@ def run_tissue(
             return store.path
         output.report(s.t)  # a resumed run goes on from where it stopped
     else:
-        K, target, s, sens = _start(cfg, out_dir, runs, output, executor)
-    compensator = _compensator(cfg, runs)
+        K, target, s, sens = _start(cfg, out_dir, runs, output, executor, compensator)
     rates = tp.cell_rates(K, runs.cover)
     while not s.finished(tp.t_final_h):
         try:

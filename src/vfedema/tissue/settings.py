@@ -98,10 +98,17 @@ class TissueParameters:
         return np.where(cover, float(kc), float(kb)), np.where(cover, float(hc), float(hb))
 
 
+COMPENSATION_TARGETS = ("start", "unswollen")
+
+
 @dataclass(frozen=True)
 class CompensationOptions:
     """dp_fd_pa: finite-difference step (Pa); tol_pa: tolerance on p_rms (Pa);
-    max_iter: voicing runs allowed; psub bounds (Pa)."""
+    max_iter: voicing runs allowed; psub bounds (Pa); ``target``: the loudness held,
+    "start" (the p_rms of the run's start state at ``voicing.psub_pa``: the paper's,
+    whose runs start unswollen) or "unswollen" (that of the unswollen fold, mu = 1, at
+    ``voicing.psub_pa``, whatever ``[swelling]`` the run starts from: step 0 is then
+    compensated too; the linearisation of the growth modes holds this target)."""
 
     dp_fd_pa: float = 10.0
     tol_pa: float = 1e-4
@@ -114,8 +121,11 @@ class CompensationOptions:
     # the numbers, depend on this and not on where the runs go
     workers: int = 0
     fail_gap_pa: float = 5.0  # narrowest gap (Pa) searched below a p_sub whose voicing run fails
+    target: str = "start"
 
     def __post_init__(self):
+        if self.target not in COMPENSATION_TARGETS:
+            raise ParameterError(f"compensation.target = {self.target!r} must be one of {list(COMPENSATION_TARGETS)}")
         if not (self.dp_fd_pa > 0 and self.tol_pa > 0 and self.max_iter >= 1 and self.fail_gap_pa > 0):
             raise ParameterError("compensation.dp_fd_pa, tol_pa, fail_gap_pa must be > 0 and max_iter >= 1")
         if not 0 < self.psub_min_pa < self.psub_max_pa:
