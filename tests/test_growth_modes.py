@@ -218,3 +218,47 @@ def test_step_keeps_every_cell_change_below_the_cap():
     spike[3] = 1.0
     s, capped = G.step_size(spike, 0.1)
     assert capped and s * np.max(np.abs(spike)) == pytest.approx(0.2)
+
+
+def test_a_tissue_run_along_mode_1_grows_at_its_rate(tmp_path):
+    """The perturbation dynamics of the tissue model (tissue.forcing = "damage-change",
+    the unswollen loudness held) started at 1 + eps v_1, v_1 the leading mode of the
+    stand-in fold over all cells, stay along v_1 and grow at lambda_1 = K sigma_1 - H:
+    exactly at forward Euler's rate per step, prod(1 + lambda_1 dt), to the
+    compensation's nonlinearity (second order in eps)."""
+    from vfedema.io import ProgressStore
+    from vfedema.tissue.loop import run_tissue
+
+    report, arrays = growth_modes(_cfg(region="all"), None, evaluator=LinearFold())
+    sigma1 = complex(*report["sigma"][0])
+    assert sigma1.imag == 0
+    v = np.real(arrays["result"].vectors[:, 0])
+    v = v / np.abs(v).max()
+    H = Config().tissue.H
+    K = (2.0 + H) / sigma1.real  # lambda_1 = 2 / h
+    eps = 1e-4
+
+    class AlongMode1(LinearFold):
+        def unswollen_mu(self):  # the run's start state: 1 + eps v_1
+            return 1.0 + eps * v
+
+    cfg = config_from_dict(
+        {
+            "tissue": {"K": K, "t_final_h": 0.4, "dt_max_h": 0.02, "forcing": "damage-change"},
+            "compensation": {"target": "unswollen", "tol_pa": 1e-9},
+        },
+        Config(),
+    )
+    d = ProgressStore(run_tissue(cfg, tmp_path / "t", evaluator=AlongMode1())).read_all()
+    delta = d["mu"] - 1.0
+    b = delta @ v / (v @ v)
+    off = np.linalg.norm(delta - np.outer(b, v), axis=1) / np.linalg.norm(delta, axis=1)
+    assert off.max() < 1e-3  # it stays along v_1
+    lam = 2.0
+    euler = np.concatenate([[1.0], np.cumprod(1.0 + lam * np.diff(d["t_h"]))])
+    np.testing.assert_allclose(b / b[0], euler, rtol=1e-3)
+    measured = np.log(b[-1] / b[0]) / d["t_h"][-1]
+    assert measured == pytest.approx(np.log(1 + lam * 0.02) / 0.02, rel=1e-3)
+    with pytest.raises(ParameterError, match="compensation.target"):
+        bad = config_from_dict({"tissue": {"forcing": "damage-change"}}, Config())
+        run_tissue(bad, tmp_path / "bad", evaluator=LinearFold())

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import Config, to_toml
-from ..errors import ResumeError
+from ..errors import ParameterError, ResumeError
 from ..execution import Executor, open_executor
 from ..progress import TISSUE_TASK, Progress
 from ..voicing.settings import WarmStart
@@ -278,14 +278,16 @@ def _tissue_step(
     """One tissue step from ``s``: forward Euler on mu, the compensated voicing run at
     the new swelling (from the predicted p_sub, starting where the last run ended), the
     new rate and step size; the new stand and the step's record (its summary with the
-    compensation's history and guess); ``rates``: (K, H) per cell of eq. (12)."""
+    compensation's history and guess); ``rates``: (K, H) per cell of eq. (12) and the
+    damage subtracted from the run's (0, or the unswollen fold's: ``tissue.forcing``)."""
     mu = euler_update(s.mu, s.rate, s.dt)
     t = s.t + s.dt
     guess, how, secant = _predict_psub(s, mu, t, sens)
     slope = s.slope if s.slope is not None or sens is None else sens.dprms_dpsub
     comp, warm_note = _compensate_warm_or_rest(compensator, mu, target, guess, slope, s.correction, s.warm)
     out = comp.result
-    rate = swelling_rate(mu, out.damage(tp.measure), *rates)
+    K, H, dbar_ref = rates
+    rate = swelling_rate(mu, out.damage(tp.measure) - dbar_ref, K, H)
     dt = euler_step_size(rate, tp, t)
     summary = {
         **out.summary,
@@ -332,17 +334,36 @@ class _Output:
         )
 
 
-def _start(cfg: Config, out_dir: Path, ev, output: _Output, executor: Executor | None, compensator: Compensator):
+def _reference_run(cfg: Config, ev):
+    """The unswollen fold's run at the nominal p_sub, where the configuration needs it
+    (``compensation.target = "unswollen"``), else None."""
+    if cfg.tissue.forcing == "damage-change" and cfg.compensation.target != "unswollen":
+        raise ParameterError(
+            "tissue.forcing = 'damage-change' needs compensation.target = 'unswollen' "
+            "(the perturbation dynamics about the unswollen fold hold its loudness)"
+        )
+    if cfg.compensation.target != "unswollen":
+        return None
+    return ev.run(np.ones(ev.mesh.n_cells), cfg.voicing.psub_pa)
+
+
+def _dbar_ref(cfg: Config, ref) -> np.ndarray | float:
+    """The damage subtracted from each run's in eq. (12) (``tissue.forcing``): 0, or the
+    unswollen fold's (``ref``, :func:`_reference_run`)."""
+    return ref.damage(cfg.tissue.measure) if cfg.tissue.forcing == "damage-change" else 0.0
+
+
+def _start(cfg: Config, out_dir: Path, ev, output: _Output, executor: Executor | None, compensator: Compensator, ref):
     """A new tissue run: its K, then step 0, the start state ([swelling]; unswollen
     unless a file is given) at the nominal p_sub, which sets the SPL target; or, with
     ``compensation.target = "unswollen"``, the unswollen fold's run at the nominal
-    p_sub sets the target and step 0 is the start state compensated to it.
+    p_sub (``ref``, :func:`_reference_run`) sets the target and step 0 is the start
+    state compensated to it.
     (K, target_pa, stand, sensitivity), step 0 stored."""
     tp = cfg.tissue
     report, K = _growth_report_and_K(cfg, out_dir, executor)
     mu0 = ev.unswollen_mu()
     psub = cfg.voicing.psub_pa
-    ref = ev.run(np.ones_like(mu0), psub) if cfg.compensation.target == "unswollen" else None
     if ref is None or np.array_equal(mu0, np.ones_like(mu0)):
         out, runs, slope = ref or ev.run(mu0, psub), 1, None
     else:
@@ -351,7 +372,7 @@ def _start(cfg: Config, out_dir: Path, ev, output: _Output, executor: Executor |
         out, runs, slope, psub = comp.result, comp.runs + 1, comp.slope_pa_per_pa, comp.psub_pa
     target = ref.p_rms_pa if ref is not None else out.p_rms_pa
     output.store.create(ev.mesh, ev.volumes, to_toml(cfg), target, tp.measure, K)
-    rate = swelling_rate(mu0, out.damage(tp.measure), *tp.cell_rates(K, ev.cover))
+    rate = swelling_rate(mu0, out.damage(tp.measure) - _dbar_ref(cfg, ref), *tp.cell_rates(K, ev.cover))
     dt = euler_step_size(rate, tp, 0.0)
     output.step_done(_record(0.0, out, runs, slope, rate, dt, mu0))
     sens = Sensitivity.from_report(report, tp.measure, out.damage(tp.measure), ev.cover, ev.volumes)
@@ -456,9 +477,12 @@ def run_tissue(
         if s.dt == 0.0:
             return store.path
         output.report(s.t)  # a resumed run goes on from where it stopped
+        # its target is stored; the damage subtracted in eq. (12) is run again
+        ref = _reference_run(cfg, runs) if tp.forcing == "damage-change" else None
     else:
-        K, target, s, sens = _start(cfg, out_dir, runs, output, executor, compensator)
-    rates = tp.cell_rates(K, runs.cover)
+        ref = _reference_run(cfg, runs)
+        K, target, s, sens = _start(cfg, out_dir, runs, output, executor, compensator, ref)
+    rates = (*tp.cell_rates(K, runs.cover), _dbar_ref(cfg, ref))
     while not s.finished(tp.t_final_h):
         try:
             s, rec = _tissue_step(s, compensator, target, rates, tp, sens)

@@ -26,6 +26,9 @@ K_UNITS = {"viscous_dissipation": "cm^3/erg", "strain_energy_rate": "cm^3/erg", 
 K_FROM = {"": None, "fast": "K_fast", "slow": "K_slow", "critical": "K_c"}
 
 
+FORCINGS = ("damage", "damage-change")
+
+
 @dataclass(frozen=True)
 class TissueParameters:
     """K (cm^3/erg, Table II; for the impact stress cm^2/dyn), H (1/h), measure, Euler
@@ -42,6 +45,14 @@ class TissueParameters:
     swells the cover only, so its rates use H_cover and its K (K_c, K_fast, K_slow) is
     the cover's: with ``K_from`` that K is K_cover (which must then be unset), and
     K_body is its own value if set, else the same K.
+
+    ``forcing``: "damage" (eq. 12: d mu/dt = K dbar - H (mu - 1)) or "damage-change"
+    (d mu/dt = K (dbar - dbar_1) - H (mu - 1), dbar_1 the unswollen fold's damage at
+    the nominal p_sub): the perturbation dynamics about the unswollen state, for which
+    mu = 1 is a fixed point and eqs. (13)-(16) without their forcing term K dbar_1 are
+    the linearisation; a run started at 1 + eps v along a growth mode v (``vfedema
+    modes``) then grows at lambda = K sigma - H. It needs ``compensation.target =
+    "unswollen"`` (the loudness of that linearisation).
     """
 
     K: float = 1.2e-5
@@ -55,8 +66,11 @@ class TissueParameters:
     K_body: float | None = None
     H_cover: float | None = None
     H_body: float | None = None
+    forcing: str = "damage"
 
     def __post_init__(self):
+        if self.forcing not in FORCINGS:
+            raise ParameterError(f"tissue.forcing = {self.forcing!r} must be one of {list(FORCINGS)}")
         if self.K_from not in K_FROM:
             raise ParameterError(f"tissue.K_from = {self.K_from!r} must be one of {list(K_FROM)}")
         if self.measure not in MEASURES:
