@@ -365,7 +365,7 @@ def _start(cfg: Config, out_dir: Path, ev, output: _Output, executor: Executor |
     mu0 = ev.unswollen_mu()
     psub = cfg.voicing.psub_pa
     if ref is None or np.array_equal(mu0, np.ones_like(mu0)):
-        out, runs, slope = ref or ev.run(mu0, psub), 1, None
+        out, runs, slope = (ref if ref is not None else ev.run(mu0, psub)), 1, None
     else:
         warm = ref.end if cfg.voicing.start == "warm" else None
         comp = compensator(mu0, ref.p_rms_pa, psub, None, None, warm)
