@@ -388,21 +388,14 @@ def test_local_cluster_leaves_no_process_behind_normally_or_on_ctrl_c(tmp_path):
     """A command on a local cluster ends with its worker processes gone; Ctrl-C (SIGINT
     to the job's process group, as a terminal sends it) cancels the queued runs, keeps
     the finished points and ends the same way."""
-
-    def sweep(psubs):
-        out = ["sweep", "coarse", "--vary", f"voicing.psub_pa={psubs}", "--no-progress"]
-        return out + [x for s in SHORT for x in ("--set", s)] + ["--workers", "2"]
-
-    args = sweep("380,390,400,410,420,430")
-    # Ctrl-C needs a sweep that is surely still running when its first point is seen:
-    # 6 short points can all finish within the watcher's first look (seen in CI)
-    long_args = sweep("380:490:10")
+    args = ["sweep", "coarse", "--vary", "voicing.psub_pa=380,390,400,410,420,430", "--no-progress"]
+    args += [x for s in SHORT for x in ("--set", s)] + ["--workers", "2"]
     # a growth-rate analysis whose runs fail (an inverted element at 800 Pa): an error
     failing = ["growth-rate", "coarse", "--set", "voicing.psub_pa=800", "--set", "time.n_steps=400", "--workers", "2"]
     failing += ["--set", "output.field_every=0"]
     for name, interrupt in (("normal", False), ("ctrl_c", True), ("error", False)):
         with open(tmp_path / f"{name}.log", "w") as log:
-            cmd = failing if name == "error" else long_args if interrupt else args
+            cmd = failing if name == "error" else args
             p = _popen_cli(*cmd, "--out", name, cwd=tmp_path, log=log)
             seen: set[int] = set()
             t0 = time.time()
@@ -425,7 +418,7 @@ def test_local_cluster_leaves_no_process_behind_normally_or_on_ctrl_c(tmp_path):
         elif interrupt:
             assert rc == 130, text
             assert "interrupted; what was finished is kept" in text
-            assert 1 <= len(done) < 12
+            assert 1 <= len(done) < 6
             assert all(r["status"] == "complete" for r in done.values())
         else:
             assert rc == 0, text
