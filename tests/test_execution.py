@@ -147,13 +147,22 @@ def _cli(*args, cwd, env=None, **kw):
     )
 
 
+def _as_a_terminal_job() -> None:
+    """In the child: its own process group, and Ctrl-C (SIGINT) handled by default, as
+    for a job a shell starts in a terminal. A test suite started in the background
+    (``cmd &`` in a script, nohup) has SIGINT ignored, which its children would inherit,
+    and Python then installs no KeyboardInterrupt handler."""
+    os.setsid()
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _popen_cli(*args, cwd, log):
     return subprocess.Popen(
         [sys.executable, "-m", "vfedema.cli", *args],
         cwd=cwd,
         stdout=log,
         stderr=subprocess.STDOUT,
-        start_new_session=True,  # its own process group, as a shell job would be
+        preexec_fn=_as_a_terminal_job,
     )
 
 

@@ -34,7 +34,7 @@ def test_tissue_step_euler_then_compensation_at_the_new_swelling():
         return CompensationResult(guess + 2.0, out, target, 3e-5, 2, [(guess, 0.9 * target), (guess + 2.0, target)])
 
     s = _Stand(0.0, np.ones(n), np.full(n, 0.1), 0.05, 1e-5, [(0.0, 400.0)], None)
-    new, rec = _tissue_step(s, compensator, 0.024, (tp.K, tp.H), tp)
+    new, rec = _tissue_step(s, compensator, 0.024, (tp.K, tp.H, 0.0), tp)
     mu, target, guess, slope, correction = calls[0]
     np.testing.assert_allclose(mu, 1.005)
     assert (target, guess, slope, correction) == (0.024, 400.0, 1e-5, None)
