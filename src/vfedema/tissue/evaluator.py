@@ -42,9 +42,7 @@ class VoicingOutcome:
     flow_latter: np.ndarray  # total flow over the averaging window (cm^3/s)
     end: WarmStart | None = None  # where the run ended, for a warm start of the next
     impact_stress: np.ndarray | None = None  # time-averaged contact pressure per cell (dyn/cm^2)
-    contact_cells: np.ndarray | None = (
-        None  # cells the collision reaches (bool, :func:`~vfedema.voicing.contact.contact_cells`)
-    )
+    contact_cells: np.ndarray | None = None  # bool per cell: reached by the collision (contact_cells)
 
     def damage(self, measure: str) -> np.ndarray:
         """The run's field of damage measure ``measure`` per cell (:data:`MEASURES`)."""

@@ -138,11 +138,12 @@ def growth_rate_terms(
     Given ``contact`` (bool per cell: the cells the collision reaches in the base run,
     :func:`~vfedema.voicing.contact.contact_cells`), D is also split into the sums of
     both terms over those cells and over the rest (``D_contact + D_interior = D``).
-    Why (measured on the paper fold, Δμ* at 0.25-2% of the cover volume, 56-cycle
-    averages): the contact cells (0.22% of the volume, 157 cells) carry ~70% of the
-    viscous-dissipation D, and their response jumps with the size of Δμ* (D_contact
-    6.0e4-9.8e4 erg cm^-3 s^-1, central), while D_interior is steady to 3.4% (0.25-1%)
-    with central differences."""
+    Why (measured on the paper fold, ``benchmarks/fd_steadiness.py``, Δμ* at 0.5, 1, 2%
+    of the cover volume): the 142 contact cells of the base run (0.2% of the volume)
+    carry 62-77% of the viscous-dissipation D, and their part jumps with the size of
+    Δμ* (D_contact 6.0e4, 9.5e4, 1.0e5 erg cm^-3 s^-1 with central differences), while
+    D_interior is 3.23e4, 3.35e4, 3.02e4 (3.6% apart at 0.5 and 1%; the O(s^2) error
+    shows at 2%)."""
     nrm = float(np.linalg.norm(dmu_star))
     d = dmu_star / nrm
     if dbar_minus is None:
