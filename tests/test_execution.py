@@ -147,22 +147,24 @@ def _cli(*args, cwd, env=None, **kw):
     )
 
 
-def _as_a_terminal_job() -> None:
-    """In the child: its own process group, and Ctrl-C (SIGINT) handled by default, as
-    for a job a shell starts in a terminal. A test suite started in the background
-    (``cmd &`` in a script, nohup) has SIGINT ignored, which its children would inherit,
-    and Python then installs no KeyboardInterrupt handler."""
-    os.setsid()
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
+# ``python -m vfedema.cli`` with Ctrl-C raising KeyboardInterrupt, as in a job a shell
+# starts in a terminal: a test suite started in the background (``cmd &`` in a script,
+# nohup) has SIGINT ignored, which its children inherit, and Python then installs no
+# KeyboardInterrupt handler (set here in the child, not by a preexec_fn: forking a
+# process with threads and running Python before exec can deadlock)
+_CLI = (
+    "import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+    "runpy.run_module('vfedema.cli', run_name='__main__', alter_sys=True)"
+)
 
 
 def _popen_cli(*args, cwd, log):
     return subprocess.Popen(
-        [sys.executable, "-m", "vfedema.cli", *args],
+        [sys.executable, "-c", _CLI, *args],
         cwd=cwd,
         stdout=log,
         stderr=subprocess.STDOUT,
-        preexec_fn=_as_a_terminal_job,
+        start_new_session=True,  # its own process group, as a shell job would be
     )
 
 
