@@ -71,7 +71,8 @@ def test_modes_of_a_known_compensated_jacobian(region):
     run's contact cells."""
     ev = LinearFold()
     cells = {"cover": ev.cover, "all": np.ones(ev.mesh.n_cells, bool), "cover-interior": ev.cover & ~ev.contact}[region]
-    assert 0 < cells.sum() < ev.cover.sum() or region != "cover-interior"
+    if region == "cover-interior":  # a proper part of the cover
+        assert 0 < cells.sum() < ev.cover.sum()
     G = ev.jacobian(cells)
     ref = np.linalg.eigvals(G)
     ref = ref[np.argsort(-ref.real)][:3]
