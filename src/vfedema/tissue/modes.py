@@ -9,10 +9,10 @@ Linearised about the unswollen state the tissue model (eq. 12) reads
 so a swelling pattern v with G v = sigma v grows at lambda(K) = K sigma - H (1/h), and
 K_c* = H / Re sigma_1 is the true critical K, where the paper's K_c = H / D (eq. 17)
 takes one a-priori direction (D = d . G d, d the unit dmu* of eq. 13). G acts on the
-cells of one region (cover, body, all, cover-interior) and is known through matvecs only: each one is a
-voicing run at 1 + s v (forward difference) or two side by side at 1 +- s v (central),
-all from the end of the unswollen base run (with ``voicing.start = "warm"``), with the
-p_sub derivatives of a run at p_sub + dp shared by all matvecs. The leading pairs come
+cells of one region (cover, body, all, cover-interior) and is known through matvecs
+only: each one is a voicing run at 1 + s v (forward difference) or two side by side at
+1 +- s v (central), all from the end of the unswollen base run (with ``voicing.start =
+"warm"``), with the p_sub derivatives of a run at p_sub + dp shared by all matvecs. The leading pairs come
 from ARPACK (:mod:`.modes_core`); each is checked with a fresh matvec of its vector.
 
 Matvecs are kept in ``DIR/matvecs/`` as they finish: ARPACK, seeded, asks for the same
@@ -64,8 +64,8 @@ def region_cells(runs, region: str, contact: np.ndarray | None = None) -> np.nda
 
 def region_K(cfg: Config, region: str) -> float:
     """The configured K (cm^3/erg) over ``region``: the layer's own (tissue.K_cover,
-    K_body) where set, else tissue.K; for "all", the cover's."""
-    return cfg.tissue.layer("body" if region == "body" else "cover", cfg.tissue.K)[0]  # cover-interior: the cover's
+    K_body) where set, else tissue.K; for "all" and "cover-interior", the cover's."""
+    return cfg.tissue.layer("body" if region == "body" else "cover", cfg.tissue.K)[0]
 
 
 def region_healing(cfg: Config, region: str) -> float:

@@ -87,12 +87,12 @@ def contact_cells(tets: np.ndarray, nodes: np.ndarray, p_mean: np.ndarray) -> np
 
     Measured on the paper fold (unswollen, 400 Pa): 142 cells (0.2% of the fold's
     volume) over the settled cycles of the growth-rate analysis's base run; 157 cells
-    (21 nodes) over the latter half of a 5,000-step run from rest. Their time-averaged damage is not a smooth function of the swelling:
-    the impact sets off a ringing there whose phase locks with the glottal cycle at
-    ratios that change with mu (motions that repeat every 4 to 21 cycles within 1% of
-    cover swelling), so a finite difference over them jumps by tens of percent between
-    step sizes, while the rest of the fold responds smoothly (issue 14's measurements:
-    ``tissue.growth``)."""
+    (21 nodes) over the latter half of a 5,000-step run from rest. Their time-averaged
+    damage is not a smooth function of the swelling: the impact sets off a ringing
+    there whose phase locks with the glottal cycle at ratios that change with mu
+    (motions that repeat every 4 to 21 cycles within 1% of cover swelling), so a finite
+    difference over them jumps by tens of percent between step sizes, while the rest of
+    the fold responds smoothly (issue 14's measurements: ``tissue.growth``)."""
     tets = np.asarray(tets)
     nodes = np.asarray(nodes)
     hit = np.zeros(max(int(tets.max()), int(nodes.max(initial=0))) + 1, dtype=bool)
