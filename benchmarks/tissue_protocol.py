@@ -2,8 +2,8 @@
 (from rest, 0.4096 s, latter half) against warm starts and whole settled periods; run
 by hand on an idle machine:
 
-    python benchmarks/tissue_protocol.py tissue paper-vd-fast [--out DIR] [--only new|paper]
-    python benchmarks/tissue_protocol.py growth paper         [--out DIR] [--only new|paper]
+    python benchmarks/tissue_protocol.py tissue paper-vd-fast [--out DIR] [--only new|paper] [--set k=v ...]
+    python benchmarks/tissue_protocol.py growth paper         [--out DIR] [--only new|paper] [--set k=v ...]
 
 - tissue: the preset's tissue run with each protocol (``--set voicing.start=rest
   --set voicing.average=latter-half`` for the paper's, the preset's own settings for
@@ -67,15 +67,16 @@ def _timed(d: Path, run) -> float:
     return json.loads(wall_file.read_text())["wall_s"]
 
 
-def _protocols(only: str | None):
-    return [(name, sets) for name, sets in PROTOCOLS.items() if not only or name == only]
+def _protocols(only: str | None, extra: tuple[str, ...] = ()):
+    """(name, overrides) of each protocol run, ``extra`` (``--set``) added to each."""
+    return [(name, (*sets, *extra)) for name, sets in PROTOCOLS.items() if not only or name == only]
 
 
-def tissue(preset: str, out: Path, only: str | None) -> None:
+def tissue(preset: str, out: Path, only: str | None, extra: tuple[str, ...] = ()) -> None:
     from vfedema.api import tissue_case
 
     rows = {}
-    for name, sets in _protocols(only):
+    for name, sets in _protocols(only, extra):
         d = out / f"{preset}-{name}"
         sets_ = (*sets, "output.figures=never", "output.audio=false")
         wall = _timed(d, lambda d=d, sets_=sets_: tissue_case(preset, d, overrides=sets_, figures=False))
@@ -83,11 +84,11 @@ def tissue(preset: str, out: Path, only: str | None) -> None:
     _print_rows(rows, TARGETS.get(preset))
 
 
-def growth(preset: str, out: Path, only: str | None) -> None:
+def growth(preset: str, out: Path, only: str | None, extra: tuple[str, ...] = ()) -> None:
     from vfedema.tissue.growth import growth_rate_case
 
     rows = {}
-    for name, sets in _protocols(only):
+    for name, sets in _protocols(only, extra):
         d = out / f"growth-{preset}-{name}"
         wall = _timed(d, lambda d=d, sets=sets: growth_rate_case(preset, d, overrides=sets))
         rep = json.loads((d / "growth_rate.json").read_text())
@@ -120,8 +121,9 @@ def main() -> None:
     ap.add_argument("preset")
     ap.add_argument("--out", type=Path, default=Path("runs/bench-protocol"))
     ap.add_argument("--only", choices=list(PROTOCOLS))
+    ap.add_argument("--set", action="append", default=[], help="a configuration override for both protocols")
     a = ap.parse_args()
-    (tissue if a.what == "tissue" else growth)(a.preset, a.out, a.only)
+    (tissue if a.what == "tissue" else growth)(a.preset, a.out, a.only, tuple(a.set))
 
 
 if __name__ == "__main__":

@@ -4,7 +4,14 @@ averages, settling, and the periods protocol of a real (coarse) voicing run."""
 import numpy as np
 import pytest
 
-from vfedema.voicing.cycles import CycleDetector, CycleIntegrals, Settling, cycle_average
+from vfedema.voicing.cycles import (
+    VOICE_BLOCK,
+    CycleDetector,
+    CycleIntegrals,
+    Settling,
+    VoiceSettling,
+    cycle_average,
+)
 
 DT = 5e-5
 
@@ -119,6 +126,54 @@ def test_settling_waits_for_the_cycles_to_agree():
     assert len(window) == 10
     # the transient has decayed to ~1e-3 per cycle there: exp(-t/tau) / (tau f0) < 1e-3
     assert np.exp(-window[0].t0 / tau) / (tau * f0) < 1.5e-3
+
+
+def test_voice_rule_waits_for_the_transient_of_the_flow():
+    """The growing pulse train of the repeat test, by the voice rule: not settled while
+    the means of mean flow and RMS dQ/dt over the last two blocks of 4 cycles differ by
+    more than the tolerance; the window then starts at the first of those 8 cycles and
+    takes ``n_periods`` cycles, where the flow's amplitude changes by less than the
+    tolerance over 4 cycles."""
+    f0, tau, tol = 156.0, 0.03, 1e-3
+    t = np.arange(8192) * DT
+    amp = 1.0 - np.exp(-t / tau)
+    q = 20.0 + 300.0 * amp * glottal_like(t, f0) / 320.0
+
+    def values(tt):
+        return np.array([1.0 - np.exp(-tt / tau), 2.0])
+
+    st = VoiceSettling(tol, 12, (slice(0, 1),), -1)
+    ci = _integrate(values, q, t, st)
+    assert st.complete(ci.cycles) and len(st.window(ci.cycles)) == 12 == st.length
+    assert st.changes[-1] <= tol < max(st.changes[:-1])
+    assert st.start == len(ci.cycles) - 12  # the run stops with its window
+    settled_at = st.window(ci.cycles)[VOICE_BLOCK * 2 - 1].t1
+    # the flow's amplitude over 4 cycles changes by exp(-t/tau) (1 - exp(-4/(f0 tau))) there
+    assert np.exp(-settled_at / tau) * (1 - np.exp(-4 / (f0 * tau))) < 1.5 * tol
+
+
+def test_voice_rule_leaves_a_ringing_field_to_the_average_and_reports_its_noise():
+    """A periodic flow and a two-cell field whose small cell (1e-4 of the volume) rings
+    in a 3-cycle pattern (+-50%): settled on the flow at once (its first 8 cycles). The
+    window's halves agree exactly when each holds whole patterns (12 cycles), not with
+    10; by volume the ringing weighs 1e-4 of its plain L2 weight (and the norm is the
+    big cell's, 1, instead of sqrt(1 + 1))."""
+    f0 = 156.0
+    t = np.arange(8192) * DT
+    q = 100.0 + 50.0 * np.sin(2 * np.pi * f0 * t)
+    pattern = np.array([1.0, 1.5, 0.5])
+
+    def values(tt):
+        return np.array([1.0, pattern[int(np.floor(tt * f0 + 0.25)) % 3], 0.0])
+
+    changes = {}
+    for n, w in ((12, None), (10, None), (10, np.array([1.0, 1e-4]))):
+        st = VoiceSettling(1e-3, n, (slice(0, 2),), -1, weights=w)
+        ci = _integrate(values, q, t, st)
+        assert st.complete(ci.cycles) and st.start == 0 and len(ci.cycles) == n
+        changes[n, w is None] = st.halves_change(ci.cycles)
+    assert changes[12, True] < 5e-3 < changes[10, True]  # the trapezoid costs the jumps O(dt f0)
+    assert changes[10, False] == pytest.approx(changes[10, True] * 1e-2 * np.sqrt(2), rel=0.05)
 
 
 def test_a_motion_that_repeats_every_third_cycle_is_averaged_over_whole_repeats():

@@ -37,9 +37,19 @@ def test_protocol_defaults_and_resolution():
 
 
 def test_bad_protocol_values_are_named():
-    for key, value in (("start", '"hot"'), ("average", '"mean"'), ("periods", "0"), ("settle_tol", "0.0")):
+    for key, value in (
+        ("start", '"hot"'),
+        ("average", '"mean"'),
+        ("periods", "0"),
+        ("settle_tol", "-0.1"),
+        ("settle", '"soon"'),
+    ):
         with pytest.raises(ConfigError, match=f"voicing.{key}"):
             load_config("paper", [f"voicing.{key}={value}"])
+    # settle_tol = 0: each rule's own tolerance
+    assert voicing_settings(load_config("paper")).protocol.tolerance == 1e-3
+    assert voicing_settings(load_config("paper", ["voicing.settle=repeat"])).protocol.tolerance == 0.02
+    assert voicing_settings(load_config("paper", ["voicing.settle_tol=0.005"])).protocol.tolerance == 0.005
 
 
 def test_stored_configuration_without_protocol_keys_is_the_papers():
@@ -51,6 +61,10 @@ def test_stored_configuration_without_protocol_keys_is_the_papers():
     old = "\n".join(line for line in text.splitlines() if not line.startswith(("start =", "average =")))
     back = config_from_toml(old)
     assert (back.voicing.start, back.voicing.average) == ("rest", "latter-half")
+    # one stored before voicing.settle existed settled by the repeat rule
+    assert config_from_toml(text).voicing.settle == "voice"
+    older = "\n".join(line for line in text.splitlines() if not line.startswith("settle ="))
+    assert config_from_toml(older).voicing.settle == "repeat"
 
 
 def test_a_run_that_does_not_settle_says_so_and_uses_the_papers_window():

@@ -80,10 +80,11 @@ class TimeConfig:
 class VoicingConfig:
     """Subglottal pressure (Pa; 400 Pa nominal, Table I) and its onset: applied as a
     step at t = 0 (``psub_ramp_s = 0``, the paper's) or ramped linearly over
-    ``psub_ramp_s`` seconds. ``start``, ``average``, ``periods``, ``settle_tol``: how
-    a run starts and what it averages (:class:`~vfedema.voicing.settings.ProtocolOptions`:
-    rest or warm; the latter half of ``time.n_steps`` steps, or ``periods`` whole
-    settled glottal cycles)."""
+    ``psub_ramp_s`` seconds. ``start``, ``average``, ``periods``, ``settle_tol``,
+    ``settle``: how a run starts and what it averages
+    (:class:`~vfedema.voicing.settings.ProtocolOptions`: rest or warm; the latter half
+    of ``time.n_steps`` steps, or ``periods`` whole glottal cycles once settled by the
+    rule ``settle``)."""
 
     psub_pa: float = PSUB_PA
     psub_ramp_s: float = 0.0
@@ -91,12 +92,13 @@ class VoicingConfig:
     average: str = ProtocolOptions.average
     periods: int = ProtocolOptions.periods
     settle_tol: float = ProtocolOptions.settle_tol
+    settle: str = ProtocolOptions.settle
 
     def __post_init__(self):
-        self.protocol()  # checks start and average
+        self.protocol()  # checks start, average and settle
 
     def protocol(self) -> ProtocolOptions:
-        return ProtocolOptions(self.start, self.average, self.periods, self.settle_tol)
+        return ProtocolOptions(self.start, self.average, self.periods, self.settle_tol, settle=self.settle)
 
 
 @dataclass(frozen=True)
@@ -163,7 +165,7 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "voicing.psub_pa": (0.0, 5000.0),
     "voicing.psub_ramp_s": (0.0, 0.2),
     "voicing.periods": (1, 10_000),
-    "voicing.settle_tol": (1e-6, 1.0),
+    "voicing.settle_tol": (0.0, 1.0),  # 0: the settling rule's own
     "tissue.K": (0.0, 1.0),
     "tissue.H": (0.0, 100.0),
     "tissue.K_cover": (0.0, 1.0),
@@ -457,6 +459,10 @@ def config_from_toml(text: str, what: str = "stored configuration") -> Config:
         # written before voicing.start and voicing.average existed: its runs were the
         # paper's protocol (from rest, latter half)
         data["voicing"] = {**voicing, "start": "rest", "average": "latter-half"}
+    elif isinstance(voicing, dict) and "start" in voicing and "settle" not in voicing:
+        # written before voicing.settle existed: its whole-period runs settled by the
+        # repeat rule (its periods and settle_tol are stored with it)
+        data["voicing"] = {**voicing, "settle": "repeat"}
     return config_from_dict(data)
 
 

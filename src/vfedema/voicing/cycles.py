@@ -16,13 +16,38 @@ getting to the limit cycle. Here, instead:
   pressure, Q) by the trapezoid rule, split at the interpolated boundary, and of
   (dQ/dt)^2, whose root mean is proportional to the radiated p_rms (eq. 9:
   p = rho/(2 pi r) dQ/dt) (:class:`CycleIntegrals`);
-* **settled** once the last ``pairs`` cycles each agree within ``tol`` (relative)
-  with the cycle P before them, in period, mean flow, RMS dQ/dt and both damage
-  fields (relative L2), for the smallest such repeat P of the motion (1 for a motion
-  that repeats every glottal cycle; the paper's fold repeats its damage every 9);
-* the **average** is over whole repeats, at least ``n_periods`` cycles, from the
-  earliest of the settled comparisons: the sum of their integrals over the sum of
-  their durations, exact for any function periodic in the detected period.
+* **settled**, by one of two rules:
+
+  - ``"voice"`` (:class:`VoiceSettling`, the default): the transient is over once
+    the means of period, mean flow and RMS dQ/dt over two consecutive blocks of
+    :data:`VOICE_BLOCK` cycles agree within ``tol``; the average is over
+    ``n_periods`` cycles from the first cycle of those blocks;
+  - ``"repeat"`` (:class:`Settling`): the last ``pairs`` cycles each agree within
+    ``tol`` (relative) with the cycle P before them, in period, mean flow, RMS dQ/dt
+    and both damage fields (relative L2), for the smallest such repeat P of the
+    motion (1 for a motion that repeats every glottal cycle; the paper's fold
+    repeats its damage every 9); the average is over whole repeats, at least
+    ``n_periods`` cycles, from the earliest of the settled comparisons;
+
+* the **average** is the sum of the window's integrals over the sum of its
+  durations, exact for any function periodic in the detected period.
+
+Why the voice rule: on the swollen paper fold the per-cell damage does not settle to
+a repeat in a few cycles, and waiting for one is most of a run's cost. The cells under
+the contact (0.2% of the volume) ring with the impact and lock onto F0 at ratios that
+change with the swelling, and some states beat: at one tissue step of
+``paper-vd-fast`` the volume-weighted damage of single cycles swings by +-8% with a
+period of about 30 cycles. That is the motion, not a transient, and no window
+shorter than the beat averages it out. The transient of a warm start shows in the
+voice measures, as an alternating (period-2) decay of about 1% in period and RMS
+dQ/dt; blocks of an even number of cycles cancel the alternation. Measured on five
+tissue steps of ``paper-vd-fast`` (warm starts, 61-cycle runs, against the mean of
+cycles 20-60), voice rule (tol 1e-3, 20 cycles) against repeat rule (tol 0.02, 10
+cycles): runs of 22-28 cycles against 20-60; damage off by 0.24-0.80% (volume-weighted
+L2; 0.6-1.8% plain) against 0.06-0.42%, and 2.8% against 8.2% in the beating state;
+RMS dQ/dt (the radiated p_rms) within 0.03% for both. A run reports the change of
+the damage between its window's halves (``damage_halves_change``), the noise of its
+mean.
 """
 
 from __future__ import annotations
@@ -228,3 +253,77 @@ def cycle_average(cycles: list[Cycle]) -> tuple[np.ndarray, float, float, float]
     total = sum(c.duration for c in cycles)
     mean = sum(c.integral for c in cycles) / total
     return mean, float(np.sqrt(sum(c.dq2 for c in cycles) / total)), cycles[0].t0, cycles[-1].t1
+
+
+VOICE_BLOCK = 4  # cycles per block of the voice rule (even: cancels a period-2 alternation)
+
+
+def _weighted_change(a: np.ndarray, b: np.ndarray, w: np.ndarray | None) -> float:
+    """||a - b||_w / ||b||_w with weights ``w`` (None: plain L2); 0 if both are zero."""
+    if w is None:
+        return relative_change(a, b)
+    nb = float(np.sqrt(np.sum(w * b * b)))
+    d = float(np.sqrt(np.sum(w * (a - b) ** 2)))
+    return d / nb if nb > 0 else (0.0 if d == 0 else np.inf)
+
+
+def voice_change(first: list[Cycle], second: list[Cycle], q_index: int) -> float:
+    """The largest relative change of period, mean flow (Q at ``q_index`` of the
+    stacked values) and RMS dQ/dt from the mean over the cycles ``first`` to that over
+    ``second``."""
+    (ma, rms_a, a0, a1), (mb, rms_b, b0, b1) = cycle_average(first), cycle_average(second)
+    pa, pb = (a1 - a0) / len(first), (b1 - b0) / len(second)
+    qa, qb = ma[q_index], mb[q_index]
+    return max(abs(pb - pa) / pa, abs(qb - qa) / max(abs(qa), 1e-300), abs(rms_b - rms_a) / max(rms_a, 1e-300))
+
+
+@dataclass
+class VoiceSettling:
+    """Settled once the means of the period, the mean flow (``q_index``: the position
+    of Q in the stacked values) and the RMS dQ/dt over the last two blocks of
+    :data:`VOICE_BLOCK` cycles agree within ``tol`` (relative); the window is then the
+    ``n_periods`` cycles from the first cycle of those blocks. Same interface as
+    :class:`Settling` (``start``, ``repeat``, ``length``, ``changes``, ``update``,
+    ``complete``, ``window``). ``halves_change(cycles)``: the change of the damage
+    fields (``fields``, slices of the stacked values; L2 weighted by ``weights``, the
+    cell volumes in cm^3, or plain with None) between the window's halves, the noise
+    of its mean."""
+
+    tol: float
+    n_periods: int
+    fields: tuple[slice, ...]
+    q_index: int
+    weights: np.ndarray | None = None
+    start: int | None = None  # index of the first averaged cycle, once settled
+    repeat: int | None = None  # not used by this rule (no repeat is looked for)
+    length: int | None = None  # cycles averaged, once settled
+    by_cycle: dict[int, float] = field(default_factory=dict)  # cycle k -> change of the blocks ending at it
+
+    @property
+    def changes(self) -> list[float]:
+        return [self.by_cycle[k] for k in sorted(self.by_cycle)]
+
+    def update(self, cycles: list[Cycle]) -> None:
+        """Take the newest cycle into account: the change between the last two blocks."""
+        n, b = len(cycles), VOICE_BLOCK
+        if self.start is not None or n < 2 * b:
+            return
+        c = voice_change(cycles[n - 2 * b : n - b], cycles[n - b :], self.q_index)
+        self.by_cycle[n - 1] = c
+        if c <= self.tol:
+            self.start, self.length = n - 2 * b, self.n_periods
+
+    def complete(self, cycles: list[Cycle]) -> bool:
+        return self.start is not None and len(cycles) - self.start >= self.length
+
+    def window(self, cycles: list[Cycle]) -> list[Cycle]:
+        return cycles[self.start : self.start + self.length] if self.start is not None else []
+
+    def halves_change(self, cycles: list[Cycle]) -> float:
+        """The largest change of the damage fields between the window's halves (NaN
+        with fewer than 2 cycles in it)."""
+        w = self.window(cycles)
+        if len(w) < 2:
+            return float("nan")
+        (ma, *_), (mb, *_) = cycle_average(w[: len(w) // 2]), cycle_average(w[len(w) // 2 :])
+        return max(_weighted_change(mb[s], ma[s], self.weights) for s in self.fields)

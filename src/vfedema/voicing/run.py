@@ -21,7 +21,7 @@ from ..linalg.threads import serial_blas
 from ..units import PA
 from . import acoustics
 from .contact import contact_pressure
-from .cycles import CycleDetector, CycleIntegrals, Settling, cycle_average
+from .cycles import CycleDetector, CycleIntegrals, Settling, VoiceSettling, cycle_average
 from .fluid import total_flow
 from .model import VoicingModel  # the model of one step lives in model.py; imported from here too
 from .newmark import DivergenceError, NewmarkState, SolverStats, newmark_newton_step
@@ -275,6 +275,7 @@ class _Recorder:
         cycles = self.integrals.cycles if self.integrals is not None else []
         out = {
             "average": "periods" if self.finished() else "latter-half",
+            "settle": self.model.settings.protocol.settle,
             "settled": self.settling.start is not None,
             "cycles": len(cycles),
             "cycle_changes": [float(c) for c in self.settling.changes],
@@ -287,6 +288,8 @@ class _Recorder:
                 repeat_cycles=self.settling.repeat,
                 periods_averaged=len(w),
             )
+            if isinstance(self.settling, VoiceSettling) and self.finished():
+                out["damage_halves_change"] = self.settling.halves_change(cycles)
         return out
 
     def histories(self, keep: int) -> dict:
@@ -333,11 +336,15 @@ def _check_inverted(model: VoicingModel, state: NewmarkState) -> None:
         raise DivergenceError(f"inverted element (det F = {jmin:.3g}) at t = {state.t:.6g} s")
 
 
-def _settling(model: VoicingModel) -> Settling:
-    """The settling test of a "periods" run: the damage fields (the first two blocks of
-    the recorder's stacked cycle values) and Q (the last value)."""
+def _settling(model: VoicingModel) -> Settling | VoiceSettling:
+    """The settling test of a "periods" run (``protocol.settle``, its tolerance and
+    number of cycles): the damage fields (the first two blocks of the recorder's stacked
+    cycle values; by volume for the voice rule's report) and Q (the last value)."""
     p, nc = model.settings.protocol, model.disc.mesh.n_cells
-    return Settling(p.settle_tol, p.settle_pairs, p.periods, (slice(0, nc), slice(nc, 2 * nc)), -1)
+    fields = (slice(0, nc), slice(nc, 2 * nc))
+    if p.settle == "voice":
+        return VoiceSettling(p.tolerance, p.periods, fields, -1, weights=model.disc.vol)
+    return Settling(p.tolerance, p.settle_pairs, p.periods, fields, -1)
 
 
 def _checked(st_, psub: float | None, n_steps: int | None) -> tuple[float, int]:
@@ -430,7 +437,7 @@ def _integrate(model, psub, n_steps, u0, start, progress) -> VoicingResult:
     cycles = rec.periods()
     if settling is not None and not message and not rec.finished():
         status = (
-            f"not settled: {proto.periods} settled glottal cycles (changes <= {proto.settle_tol:g}) were not reached "
+            f"not settled: {proto.periods} settled glottal cycles (changes <= {proto.tolerance:g}) were not reached "
             f"in {n_steps * nm.dt:.4g} s; averaged over the latter half (the paper's window)"
         )
     end = WarmStart(state.u - x_static, state.v, state.a, state.a_prev, cycles.get("period_s", 0.0))

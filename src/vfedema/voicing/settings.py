@@ -183,15 +183,20 @@ class SolverOptions:
     """Newton options per time step.
 
     Converged when ||R|| <= max(abs_tol, rel_tol ||R(predictor)||) (dyn). The defaults
-    (1e-3 dyn, 1e-5) are looser than the reference code's (1e-8, 1e-10). Measured on
+    (1e-2 dyn, 1e-5) are looser than the reference code's (1e-8, 1e-10). Measured on
     the full paper run (8,191 steps, LDL^T solver, consistent contact) against
-    1e-8/1e-10: F0, SPL, p_rms, mean and AC flow, max |u| and the volume means of both
-    damage measures change by <= 1.3e-5 relative, the flow history by 8.3e-5 of its
-    maximum, the per-cell viscous dissipation by 4.0e-4 and the strain energy rate by
-    8.1e-5 (L2, relative), for 2.44 instead of 6.24 Newton iterations per step (32 s
-    instead of 68 s). 1e-2 dyn measured the same accuracy (3.5e-4 per cell) for 2.08
-    iterations per step (25 s); the default keeps a margin for finer meshes, whose
-    nodal forces are smaller.
+    1e-8/1e-10: with 1e-3 dyn, F0, SPL, p_rms, mean and AC flow, max |u| and the volume
+    means of both damage measures changed by <= 1.3e-5 relative, the flow history by
+    8.3e-5 of its maximum, the per-cell viscous dissipation by 4.0e-4 and the strain
+    energy rate by 8.1e-5 (L2, relative), for 2.44 instead of 6.24 Newton iterations
+    per step; 1e-2 dyn the same (3.5e-4 per cell). Now, unswollen from rest: 2.11
+    iterations per step at 1e-2 against 2.62 at 1e-3 (22.7 s against 26.3 s), F0, SPL
+    and mean flow unchanged to the digits printed; the ``paper-vd-fast`` tissue run
+    (warm starts) 2.63 against 3.26 (166 s against 191 s), its end values (p_sub,
+    peak, mean swelling, volume above 5%) the same to 1e-4 relative. The residual's
+    norm over all dofs shrinks only as h^(1/2) under refinement (nodal forces ~ h^2,
+    sqrt(dofs) ~ h^(-3/2)), so the tolerance holds on the refinement series' finer
+    meshes too.
     ``reuse``: keep the factorized Jacobian across iterations and steps; refactor when
     the residual falls by less than ``slow_ratio`` per iteration (unless the contact
     set changed in that iteration, as the linear solver's ``contact_changed(x)``
@@ -213,7 +218,7 @@ class SolverOptions:
     did not change), "double" in float64.
     """
 
-    abs_tol: float = 1e-3
+    abs_tol: float = 1e-2
     rel_tol: float = 1e-5
     max_iter: int = 30
     reuse: bool = True
@@ -277,10 +282,14 @@ class DamageParameters:
             raise ParameterError(f"damage.ser_form = {self.ser_form!r} must be one of {sorted(SER_FORMS)}")
 
 
-# voicing.start and voicing.average: the values a configuration may hold
+# voicing.start, voicing.average and voicing.settle: the values a configuration may hold
 STARTS = ("rest", "warm")
 AVERAGES = ("auto", "latter-half", "periods")
-SETTLE_PAIRS = 3  # consecutive cycles that must each agree within settle_tol with one repeat before
+SETTLES = ("voice", "repeat")
+SETTLE_PAIRS = 3  # the repeat rule: consecutive cycles that must each agree within settle_tol with one repeat before
+# each rule's tolerance where voicing.settle_tol = 0: relative change of the voice measures' block means
+# (voice), of each cycle from one repeat before, damage fields included (repeat)
+SETTLE_TOL_DEFAULT = {"voice": 1e-3, "repeat": 0.02}
 
 
 @dataclass(frozen=True)
@@ -292,28 +301,43 @@ class ProtocolOptions:
     analysis, start from its end, carried onto the new static state; a run of its own
     starts at rest either way).
     ``average``: "latter-half" (the paper's: a run of ``time.n_steps`` steps, averaged
-    over its latter half), "periods" (run until the last ``settle_pairs`` glottal
-    cycles each agree within ``settle_tol`` with the cycle one repeat of the motion
-    before, then average whole repeats, at least ``periods`` cycles;
-    ``time.n_steps`` is then the longest a run may take, and a run that does not settle
-    by then says so and uses the latter half) or "auto" ("periods" in tissue runs and
-    growth-rate analyses, "latter-half" for a voicing run of its own)."""
+    over its latter half), "periods" (run until the glottal cycles have settled, by the
+    rule ``settle``, then average ``periods`` whole cycles; ``time.n_steps`` is then the
+    longest a run may take, and a run that does not settle by then says so and uses
+    the latter half) or "auto" ("periods" in tissue runs and growth-rate analyses,
+    "latter-half" for a voicing run of its own).
+    ``settle``: "voice" (the default: the transient is over once period, mean flow and
+    RMS dQ/dt, averaged over two consecutive blocks of 4 cycles, agree within
+    ``settle_tol``, 1e-3; the average then takes ``periods`` cycles from the first of
+    them) or "repeat" (the last ``settle_pairs`` cycles each within ``settle_tol``, 0.02,
+    of the cycle one repeat of the motion before, damage fields included; the average
+    takes whole repeats, at least ``periods`` cycles). ``settle_tol = 0``: the rule's
+    own tolerance (:data:`SETTLE_TOL_DEFAULT`). :mod:`.cycles` says why and what each
+    costs."""
 
     start: str = "warm"
     average: str = "auto"
-    periods: int = 10
-    settle_tol: float = 0.02
+    periods: int = 20
+    settle_tol: float = 0.0
     settle_pairs: int = SETTLE_PAIRS
+    settle: str = "voice"
 
     def __post_init__(self):
         if self.start not in STARTS:
             raise ParameterError(f"voicing.start = {self.start!r} must be one of {list(STARTS)}")
         if self.average not in AVERAGES:
             raise ParameterError(f"voicing.average = {self.average!r} must be one of {list(AVERAGES)}")
+        if self.settle not in SETTLES:
+            raise ParameterError(f"voicing.settle = {self.settle!r} must be one of {list(SETTLES)}")
         if self.periods < 1 or self.settle_pairs < 1:
             raise ParameterError(f"voicing.periods = {self.periods} must be >= 1")
-        if not self.settle_tol > 0:
-            raise ParameterError(f"voicing.settle_tol = {self.settle_tol} must be > 0")
+        if not self.settle_tol >= 0:
+            raise ParameterError(f"voicing.settle_tol = {self.settle_tol} must be >= 0 (0: the rule's own)")
+
+    @property
+    def tolerance(self) -> float:
+        """The settling tolerance in use: ``settle_tol``, or the rule's own if 0."""
+        return self.settle_tol or SETTLE_TOL_DEFAULT[self.settle]
 
     def resolved(self, series: bool) -> ProtocolOptions:
         """``average = "auto"`` made "periods" for the runs of a series (``series``: a
