@@ -96,7 +96,7 @@ def test_warm_start_carries_the_state_onto_the_new_static_state():
 def test_warm_start_of_an_unchanged_state_is_periodic_at_once():
     """The coarse fold run from rest for 0.2 s (the paper's protocol), then again from
     its own end with whole periods: settled from its first cycles (the window starts at
-    the first whole cycle, within two periods), well short of the longest run, with the
+    the first whole cycle, within two periods), the run ending with its window, with the
     SPL (0.05 dB) and mean flow (2%: it drifts too) of a paper-protocol run from the same start.
     (The coarse fold's damage still drifts over seconds: a 2 s run's mean differs from
     either 0.2 s window by 5-20% in L2, so the damage fields are compared on the paper
@@ -112,7 +112,8 @@ def test_warm_start_of_an_unchanged_state_is_periodic_at_once():
     assert pr["settled"] and pr["start"] == "warm" and warm.status == "complete", warm.status
     assert pr["settled_at_s"] <= 2 * pr["period_s"]
     assert pr["cycles"] == pr["periods_averaged"]  # the average starts at the first whole cycle
-    assert warm.t.size - 1 < 0.5 * 4000
+    # the run ends with its window: the averaged cycles and the one before the first boundary
+    assert (warm.t.size - 1) * cfg.time.dt <= (pr["periods_averaged"] + 2) * pr["period_s"]
     ref = run_voicing(_model(cfg, "latter-half"), start=start)
     assert abs(warm.summary["spl_db"] - ref.summary["spl_db"]) < 0.05
     assert warm.summary["mean_flow_cm3s"] == pytest.approx(ref.summary["mean_flow_cm3s"], rel=2e-2)
