@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from vfedema.config import ConfigError, config_from_toml, load_config, to_toml, voicing_settings
+from vfedema.config import ConfigError, analysis_config, config_from_toml, load_config, to_toml, voicing_settings
 from vfedema.voicing.settings import ProtocolOptions, WarmStart
 
 
@@ -40,7 +40,7 @@ def test_bad_protocol_values_are_named():
     for key, value in (
         ("start", '"hot"'),
         ("average", '"mean"'),
-        ("periods", "0"),
+        ("periods", "-1"),
         ("settle_tol", "-0.1"),
         ("settle", '"soon"'),
     ):
@@ -50,6 +50,14 @@ def test_bad_protocol_values_are_named():
     assert voicing_settings(load_config("paper")).protocol.tolerance == 1e-3
     assert voicing_settings(load_config("paper", ["voicing.settle=repeat"])).protocol.tolerance == 0.02
     assert voicing_settings(load_config("paper", ["voicing.settle_tol=0.005"])).protocol.tolerance == 0.005
+    # and periods = 0 each rule's own number of cycles
+    assert voicing_settings(load_config("paper")).protocol.cycles == 20
+    assert voicing_settings(load_config("paper", ["voicing.settle=repeat"])).protocol.cycles == 10
+    # "auto" settles tissue runs by the voice rule, the finite differences of analyses by whole repeats
+    cfg = load_config("paper-vd-fast")
+    assert voicing_settings(cfg, series=True).protocol.rule == "voice"
+    assert voicing_settings(analysis_config(cfg), series=True).protocol.rule == "repeat"
+    assert analysis_config(load_config("paper", ["voicing.settle=voice"])).voicing.settle == "voice"
 
 
 def test_stored_configuration_without_protocol_keys_is_the_papers():
@@ -62,7 +70,7 @@ def test_stored_configuration_without_protocol_keys_is_the_papers():
     back = config_from_toml(old)
     assert (back.voicing.start, back.voicing.average) == ("rest", "latter-half")
     # one stored before voicing.settle existed settled by the repeat rule
-    assert config_from_toml(text).voicing.settle == "voice"
+    assert config_from_toml(text).voicing.settle == "auto"
     older = "\n".join(line for line in text.splitlines() if not line.startswith("settle ="))
     assert config_from_toml(older).voicing.settle == "repeat"
 

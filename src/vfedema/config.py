@@ -164,7 +164,7 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "output.audio_seconds": (0.0, 60.0),
     "voicing.psub_pa": (0.0, 5000.0),
     "voicing.psub_ramp_s": (0.0, 0.2),
-    "voicing.periods": (1, 10_000),
+    "voicing.periods": (0, 10_000),  # 0: the settling rule's own
     "voicing.settle_tol": (0.0, 1.0),  # 0: the settling rule's own
     "tissue.K": (0.0, 1.0),
     "tissue.H": (0.0, 100.0),
@@ -505,6 +505,18 @@ def to_toml(cfg: Config) -> str:
             lines.append(f"{k} = {s}")
         lines.append("")
     return "\n".join(lines)
+
+
+def analysis_config(cfg: Config) -> Config:
+    """``cfg`` for the runs of an analysis by finite differences (the growth-rate
+    analysis, the growth modes): ``voicing.settle = "auto"`` made "repeat". Their runs
+    are nearby states of a fold whose motion repeats (every 9 cycles unswollen, every
+    4 to 21 swollen by 1%), and their differences are a few percent of each cell's
+    damage, so each run's mean must be exact per cell, as whole repeats make it; the
+    voice rule's 20 cycles hold a fraction of a repeat's ringing at the contact."""
+    if cfg.voicing.settle != "auto":
+        return cfg
+    return replace(cfg, voicing=replace(cfg.voicing, settle="repeat"))
 
 
 def voicing_settings(cfg: Config, *, series: bool = False) -> VoicingSettings:

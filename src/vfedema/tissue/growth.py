@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import enable_x64
-from ..config import Config, load_config, to_toml
+from ..config import Config, analysis_config, load_config, to_toml
 from ..errors import ParameterError
 from ..execution import ExecutionOptions, Executor, open_executor
 from ..io import write_growth_h5, write_json
@@ -217,6 +217,7 @@ def growth_rate_analysis(
     starts from its end, so that the differences are those of p_sub and swelling, not
     of the transient. The runs go to ``executor``; without one, to an executor opened
     for them (``workers`` local processes, or ``[execution]``'s scheduler)."""
+    cfg = analysis_config(cfg)  # its runs settle by whole repeats
     if executor is None:
         with open_executor(cfg.execution, workers=workers, needed=runs_side_by_side(cfg)) as ex:
             return growth_rate_analysis(cfg, executor=ex)
@@ -287,6 +288,7 @@ def growth_analysis_key(cfg: Config) -> str:
     from ..voicing.settings import OutputOptions
     from .settings import CompensationOptions
 
+    cfg = analysis_config(cfg)
     core = dataclasses.replace(
         cfg,
         tissue=TissueParameters(H=cfg.tissue.H_swelling, measure=_key_measure(cfg)),

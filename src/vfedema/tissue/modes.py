@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import enable_x64
-from ..config import Config, load_config, to_toml
+from ..config import Config, analysis_config, load_config, to_toml
 from ..errors import ParameterError
 from ..execution import Executor, open_executor
 from ..io import write_json
@@ -281,6 +281,7 @@ def growth_modes(
     voicing runs on ``executor`` (or, given ``evaluator``, a model of one's own run in
     this process, as :func:`~vfedema.tissue.loop.run_tissue` takes it): (the JSON-ready
     report, the arrays for the files and figures)."""
+    cfg = analysis_config(cfg)  # its runs settle by whole repeats
     mo = cfg.modes
     measure = cfg.tissue.measure
     t0 = time.perf_counter()

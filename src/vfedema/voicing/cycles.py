@@ -18,11 +18,12 @@ getting to the limit cycle. Here, instead:
   p = rho/(2 pi r) dQ/dt) (:class:`CycleIntegrals`);
 * **settled**, by one of two rules:
 
-  - ``"voice"`` (:class:`VoiceSettling`, the default): the transient is over once
+  - ``"voice"`` (:class:`VoiceSettling`; tissue runs): the transient is over once
     the means of period, mean flow and RMS dQ/dt over two consecutive blocks of
     :data:`VOICE_BLOCK` cycles agree within ``tol``; the average is over
     ``n_periods`` cycles from the first cycle of those blocks;
-  - ``"repeat"`` (:class:`Settling`): the last ``pairs`` cycles each agree within
+  - ``"repeat"`` (:class:`Settling`; the finite differences of the growth-rate
+    analysis and the growth modes): the last ``pairs`` cycles each agree within
     ``tol`` (relative) with the cycle P before them, in period, mean flow, RMS dQ/dt
     and both damage fields (relative L2), for the smallest such repeat P of the
     motion (1 for a motion that repeats every glottal cycle; the paper's fold

@@ -275,7 +275,7 @@ class _Recorder:
         cycles = self.integrals.cycles if self.integrals is not None else []
         out = {
             "average": "periods" if self.finished() else "latter-half",
-            "settle": self.model.settings.protocol.settle,
+            "settle": self.model.settings.protocol.rule,
             "settled": self.settling.start is not None,
             "cycles": len(cycles),
             "cycle_changes": [float(c) for c in self.settling.changes],
@@ -342,9 +342,9 @@ def _settling(model: VoicingModel) -> Settling | VoiceSettling:
     cycle values; by volume for the voice rule's report) and Q (the last value)."""
     p, nc = model.settings.protocol, model.disc.mesh.n_cells
     fields = (slice(0, nc), slice(nc, 2 * nc))
-    if p.settle == "voice":
-        return VoiceSettling(p.tolerance, p.periods, fields, -1, weights=model.disc.vol)
-    return Settling(p.tolerance, p.settle_pairs, p.periods, fields, -1)
+    if p.rule == "voice":
+        return VoiceSettling(p.tolerance, p.cycles, fields, -1, weights=model.disc.vol)
+    return Settling(p.tolerance, p.settle_pairs, p.cycles, fields, -1)
 
 
 def _checked(st_, psub: float | None, n_steps: int | None) -> tuple[float, int]:
@@ -375,7 +375,7 @@ def run_voicing(
     the pressure of the previous geometry.
 
     ``settings.protocol.average``: "latter-half" (the paper's) runs ``n_steps`` steps
-    and averages the latter half; "periods" stops once ``protocol.periods`` settled
+    and averages the latter half; "periods" stops once ``protocol.cycles`` settled
     cycles are averaged (:mod:`.cycles`), or after ``n_steps`` steps with the latter
     half's averages and a status that says it did not settle.
 
@@ -437,7 +437,7 @@ def _integrate(model, psub, n_steps, u0, start, progress) -> VoicingResult:
     cycles = rec.periods()
     if settling is not None and not message and not rec.finished():
         status = (
-            f"not settled: {proto.periods} settled glottal cycles (changes <= {proto.tolerance:g}) were not reached "
+            f"not settled: {proto.cycles} settled glottal cycles (changes <= {proto.tolerance:g}) were not reached "
             f"in {n_steps * nm.dt:.4g} s; averaged over the latter half (the paper's window)"
         )
     end = WarmStart(state.u - x_static, state.v, state.a, state.a_prev, cycles.get("period_s", 0.0))

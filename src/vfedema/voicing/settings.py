@@ -285,11 +285,12 @@ class DamageParameters:
 # voicing.start, voicing.average and voicing.settle: the values a configuration may hold
 STARTS = ("rest", "warm")
 AVERAGES = ("auto", "latter-half", "periods")
-SETTLES = ("voice", "repeat")
+SETTLES = ("auto", "voice", "repeat")
 SETTLE_PAIRS = 3  # the repeat rule: consecutive cycles that must each agree within settle_tol with one repeat before
 # each rule's tolerance where voicing.settle_tol = 0: relative change of the voice measures' block means
 # (voice), of each cycle from one repeat before, damage fields included (repeat)
 SETTLE_TOL_DEFAULT = {"voice": 1e-3, "repeat": 0.02}
+PERIODS_DEFAULT = {"voice": 20, "repeat": 10}  # cycles averaged (at least) where voicing.periods = 0
 
 
 @dataclass(frozen=True)
@@ -306,21 +307,25 @@ class ProtocolOptions:
     longest a run may take, and a run that does not settle by then says so and uses
     the latter half) or "auto" ("periods" in tissue runs and growth-rate analyses,
     "latter-half" for a voicing run of its own).
-    ``settle``: "voice" (the default: the transient is over once period, mean flow and
-    RMS dQ/dt, averaged over two consecutive blocks of 4 cycles, agree within
-    ``settle_tol``, 1e-3; the average then takes ``periods`` cycles from the first of
-    them) or "repeat" (the last ``settle_pairs`` cycles each within ``settle_tol``, 0.02,
-    of the cycle one repeat of the motion before, damage fields included; the average
-    takes whole repeats, at least ``periods`` cycles). ``settle_tol = 0``: the rule's
-    own tolerance (:data:`SETTLE_TOL_DEFAULT`). :mod:`.cycles` says why and what each
+    ``settle``: "voice" (the transient is over once period, mean flow and RMS dQ/dt,
+    averaged over two consecutive blocks of 4 cycles, agree within ``settle_tol``,
+    1e-3; the average then takes ``periods`` cycles from the first of them), "repeat"
+    (the last ``settle_pairs`` cycles each within ``settle_tol``, 0.02, of the cycle one
+    repeat of the motion before, damage fields included; the average takes whole
+    repeats, at least ``periods`` cycles) or "auto" (the default: "repeat" for the
+    finite differences of the growth-rate analysis and the growth modes, whose nearby
+    states repeat and whose differences need each cell's mean exact, "voice" for
+    tissue runs and everything else; see
+    :func:`vfedema.config.analysis_config`). ``settle_tol = 0``: the rule's own
+    tolerance (:data:`SETTLE_TOL_DEFAULT`). :mod:`.cycles` says why and what each
     costs."""
 
     start: str = "warm"
     average: str = "auto"
-    periods: int = 20
+    periods: int = 0
     settle_tol: float = 0.0
     settle_pairs: int = SETTLE_PAIRS
-    settle: str = "voice"
+    settle: str = "auto"
 
     def __post_init__(self):
         if self.start not in STARTS:
@@ -329,15 +334,26 @@ class ProtocolOptions:
             raise ParameterError(f"voicing.average = {self.average!r} must be one of {list(AVERAGES)}")
         if self.settle not in SETTLES:
             raise ParameterError(f"voicing.settle = {self.settle!r} must be one of {list(SETTLES)}")
-        if self.periods < 1 or self.settle_pairs < 1:
-            raise ParameterError(f"voicing.periods = {self.periods} must be >= 1")
+        if self.periods < 0 or self.settle_pairs < 1:
+            raise ParameterError(f"voicing.periods = {self.periods} must be >= 0 (0: the rule's own)")
         if not self.settle_tol >= 0:
             raise ParameterError(f"voicing.settle_tol = {self.settle_tol} must be >= 0 (0: the rule's own)")
 
     @property
+    def rule(self) -> str:
+        """The settling rule in use: ``settle``, "voice" for "auto" (an analysis of
+        finite differences has made it "repeat" before its runs start)."""
+        return "voice" if self.settle == "auto" else self.settle
+
+    @property
+    def cycles(self) -> int:
+        """The cycles to average (at least, for "repeat"): ``periods``, or the rule's own if 0."""
+        return self.periods or PERIODS_DEFAULT[self.rule]
+
+    @property
     def tolerance(self) -> float:
         """The settling tolerance in use: ``settle_tol``, or the rule's own if 0."""
-        return self.settle_tol or SETTLE_TOL_DEFAULT[self.settle]
+        return self.settle_tol or SETTLE_TOL_DEFAULT[self.rule]
 
     def resolved(self, series: bool) -> ProtocolOptions:
         """``average = "auto"`` made "periods" for the runs of a series (``series``: a
