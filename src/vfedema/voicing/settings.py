@@ -308,17 +308,17 @@ class ProtocolOptions:
     the latter half) or "auto" ("periods" in tissue runs and growth-rate analyses,
     "latter-half" for a voicing run of its own).
     ``settle``: "voice" (the transient is over once period, mean flow and RMS dQ/dt,
-    averaged over two consecutive blocks of 4 cycles, agree within ``settle_tol``,
-    1e-3; the average then takes ``periods`` cycles from the first of them), "repeat"
-    (the last ``settle_pairs`` cycles each within ``settle_tol``, 0.02, of the cycle one
-    repeat of the motion before, damage fields included; the average takes whole
-    repeats, at least ``periods`` cycles) or "auto" (the default: "repeat" for the
-    finite differences of the growth-rate analysis and the growth modes, whose nearby
-    states repeat and whose differences need each cell's mean exact, "voice" for
-    tissue runs and everything else; see
-    :func:`vfedema.config.analysis_config`). ``settle_tol = 0``: the rule's own
-    tolerance (:data:`SETTLE_TOL_DEFAULT`). :mod:`.cycles` says why and what each
-    costs."""
+    averaged over two consecutive blocks of 4 cycles, agree within ``settle_tol``; the
+    average then takes ``periods`` cycles from the first of them), "repeat" (the last
+    ``settle_pairs`` cycles each within ``settle_tol`` of the cycle one repeat of the
+    motion before, damage fields included; the average takes whole repeats, at least
+    ``periods`` cycles) or "auto" (the default: "repeat" for the finite differences of
+    the growth-rate analysis and the growth modes, whose nearby states repeat and whose
+    differences need each cell's mean exact, "voice" for tissue runs and everything
+    else; see :func:`vfedema.config.analysis_config`). ``settle_tol = 0`` and ``periods = 0``
+    (the defaults): the rule's own tolerance and number of cycles
+    (:data:`SETTLE_TOL_DEFAULT`, :data:`PERIODS_DEFAULT`: 1e-3 and 20 for "voice",
+    0.02 and 10 for "repeat"). :mod:`.cycles` says why and what each costs."""
 
     start: str = "warm"
     average: str = "auto"
