@@ -124,7 +124,10 @@ def test_cli_sweep_and_plot(swept, capsys):
 
 
 def test_growth_rate_sweep_matches_the_analysis(tmp_path):
-    """A growth-rate sweep point holds the same K_c, K_fast as the analysis run alone."""
+    """A growth-rate sweep point holds the same K_c, K_fast as the analysis run alone, to
+    the round-off of the thread count: the sweep's point runs on one thread per worker,
+    the analysis alone on all the cores of this process (the element loops then sum
+    their threads' buffers in another order; measured 2.4e-7 relative on D here)."""
     from vfedema.api import growth_rate_case
 
     res = run_sweep("coarse", [parse_axis("solid.nu=0.45")], tmp_path / "s", overrides=SHORT, analysis="growth-rate")
@@ -133,7 +136,7 @@ def test_growth_rate_sweep_matches_the_analysis(tmp_path):
     direct = growth_rate_case("coarse", overrides=(*SHORT, "solid.nu=0.45"))
     for short, measure in (("vd", "viscous_dissipation"), ("ser", "strain_energy_rate")):
         for term in ("D", "K_c", "K_fast"):
-            assert p["summary"][f"{short}_{term}"] == pytest.approx(direct["measures"][measure][term], rel=1e-9)
+            assert p["summary"][f"{short}_{term}"] == pytest.approx(direct["measures"][measure][term], rel=1e-5)
     assert (tmp_path / "s" / "points" / "0000" / "growth_rate.json").exists()
     row = next(csv.DictReader((tmp_path / "s" / "sweep.csv").read_text().splitlines()))
     assert float(row["vd_K_fast"]) == pytest.approx(p["summary"]["vd_K_fast"])

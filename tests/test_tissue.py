@@ -614,3 +614,20 @@ def test_central_difference_cancels_the_quadratic_term():
     # the forward difference of the quadratic data is off
     off = growth_rate_terms(*args, quad, 0.024, 0.0246, 0.024 - 0.05 * s + 7 * s**2, 10.0)
     assert abs(off.d_dbar_dmu - fwd.d_dbar_dmu) > 1e-3 * abs(fwd.d_dbar_dmu)
+
+
+def test_growth_rate_analysis_from_warm_starts_opens_one_worker_per_two_cores(monkeypatch):
+    """From warm starts the analysis's base run comes first and alone, and a run scales
+    about 2x on two threads: a local executor gets at most one worker per two cores
+    (one on a 2-core machine), never more than the runs that follow the base run; from
+    rest, all its runs side by side."""
+    import os
+
+    from vfedema.tissue.growth import local_width, runs_side_by_side
+
+    vd = _cfg()
+    for cores, width in ((1, 1), (2, 1), (4, 2), (8, 3)):
+        monkeypatch.setattr(os, "cpu_count", lambda cores=cores: cores)
+        assert local_width(vd) == width
+    rest = config_from_dict({"voicing": {"start": "rest"}}, vd)
+    assert local_width(rest) == runs_side_by_side(rest) == 2

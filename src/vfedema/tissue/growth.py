@@ -16,6 +16,7 @@ with a fourth run at mu = 1 - dmu*.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -205,6 +206,19 @@ def runs_side_by_side(cfg: Config) -> int:
     return 1 + swollen if cfg.voicing.start == "warm" else max(2, swollen)
 
 
+def local_width(cfg: Config) -> int:
+    """The worker processes a growth-rate analysis opens on this machine (its
+    ``needed``): from rest :func:`runs_side_by_side`; from warm starts at most one per
+    two cores (at least one), since the base run comes first and alone, and a run's
+    element loops scale about 2x on two threads (paper mesh: 0.31 against 0.61 ms per
+    residual). On this project's 2-core machine the analysis of ``paper`` took 72 s
+    with its four runs one after another on both cores, against 87 s with the
+    perturbed runs side by side on one core each, with the same results."""
+    if cfg.voicing.start != "warm":
+        return runs_side_by_side(cfg)
+    return max(1, min(runs_side_by_side(cfg), (os.cpu_count() or 1) // 2))
+
+
 def growth_rate_analysis(
     cfg: Config, *, executor: Executor | None = None, workers: int | None = None
 ) -> tuple[dict[str, GrowthRate], dict]:
@@ -219,7 +233,7 @@ def growth_rate_analysis(
     for them (``workers`` local processes, or ``[execution]``'s scheduler)."""
     cfg = analysis_config(cfg)  # its runs settle by whole repeats
     if executor is None:
-        with open_executor(cfg.execution, workers=workers, needed=runs_side_by_side(cfg)) as ex:
+        with open_executor(cfg.execution, workers=workers, needed=local_width(cfg)) as ex:
             return growth_rate_analysis(cfg, executor=ex)
     ev = VoicingRuns(cfg, executor)
     mu1 = ev.unswollen_mu()
@@ -334,7 +348,7 @@ def growth_rate_case(
         out_dir = prepare_out_dir(out_dir)  # an unusable --out fails now, not after the runs
     if executor is None:
         with open_executor(
-            cfg.execution, scheduler=scheduler, workers=workers, needed=runs_side_by_side(cfg), announce=announce
+            cfg.execution, scheduler=scheduler, workers=workers, needed=local_width(cfg), announce=announce
         ) as ex:
             rates, meta = growth_rate_analysis(cfg, executor=ex)
     else:
