@@ -401,9 +401,11 @@ def test_local_cluster_leaves_no_process_behind_normally_or_on_ctrl_c(tmp_path):
     the finished points and ends the same way."""
     args = ["sweep", "coarse", "--vary", "voicing.psub_pa=380,390,400,410,420,430", "--no-progress"]
     args += [x for s in SHORT for x in ("--set", s)] + ["--workers", "2"]
-    # a growth-rate analysis whose runs fail (an inverted element at 800 Pa): an error
+    # a growth-rate analysis whose runs fail (an inverted element at 800 Pa): an error;
+    # from rest, so that its first runs go side by side on the cluster (from warm starts
+    # a 2-core machine runs them one after another in the command's process)
     failing = ["growth-rate", "coarse", "--set", "voicing.psub_pa=800", "--set", "time.n_steps=400", "--workers", "2"]
-    failing += ["--set", "output.field_every=0"]
+    failing += ["--set", "output.field_every=0", "--set", "voicing.start=rest"]
     for name, interrupt in (("normal", False), ("ctrl_c", True), ("error", False)):
         with open(tmp_path / f"{name}.log", "w") as log:
             cmd = failing if name == "error" else args
