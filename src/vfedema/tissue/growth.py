@@ -211,8 +211,8 @@ def local_width(cfg: Config) -> int:
     ``needed``): from rest :func:`runs_side_by_side`; from warm starts at most one per
     two cores (at least one), since the base run comes first and alone, and a run's
     element loops scale about 2x on two threads (paper mesh: 0.31 against 0.61 ms per
-    residual). On this project's 2-core machine the analysis of ``paper`` took 72 s
-    with its four runs one after another on both cores, against 87 s with the
+    residual). On this project's 2-core machine the analysis of ``paper`` took 72-80 s
+    with its four runs one after another on both cores, against 84-87 s with the
     perturbed runs side by side on one core each, with the same results."""
     if cfg.voicing.start != "warm":
         return runs_side_by_side(cfg)
