@@ -17,7 +17,8 @@ Printed against the long run: per-cell damage (relative L2, plain and weighted b
 cell volumes) of both measures, SPL (dB), mean flow, F0, closed quotient, and each
 run's steps and wall time. The per-cell damage of the swollen paper fold is not
 periodic (the cells under the contact ring, some states beat), so even the long run
-holds the noise of its 64 cycles; its halves' difference is printed as that noise.
+holds the noise of its 64 cycles; the series run's own noise, the change of its mean
+damage between its window's halves, is printed below each table.
 """
 
 from __future__ import annotations
@@ -25,19 +26,13 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
-
-def _err(a, b, w=None):
-    w = np.ones_like(b) if w is None else w
-    return float(np.sqrt(np.sum(w * (a - b) ** 2) / np.sum(w * b * b)))
-
 
 def main() -> None:
     from vfedema import enable_x64
     from vfedema.config import load_config
     from vfedema.io import TissueStore
     from vfedema.tissue.evaluator import VoicingEvaluator
+    from vfedema.voicing.cycles import relative_change
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("tissue_h5")
@@ -74,10 +69,10 @@ def main() -> None:
             s, r = o.summary, ref.summary
             print(
                 f"{name:8s}{s['steps']:7d}{wall[name]:8.1f}"
-                f"{100 * _err(o.viscous_dissipation, ref.viscous_dissipation):7.2f}%"
-                f"{100 * _err(o.viscous_dissipation, ref.viscous_dissipation, vol):7.2f}%"
-                f"{100 * _err(o.strain_energy_rate, ref.strain_energy_rate):7.2f}%"
-                f"{100 * _err(o.strain_energy_rate, ref.strain_energy_rate, vol):7.2f}%"
+                f"{100 * relative_change(o.viscous_dissipation, ref.viscous_dissipation):7.2f}%"
+                f"{100 * relative_change(o.viscous_dissipation, ref.viscous_dissipation, vol):7.2f}%"
+                f"{100 * relative_change(o.strain_energy_rate, ref.strain_energy_rate):7.2f}%"
+                f"{100 * relative_change(o.strain_energy_rate, ref.strain_energy_rate, vol):7.2f}%"
                 f"{s['spl_db'] - r['spl_db']:+9.4f}"
                 f"{100 * (s['mean_flow_cm3s'] / r['mean_flow_cm3s'] - 1):+8.3f}%"
                 f"{100 * (s['f0_hz'] / r['f0_hz'] - 1):+8.3f}%"

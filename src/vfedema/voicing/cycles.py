@@ -172,11 +172,30 @@ class CycleIntegrals:
         return closed
 
 
-def relative_change(a: np.ndarray, b: np.ndarray) -> float:
-    """||a - b|| / ||b|| (0 if both are zero)."""
-    nb = float(np.linalg.norm(b))
-    d = float(np.linalg.norm(np.asarray(a) - np.asarray(b)))
+def relative_change(a: np.ndarray, b: np.ndarray, weights: np.ndarray | None = None) -> float:
+    """||a - b|| / ||b|| (0 if both are zero), in the L2 norm weighted by ``weights``
+    (e.g. the cell volumes) if given."""
+    a, b = np.asarray(a), np.asarray(b)
+    if weights is None:
+        nb, d = float(np.linalg.norm(b)), float(np.linalg.norm(a - b))
+    else:
+        nb, d = float(np.sqrt(np.sum(weights * b * b))), float(np.sqrt(np.sum(weights * (a - b) ** 2)))
     return d / nb if nb > 0 else (0.0 if d == 0 else np.inf)
+
+
+def voice_measures(cycles: list[Cycle], q_index: int) -> tuple[float, float, float]:
+    """(mean period in s, mean flow, RMS dQ/dt) over whole ``cycles``; Q at ``q_index``
+    of the stacked values."""
+    total = sum(c.duration for c in cycles)
+    q = sum(c.integral[q_index] for c in cycles) / total
+    return total / len(cycles), float(q), float(np.sqrt(sum(c.dq2 for c in cycles) / total))
+
+
+def voice_change(first: list[Cycle], second: list[Cycle], q_index: int) -> float:
+    """The largest relative change of period, mean flow and RMS dQ/dt
+    (:func:`voice_measures`) from the cycles ``first`` to the cycles ``second``."""
+    (pa, qa, ra), (pb, qb, rb) = voice_measures(first, q_index), voice_measures(second, q_index)
+    return max(abs(pb - pa) / pa, abs(qb - qa) / max(abs(qa), 1e-300), abs(rb - ra) / max(ra, 1e-300))
 
 
 MAX_LAG = 32  # longest repeat (in glottal cycles) of the motion that is looked for
@@ -215,13 +234,7 @@ class Settling:
     def change(self, a: Cycle, b: Cycle) -> float:
         """The largest relative change from cycle ``b`` to a later one, ``a``."""
         ma, mb = a.mean(), b.mean()
-        rms_a, rms_b = np.sqrt(a.dq2 / a.duration), np.sqrt(b.dq2 / b.duration)
-        scalars = [
-            abs(a.duration - b.duration) / b.duration,
-            abs(ma[self.q_index] - mb[self.q_index]) / max(abs(mb[self.q_index]), 1e-300),
-            abs(rms_a - rms_b) / max(rms_b, 1e-300),
-        ]
-        return max(scalars + [relative_change(ma[s], mb[s]) for s in self.fields])
+        return max([voice_change([b], [a], self.q_index), *(relative_change(ma[s], mb[s]) for s in self.fields)])
 
     def update(self, cycles: list[Cycle]) -> None:
         """Take the newest cycle into account: its changes from the cycles 1 ...
@@ -257,25 +270,6 @@ def cycle_average(cycles: list[Cycle]) -> tuple[np.ndarray, float, float, float]
 
 
 VOICE_BLOCK = 4  # cycles per block of the voice rule (even: cancels a period-2 alternation)
-
-
-def _weighted_change(a: np.ndarray, b: np.ndarray, w: np.ndarray | None) -> float:
-    """||a - b||_w / ||b||_w with weights ``w`` (None: plain L2); 0 if both are zero."""
-    if w is None:
-        return relative_change(a, b)
-    nb = float(np.sqrt(np.sum(w * b * b)))
-    d = float(np.sqrt(np.sum(w * (a - b) ** 2)))
-    return d / nb if nb > 0 else (0.0 if d == 0 else np.inf)
-
-
-def voice_change(first: list[Cycle], second: list[Cycle], q_index: int) -> float:
-    """The largest relative change of period, mean flow (Q at ``q_index`` of the
-    stacked values) and RMS dQ/dt from the mean over the cycles ``first`` to that over
-    ``second``."""
-    (ma, rms_a, a0, a1), (mb, rms_b, b0, b1) = cycle_average(first), cycle_average(second)
-    pa, pb = (a1 - a0) / len(first), (b1 - b0) / len(second)
-    qa, qb = ma[q_index], mb[q_index]
-    return max(abs(pb - pa) / pa, abs(qb - qa) / max(abs(qa), 1e-300), abs(rms_b - rms_a) / max(rms_a, 1e-300))
 
 
 @dataclass
@@ -327,4 +321,4 @@ class VoiceSettling:
         if len(w) < 2:
             return float("nan")
         (ma, *_), (mb, *_) = cycle_average(w[: len(w) // 2]), cycle_average(w[len(w) // 2 :])
-        return max(_weighted_change(mb[s], ma[s], self.weights) for s in self.fields)
+        return max(relative_change(mb[s], ma[s], self.weights) for s in self.fields)
