@@ -263,9 +263,15 @@ PAPER_2048_STEPS = {
 def test_paper_mesh_summary_unchanged_by_the_speed_work(paper_mesh_path):
     """The speed work of issue 18 changes the order of some sums only: the paper case's
     summary after 2,048 steps is the one computed before it, to 1e-7 (rounding differences
-    grow over the steps and differ with the number of threads)."""
-    res = run_voicing_case(
-        "paper", None, n_steps=2048, overrides=(f"mesh.source={paper_mesh_path}", "output.field_every=0")
-    )
+    grow over the steps and differ with the number of threads). The reference was computed
+    with Newton's absolute tolerance at 1e-3 dyn, so this run uses it too; the default 1e-2
+    dyn moves the summary by less than 1e-5 (4e-7 in the AC flow when measured)."""
+    base = (f"mesh.source={paper_mesh_path}", "output.field_every=0")
+    tight = run_voicing_case("paper", None, n_steps=2048, overrides=(*base, "solver.abs_tol=1e-3"))
     for key, value in PAPER_2048_STEPS.items():
-        assert res.summary[key] == pytest.approx(value, rel=1e-7), key
+        assert tight.summary[key] == pytest.approx(value, rel=1e-7), key
+    default = run_voicing_case("paper", None, n_steps=2048, overrides=base)
+    for key in PAPER_2048_STEPS:
+        if key != "newton_iters_mean":
+            assert default.summary[key] == pytest.approx(tight.summary[key], rel=1e-5), key
+    assert default.summary["newton_iters_mean"] < tight.summary["newton_iters_mean"]
