@@ -264,10 +264,13 @@ def test_paper_mesh_summary_unchanged_by_the_speed_work(paper_mesh_path):
     """The speed work of issue 18 changes the order of some sums only: the paper case's
     summary after 2,048 steps is the one computed before it, to 1e-7 (rounding differences
     grow over the steps and differ with the number of threads). The reference was computed
-    with Newton's absolute tolerance at 1e-3 dyn, so this run uses it too; the default 1e-2
-    dyn moves the summary by less than 1e-5 (4e-7 in the AC flow when measured)."""
+    with Newton's absolute tolerance at 1e-3 dyn and plain Newton updates, so this run uses
+    them too; the defaults (1e-2 dyn, the contact's cubic step) move the summary by less
+    than 1e-5, in fewer iterations."""
     base = (f"mesh.source={paper_mesh_path}", "output.field_every=0")
-    tight = run_voicing_case("paper", None, n_steps=2048, overrides=(*base, "solver.abs_tol=1e-3"))
+    tight = run_voicing_case(
+        "paper", None, n_steps=2048, overrides=(*base, "solver.abs_tol=1e-3", "solver.contact_step=newton")
+    )
     for key, value in PAPER_2048_STEPS.items():
         assert tight.summary[key] == pytest.approx(value, rel=1e-7), key
     default = run_voicing_case("paper", None, n_steps=2048, overrides=base)

@@ -463,6 +463,10 @@ def config_from_toml(text: str, what: str = "stored configuration") -> Config:
         # written before voicing.settle existed: its whole-period runs settled by the
         # repeat rule (its periods and settle_tol are stored with it)
         data["voicing"] = {**voicing, "settle": "repeat"}
+    solver = data.get("solver")
+    if isinstance(solver, dict) and "contact_step" not in solver:
+        # written before solver.contact_step existed: its Newton updates were plain
+        data["solver"] = {**solver, "contact_step": "newton"}
     return config_from_dict(data)
 
 

@@ -55,13 +55,17 @@ def newmark_newton_step(
     stats: SolverStats,
     *,
     kinematics: bool = True,
+    update: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> NewmarkState:
     """One Newmark step. ``residual(u, v, a)`` is M a + C v + f(u); ``lin`` a linear
     solver of the step Jacobian (:mod:`vfedema.linalg`) with ``ready``,
     ``factor(x)`` and ``solve(b, x)``. With ``kinematics=False`` the residual gets
     v = a = None (it has the Newmark kinematics built in, see
     :meth:`NewmarkParameters.affine`) and v, a are computed once, at convergence.
-    Raises :class:`DivergenceError` if Newton fails."""
+    ``update(x, x + dx)``, if given, may change each Newton update before its residual
+    is evaluated (the contact's :meth:`~vfedema.voicing.model.ContactCoupling.cubic_step`);
+    convergence is still judged by the residual. Raises :class:`DivergenceError` if
+    Newton fails."""
     kin = p.kinematics if kinematics else (lambda x, s: (None, None))
     x = p.predictor(s)
     v, a = kin(x, s)
@@ -80,7 +84,7 @@ def newmark_newton_step(
                 f"|R| {hist[0]:.3e} -> {hist[-1]:.3e} dyn (tolerance {tol:.3e})"
             )
         dx = lin.solve(-r, x)
-        x = x + dx
+        x = x + dx if update is None else update(x, x + dx)
         v, a = kin(x, s)
         r = residual(x, v, a)
         new = float(np.linalg.norm(r))

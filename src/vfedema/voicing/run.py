@@ -411,6 +411,7 @@ def _integrate(model, psub, n_steps, u0, start, progress) -> VoicingResult:
     def step_residual(x, v, a):  # the Newmark residual of this step at its fixed pressure
         return model.step_residual(x, offset, load.p)
 
+    update = model.contact.cubic_step if opts.contact_step == "cubic" and model.contact.dofs.size else None
     flow = model.flow(state.u, psub_at(0.0))
     rec.record(0, state, flow)
     done, status, message = 0, "complete", ""
@@ -418,7 +419,7 @@ def _integrate(model, psub, n_steps, u0, start, progress) -> VoicingResult:
         for i in range(1, n_samples):
             load.p = model.nodal_pressure(flow)
             offset = model.step_offset(state)
-            state = newmark_newton_step(state, nm, opts, step_residual, lin, stats, kinematics=False)
+            state = newmark_newton_step(state, nm, opts, step_residual, lin, stats, kinematics=False, update=update)
             if not np.all(np.isfinite(state.u)):
                 raise DivergenceError(f"non-finite displacement at t = {state.t:.6g} s")
             flow = model.flow(state.u, psub_at(state.t))

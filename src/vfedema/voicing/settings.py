@@ -213,6 +213,10 @@ class SolverOptions:
     (:mod:`vfedema.linalg.ldl`; 3x faster solves than CHOLMOD's), "cholesky" by
     CHOLMOD (cholespy; its factor is float64 whatever ``precision`` says). "lu"
     factors the full Jacobian by SuperLU.
+    ``contact_step``: "cubic" (default) puts the gaps of contact nodes that a Newton
+    update moves out of deep penetration where the cubic penalty wants them
+    (:meth:`~vfedema.voicing.model.ContactCoupling.cubic_step`; 2.50 instead of 2.81
+    iterations per step on a swollen warm run), "newton" keeps the plain update.
     ``precision``: "single" factors in float32 (the factor is only an approximate
     inverse for the Newton iteration, whose residual stays float64: the iterations
     did not change), "double" in float64.
@@ -227,8 +231,11 @@ class SolverOptions:
     contact_update: bool = True
     linear_solver: str = "ldl"
     precision: str = "single"
+    contact_step: str = "cubic"
 
     def __post_init__(self):
+        if self.contact_step not in ("cubic", "newton"):
+            raise ParameterError(f"solver.contact_step = {self.contact_step!r} must be 'cubic' or 'newton'")
         if self.precision not in ("single", "double"):
             raise ParameterError(f"solver.precision = {self.precision!r} must be 'single' or 'double'")
         if self.linear_solver not in ("ldl", "cholesky", "lu"):
