@@ -138,6 +138,12 @@ CASES = [
         r"linear_solver",
     ),
     (
+        "contact-step-name",
+        {},
+        ["voicing", "coarse", "--out", "{d}/o", "--set", "solver.contact_step=quadratic"],
+        r"solver\.contact_step",
+    ),
+    (
         "contact-name",
         {},
         ["voicing", "coarse", "--out", "{d}/o", "--set", "contact.distribution=smeared"],
