@@ -110,7 +110,96 @@ def _stress_nh(F, lam, g, sa, sc, S):
 
 
 @njit(cache=True, inline="always")
+def _at(x, d):
+    """x at free dof ``d``; 0 where the dof is fixed (d = -1)."""
+    return x[d] if d >= 0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def _add(out, d, value):
+    """out[d] += value at a free dof ``d`` (nothing where fixed)."""
+    if d >= 0:
+        out[d] += value
+
+
+@njit(cache=True, inline="always")
+def _gradient(x, edof, dN, e):
+    """The 9 entries (row-major) of grad u = sum_a u_a dN_a^T of tet ``e``, as scalars."""
+    d0, d1, d2, d3 = dN[e, 0], dN[e, 1], dN[e, 2], dN[e, 3]
+    r = edof[e]
+    ax, ay, az = _at(x, r[0]), _at(x, r[1]), _at(x, r[2])
+    bx, by, bz = _at(x, r[3]), _at(x, r[4]), _at(x, r[5])
+    cx, cy, cz = _at(x, r[6]), _at(x, r[7]), _at(x, r[8])
+    ex, ey, ez = _at(x, r[9]), _at(x, r[10]), _at(x, r[11])
+    return (
+        ax * d0[0] + bx * d1[0] + cx * d2[0] + ex * d3[0],
+        ax * d0[1] + bx * d1[1] + cx * d2[1] + ex * d3[1],
+        ax * d0[2] + bx * d1[2] + cx * d2[2] + ex * d3[2],
+        ay * d0[0] + by * d1[0] + cy * d2[0] + ey * d3[0],
+        ay * d0[1] + by * d1[1] + cy * d2[1] + ey * d3[1],
+        ay * d0[2] + by * d1[2] + cy * d2[2] + ey * d3[2],
+        az * d0[0] + bz * d1[0] + cz * d2[0] + ez * d3[0],
+        az * d0[1] + bz * d1[1] + cz * d2[1] + ez * d3[1],
+        az * d0[2] + bz * d1[2] + cz * d2[2] + ez * d3[2],
+    )
+
+
+@njit(cache=True, inline="always")
+def _svk_stress(F00, F01, F02, F10, F11, F12, F20, F21, F22, lam, g, sa, sb, sc):
+    """(S00, S11, S22, S01, S02, S12) of eq. (4), S = sc (lam tr(Eb) I + 2 G Eb) with
+    Eb = sa (E + sb I), E = (F^T F - I)/2: :func:`_stress` (law 0) in scalars."""
+    e00 = sa * (0.5 * (F00 * F00 + F10 * F10 + F20 * F20 - 1.0) + sb)
+    e11 = sa * (0.5 * (F01 * F01 + F11 * F11 + F21 * F21 - 1.0) + sb)
+    e22 = sa * (0.5 * (F02 * F02 + F12 * F12 + F22 * F22 - 1.0) + sb)
+    e01 = sa * 0.5 * (F00 * F01 + F10 * F11 + F20 * F21)
+    e02 = sa * 0.5 * (F00 * F02 + F10 * F12 + F20 * F22)
+    e12 = sa * 0.5 * (F01 * F02 + F11 * F12 + F21 * F22)
+    tr = lam * (e00 + e11 + e22)
+    g2 = 2.0 * g
+    return (
+        sc * (g2 * e00 + tr),
+        sc * (g2 * e11 + tr),
+        sc * (g2 * e22 + tr),
+        sc * g2 * e01,
+        sc * g2 * e02,
+        sc * g2 * e12,
+    )
+
+
+@njit(cache=True, inline="always")
+def _svk_range(x, edof, dN, vol, lam, g, sa, sb, sc, lo, hi, out):
+    """:func:`_elastic_range` for the SVK law (0) in scalars, without the small
+    per-tet arrays: 1.5x faster on the paper mesh (0.68 -> 0.44 ms a call serial,
+    0.45 -> 0.32 ms on 2 threads, interleaved medians)."""
+    for e in range(lo, hi):
+        H00, H01, H02, H10, H11, H12, H20, H21, H22 = _gradient(x, edof, dN, e)
+        F00, F11, F22 = 1.0 + H00, 1.0 + H11, 1.0 + H22
+        S00, S11, S22, S01, S02, S12 = _svk_stress(
+            F00, H01, H02, H10, F11, H12, H20, H21, F22, lam[e], g[e], sa[e], sb[e], sc[e]
+        )
+        w = vol[e]
+        P00 = w * (F00 * S00 + H01 * S01 + H02 * S02)
+        P01 = w * (F00 * S01 + H01 * S11 + H02 * S12)
+        P02 = w * (F00 * S02 + H01 * S12 + H02 * S22)
+        P10 = w * (H10 * S00 + F11 * S01 + H12 * S02)
+        P11 = w * (H10 * S01 + F11 * S11 + H12 * S12)
+        P12 = w * (H10 * S02 + F11 * S12 + H12 * S22)
+        P20 = w * (H20 * S00 + H21 * S01 + F22 * S02)
+        P21 = w * (H20 * S01 + H21 * S11 + F22 * S12)
+        P22 = w * (H20 * S02 + H21 * S12 + F22 * S22)
+        r = edof[e]
+        for a in range(4):
+            da = dN[e, a]
+            _add(out, r[3 * a], P00 * da[0] + P01 * da[1] + P02 * da[2])
+            _add(out, r[3 * a + 1], P10 * da[0] + P11 * da[1] + P12 * da[2])
+            _add(out, r[3 * a + 2], P20 * da[0] + P21 * da[1] + P22 * da[2])
+
+
+@njit(cache=True, inline="always")
 def _elastic_range(x, edof, dN, vol, lam, g, sa, sb, sc, law, lo, hi, out):
+    if law == 0:
+        _svk_range(x, edof, dN, vol, lam, g, sa, sb, sc, lo, hi, out)
+        return
     ue = np.empty((4, 3))
     F = np.empty((3, 3))
     S = np.empty((3, 3))
@@ -177,7 +266,45 @@ def pressure_force(x, edof, tris, X, p, out):
 
 
 @njit(cache=True, inline="always")
+def _svk_damage_range(x, v, edof, dN, lam, g, sa, sb, sc, eta, lo, hi, vd, ser):
+    """:func:`_damage_range` for the SVK law and eq. (8) as printed (ser_form 0), in
+    scalars: eta |sym grad v|^2 and [S : sym(F^T grad v)]_+ (= S : F^T grad v, S
+    being symmetric)."""
+    for e in range(lo, hi):
+        H00, H01, H02, H10, H11, H12, H20, H21, H22 = _gradient(x, edof, dN, e)
+        G00, G01, G02, G10, G11, G12, G20, G21, G22 = _gradient(v, edof, dN, e)
+        F00, F11, F22 = 1.0 + H00, 1.0 + H11, 1.0 + H22
+        S00, S11, S22, S01, S02, S12 = _svk_stress(
+            F00, H01, H02, H10, F11, H12, H20, H21, F22, lam[e], g[e], sa[e], sb[e], sc[e]
+        )
+        e01, e02, e12 = 0.5 * (G01 + G10), 0.5 * (G02 + G20), 0.5 * (G12 + G21)
+        vd[e] += eta[e] * (G00 * G00 + G11 * G11 + G22 * G22 + 2.0 * (e01 * e01 + e02 * e02 + e12 * e12))
+        # A = F^T grad v, A_ij = sum_k F_ki G_kj
+        A00 = F00 * G00 + H10 * G10 + H20 * G20
+        A11 = H01 * G01 + F11 * G11 + H21 * G21
+        A22 = H02 * G02 + H12 * G12 + F22 * G22
+        A01 = F00 * G01 + H10 * G11 + H20 * G21
+        A10 = H01 * G00 + F11 * G10 + H21 * G20
+        A02 = F00 * G02 + H10 * G12 + H20 * G22
+        A20 = H02 * G00 + H12 * G10 + F22 * G20
+        A12 = H01 * G02 + F11 * G12 + H21 * G22
+        A21 = H02 * G01 + H12 * G11 + F22 * G21
+        w = S00 * A00 + S11 * A11 + S22 * A22 + S01 * (A01 + A10) + S02 * (A02 + A20) + S12 * (A12 + A21)
+        if w > 0.0:
+            ser[e] += w
+
+
+@njit(cache=True, inline="always")
 def _damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, ser_form, lo, hi, vd, ser):
+    if law == 0 and ser_form == 0:
+        _svk_damage_range(x, v, edof, dN, lam, g, sa, sb, sc, eta, lo, hi, vd, ser)
+    else:
+        _general_damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, ser_form, lo, hi, vd, ser)
+
+
+@njit(cache=True, inline="always")
+def _general_damage_range(x, v, edof, dN, lam, g, sa, sb, sc, law, eta, ser_form, lo, hi, vd, ser):
+    """Both laws, both strain-energy-rate forms, on small per-tet arrays."""
     ue = np.empty((4, 3))
     ve = np.empty((4, 3))
     F = np.empty((3, 3))
