@@ -188,3 +188,31 @@ def test_contact_cells_are_the_cells_with_a_vertex_under_mean_contact_pressure()
     assert want.any() and not want.all()
     np.testing.assert_array_equal(got, want)
     assert not contact_cells(mesh.tets, nodes, np.zeros(nodes.size)).any()
+
+
+def test_kept_factors_are_taken_where_they_were_computed_nearer():
+    """ReusedLU with keep > 0: a refactorization asked for near a point where a kept
+    factor was computed takes that factor (no factorization, and its solves are that
+    Jacobian's); elsewhere it factors anew, and it keeps no more than ``keep``."""
+    import scipy.sparse as sp
+
+    from vfedema.linalg import ReusedLU
+
+    n = 30
+    base = sp.diags([np.full(n - 1, -1.0), np.full(n, 4.0), np.full(n - 1, -1.0)], [-1, 0, 1]).tocsr()
+    calls = []
+
+    def jac(x):  # a Jacobian that depends on the point
+        calls.append(x.copy())
+        return (base + sp.identity(n) * (1.0 + x[0])).tocsr()
+
+    lin = ReusedLU(jac, method="lu", groups=None, keep=2)
+    b = np.arange(1.0, n + 1)
+    x1, x2, x3 = np.zeros(n), np.full(n, 2.0), np.full(n, -2.0)
+    assert lin.factor(x1) and lin.factor(x2)
+    assert lin.factor(x1 + 0.01) is False  # x1's factor, computed nearer than x2's
+    np.testing.assert_allclose(lin.solve(b, x1), sp.linalg.spsolve(jac(x1).tocsc(), b), rtol=1e-10)
+    assert lin.factorizations == 2 and lin.reuses == 1
+    assert lin.factor(x1 + 0.02)  # the current factor is the nearest: factor anew
+    assert lin.factor(x3) and len(lin._kept) == 2  # the oldest dropped
+    assert ReusedLU(jac, method="lu", groups=None).factor(x1)  # keep = 0: always a factorization

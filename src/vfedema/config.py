@@ -159,6 +159,7 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "solver.max_iter": (1, 200),
     "solver.slow_ratio": (1e-3, 1.0),
     "solver.max_reuse_iters": (1, 100),
+    "solver.keep_factors": (0, 64),
     "output.field_every": (0, 10_000_000),
     "output.audio_full_scale_pa": (1e-3, 1e4),
     "output.audio_seconds": (0.0, 60.0),

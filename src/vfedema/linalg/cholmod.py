@@ -22,6 +22,7 @@ class CholeskyFactor:
         self.dtype = np.dtype(dtype)
         C = sp.csc_matrix(J)
         C.sort_indices()
+        self._nnz = int(C.nnz)
         cls = cholespy.CholeskySolverF if self.dtype == np.float32 else cholespy.CholeskySolverD
         self._f = cls(
             J.shape[0],
@@ -30,6 +31,12 @@ class CholeskyFactor:
             C.data.astype(self.dtype),
             cholespy.MatrixType.CSC,
         )
+
+    @property
+    def nbytes(self) -> int:
+        """CHOLMOD's factor is not visible from here: the matrix's values in float64
+        as a floor (bytes)."""
+        return 8 * self._nnz
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         bb = np.ascontiguousarray(b, dtype=self.dtype)

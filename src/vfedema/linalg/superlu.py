@@ -73,6 +73,11 @@ class SparseLU:
                 self.perm = None
         self.lu = spl.splu(J.astype(self.dtype).tocsc(), permc_spec="COLAMD")
 
+    @property
+    def nbytes(self) -> int:
+        """The factors' memory (bytes): L's and U's values and indices."""
+        return sum(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes for m in (self.lu.L, self.lu.U))
+
     def solve(self, b: np.ndarray) -> np.ndarray:
         b = np.asarray(b, dtype=self.dtype)
         if self.perm is None:

@@ -308,7 +308,12 @@ def step_linear_solver(model: VoicingModel, nm: NewmarkParameters, pressure: Cal
     ``contact_update``; ``pressure()`` gives the current nodal pressure."""
     opts = model.settings.solver
     chol = opts.linear_solver in ("ldl", "cholesky")  # factor the symmetric part only
-    kw = dict(groups=model.disc.dofmap.free_dofs // 3, dtype=opts.factor_dtype, method=opts.linear_solver)
+    kw = dict(
+        groups=model.disc.dofmap.free_dofs // 3,
+        dtype=opts.factor_dtype,
+        method=opts.linear_solver,
+        keep=opts.keep_factors if opts.reuse else 0,
+    )
     contact = model.contact
     if opts.contact_update and contact.dofs.size:
         return ContactUpdatedLU(

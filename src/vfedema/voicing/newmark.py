@@ -41,9 +41,18 @@ class DivergenceError(RuntimeError):
 class SolverStats:
     iterations: int = 0
     factorizations: int = 0
+    factor_reuses: int = 0  # kept factors taken instead of a factorization
     steps: int = 0
     max_iterations: int = 0
     per_step: list = field(default_factory=list)
+
+
+def _refactor(lin, x: np.ndarray, stats: SolverStats) -> None:
+    """A new factor of the step Jacobian at ``x``, or a kept one (:class:`~vfedema.linalg.reuse.ReusedLU`)."""
+    if lin.factor(x) is False:
+        stats.factor_reuses += 1
+    else:
+        stats.factorizations += 1
 
 
 def newmark_newton_step(
@@ -75,8 +84,7 @@ def newmark_newton_step(
     hist = [rn]
     it = 0
     if not lin.ready or not opts.reuse:
-        lin.factor(x)
-        stats.factorizations += 1
+        _refactor(lin, x, stats)
     while rn > tol:
         if it >= opts.max_iter or not np.isfinite(rn):
             raise DivergenceError(
@@ -94,8 +102,7 @@ def newmark_newton_step(
         rn = new
         slow = ratio > opts.slow_ratio and not lin.contact_changed(x)
         if rn > tol and (not opts.reuse or slow or it % opts.max_reuse_iters == 0):
-            lin.factor(x)  # at the current iterate: never twice at one point
-            stats.factorizations += 1
+            _refactor(lin, x, stats)  # at the current iterate: never twice at one point
     stats.iterations += it
     stats.steps += 1
     stats.max_iterations = max(stats.max_iterations, it)

@@ -157,6 +157,7 @@ def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
         newton_iters_mean=st.iterations / max(st.steps, 1),
         newton_iters_max=st.max_iterations,
         factorizations=st.factorizations,
+        factor_reuses=st.factor_reuses,
         status=res.status,
     )
     return out

@@ -213,6 +213,10 @@ class SolverOptions:
     (:mod:`vfedema.linalg.ldl`; 3x faster solves than CHOLMOD's), "cholesky" by
     CHOLMOD (cholespy; its factor is float64 whatever ``precision`` says). "lu"
     factors the full Jacobian by SuperLU.
+    ``keep_factors``: how many factors are kept to be taken again instead of
+    refactoring where one was computed nearer the current iterate
+    (:class:`~vfedema.linalg.reuse.ReusedLU`; 0 = none): the motion repeats every
+    cycle, and on a swollen warm run 8 kept factors cut 18 factorizations to 7.
     ``contact_step``: "cubic" (default) puts the gaps of contact nodes that a Newton
     update moves out of deep penetration where the cubic penalty wants them
     (:meth:`~vfedema.voicing.model.ContactCoupling.cubic_step`; 2.50 instead of 2.81
@@ -232,6 +236,7 @@ class SolverOptions:
     linear_solver: str = "ldl"
     precision: str = "single"
     contact_step: str = "cubic"
+    keep_factors: int = 8
 
     def __post_init__(self):
         if self.contact_step not in ("cubic", "newton"):
