@@ -77,6 +77,7 @@ def test_stored_configuration_without_protocol_keys_is_the_papers():
     assert config_from_toml(text).solver.contact_step == "cubic"
     plain = "\n".join(line for line in text.splitlines() if not line.startswith("contact_step ="))
     assert config_from_toml(plain).solver.contact_step == "newton"
+    assert config_from_toml(plain).solver.keep_factors == 0
 
 
 def test_a_run_that_does_not_settle_says_so_and_uses_the_papers_window():

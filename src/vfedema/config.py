@@ -466,8 +466,9 @@ def config_from_toml(text: str, what: str = "stored configuration") -> Config:
         data["voicing"] = {**voicing, "settle": "repeat"}
     solver = data.get("solver")
     if isinstance(solver, dict) and "contact_step" not in solver:
-        # written before solver.contact_step existed: its Newton updates were plain
-        data["solver"] = {**solver, "contact_step": "newton"}
+        # written before solver.contact_step and keep_factors existed: its Newton
+        # updates were plain, and each refactorization a factorization
+        data["solver"] = {**solver, "contact_step": "newton", "keep_factors": 0}
     return config_from_dict(data)
 
 
