@@ -169,8 +169,8 @@ def _svk_stress(F00, F01, F02, F10, F11, F12, F20, F21, F22, lam, g, sa, sb, sc)
 @njit(cache=True, inline="always")
 def _svk_range(x, edof, dN, vol, lam, g, sa, sb, sc, lo, hi, out):
     """:func:`_elastic_range` for the SVK law (0) in scalars, without the small
-    per-tet arrays: 1.5x faster on the paper mesh (0.68 -> 0.44 ms a call serial,
-    0.45 -> 0.32 ms on 2 threads, interleaved medians)."""
+    per-tet arrays: about 1.5x faster on the paper mesh (interleaved medians in one
+    process: 0.38 -> 0.24 ms a call on 2 threads, 0.68 -> 0.44 ms serial)."""
     for e in range(lo, hi):
         H00, H01, H02, H10, H11, H12, H20, H21, H22 = _gradient(x, edof, dN, e)
         F00, F11, F22 = 1.0 + H00, 1.0 + H11, 1.0 + H22
