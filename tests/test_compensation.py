@@ -111,3 +111,24 @@ def test_runs_clamp_run_once_and_record_failures():
     runs.opts = CompensationOptions(max_iter=4)
     with pytest.raises(CompensationError, match="not reachable within 4 voicing runs"):
         runs.check_budget()
+
+
+@pytest.mark.parametrize(("first_slope", "runs"), [("proportional", 2), ("difference", 3)])
+def test_first_slope_proportional_or_a_difference(first_slope, runs):
+    """One run a round and no slope known: "proportional" runs the guess alone and takes
+    p_rms / p_sub as the slope (on p_rms ~ p_sub^1.13, a miss of 2.5% is then within
+    1e-4 Pa in one more run); "difference" runs the guess and the guess + 10 Pa first,
+    which misses a root 7 Pa away and needs a third."""
+    target = 0.025
+    p_root = 407.0
+
+    def prms(p):
+        return target * (p / p_root) ** 1.13
+
+    opts = CompensationOptions(first_slope=first_slope)
+    out = c.compensate(lambda p: (prms(p), p), target, 400.0, opts)
+    assert abs(out.p_rms_pa - target) <= opts.tol_pa
+    assert out.runs == runs
+    assert c.proportional_slope(400.0, prms(400.0)) == pytest.approx(prms(400.0) / 400.0)
+    with pytest.raises(Exception, match="first_slope"):
+        CompensationOptions(first_slope="secant")

@@ -78,6 +78,11 @@ def test_stored_configuration_without_protocol_keys_is_the_papers():
     plain = "\n".join(line for line in text.splitlines() if not line.startswith("contact_step ="))
     assert config_from_toml(plain).solver.contact_step == "newton"
     assert config_from_toml(plain).solver.keep_factors == 0
+    # and one stored before compensation.first_slope existed took a finite difference
+    assert config_from_toml(text).compensation.first_slope == "proportional"
+    fd = "\n".join(line for line in text.splitlines() if not line.startswith("first_slope ="))
+    assert config_from_toml(fd).compensation.first_slope == "difference"
+    assert load_config("reference-vd-fast").compensation.first_slope == "difference"
 
 
 def test_a_run_that_does_not_settle_says_so_and_uses_the_papers_window():

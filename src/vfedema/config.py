@@ -469,6 +469,10 @@ def config_from_toml(text: str, what: str = "stored configuration") -> Config:
         # written before solver.contact_step and keep_factors existed: its Newton
         # updates were plain, and each refactorization a factorization
         data["solver"] = {**solver, "contact_step": "newton", "keep_factors": 0}
+    comp = data.get("compensation")
+    if isinstance(comp, dict) and "first_slope" not in comp:
+        # written before compensation.first_slope existed: its first slope was a difference
+        data["compensation"] = {**comp, "first_slope": "difference"}
     return config_from_dict(data)
 
 

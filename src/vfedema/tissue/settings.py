@@ -136,8 +136,16 @@ class CompensationOptions:
     workers: int = 0
     fail_gap_pa: float = 5.0  # narrowest gap (Pa) searched below a p_sub whose voicing run fails
     target: str = "start"
+    # the first slope without one known, one run a round: "proportional" (p_rms / p_sub,
+    # see compensation.proportional_slope) or "difference" (a run at p_sub + dp_fd_pa,
+    # the reference code's)
+    first_slope: str = "proportional"
 
     def __post_init__(self):
+        if self.first_slope not in ("proportional", "difference"):
+            raise ParameterError(
+                f"compensation.first_slope = {self.first_slope!r} must be 'proportional' or 'difference'"
+            )
         if self.target not in COMPENSATION_TARGETS:
             raise ParameterError(f"compensation.target = {self.target!r} must be one of {list(COMPENSATION_TARGETS)}")
         if not (self.dp_fd_pa > 0 and self.tol_pa > 0 and self.max_iter >= 1 and self.fail_gap_pa > 0):
