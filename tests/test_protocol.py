@@ -79,8 +79,9 @@ def test_stored_configuration_without_protocol_keys_is_the_papers():
     assert config_from_toml(plain).solver.contact_step == "newton"
     assert config_from_toml(plain).solver.keep_factors == 0
     # and one stored before compensation.first_slope existed took a finite difference
-    assert config_from_toml(text).compensation.first_slope == "proportional"
-    fd = "\n".join(line for line in text.splitlines() if not line.startswith("first_slope ="))
+    prop = to_toml(load_config("paper-vd-fast", ["compensation.first_slope=proportional"]))
+    assert config_from_toml(prop).compensation.first_slope == "proportional"
+    fd = "\n".join(line for line in prop.splitlines() if not line.startswith("first_slope ="))
     assert config_from_toml(fd).compensation.first_slope == "difference"
     assert load_config("reference-vd-fast").compensation.first_slope == "difference"
 

@@ -136,10 +136,12 @@ class CompensationOptions:
     workers: int = 0
     fail_gap_pa: float = 5.0  # narrowest gap (Pa) searched below a p_sub whose voicing run fails
     target: str = "start"
-    # the first slope without one known, one run a round: "proportional" (p_rms / p_sub,
-    # see compensation.proportional_slope) or "difference" (a run at p_sub + dp_fd_pa,
-    # the reference code's)
-    first_slope: str = "proportional"
+    # the first slope without one known, one run a round: "difference" (a run at p_sub +
+    # dp_fd_pa, the reference code's) or "proportional" (p_rms / p_sub, see
+    # compensation.proportional_slope: one run fewer at paper-vd-slow's first step, but on
+    # a coarse fold with 400-step runs it took the search onto a branch whose target it
+    # could not reach, where "difference" reached it; so not the default)
+    first_slope: str = "difference"
 
     def __post_init__(self):
         if self.first_slope not in ("proportional", "difference"):
