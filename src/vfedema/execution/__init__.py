@@ -62,6 +62,7 @@ __all__ = [
     "Executor",
     "SerialExecutor",
     "WorkerCache",
+    "cores",
     "open_executor",
     "scheduler_address",
     "set_run_threads",
@@ -69,6 +70,12 @@ __all__ = [
 ]
 
 log = logging.getLogger(__name__)
+
+
+def cores() -> int:
+    """This machine's cores (at least 1): the default number of local workers, and
+    what their threads share."""
+    return os.cpu_count() or 1
 
 
 def scheduler_address(options: ExecutionOptions | None = None, scheduler: str | None = None) -> str:
@@ -106,7 +113,7 @@ def open_executor(
 
         ex = connect(address, options.threads_per_run or 1)
     else:
-        n = int(workers or options.workers or (os.cpu_count() or 1))
+        n = int(workers or options.workers or cores())
         if needed is not None:
             n = min(n, max(1, int(needed)))
         if n <= 1:
@@ -114,7 +121,7 @@ def open_executor(
         else:
             from .cluster import start_local
 
-            threads = options.threads_per_run or max(1, (os.cpu_count() or 1) // n)
+            threads = options.threads_per_run or max(1, cores() // n)
             ex = start_local(n, threads)
     try:
         if not isinstance(ex, SerialExecutor):

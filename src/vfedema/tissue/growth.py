@@ -16,7 +16,6 @@ with a fourth run at mu = 1 - dmu*.
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +25,7 @@ import numpy as np
 from .. import enable_x64
 from ..config import Config, analysis_config, load_config, to_toml
 from ..errors import ParameterError
-from ..execution import ExecutionOptions, Executor, open_executor
+from ..execution import ExecutionOptions, Executor, cores, open_executor
 from ..io import write_growth_h5, write_json
 from .evaluator import VoicingRuns
 from .settings import MEASURES, PAPER_MEASURES, GrowthParameters, ModesOptions, TissueParameters
@@ -216,7 +215,7 @@ def local_width(cfg: Config) -> int:
     perturbed runs side by side on one core each, with the same results."""
     if cfg.voicing.start != "warm":
         return runs_side_by_side(cfg)
-    return max(1, min(runs_side_by_side(cfg), (os.cpu_count() or 1) // 2))
+    return max(1, min(runs_side_by_side(cfg), cores() // 2))
 
 
 def growth_rate_analysis(
