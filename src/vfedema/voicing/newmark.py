@@ -49,10 +49,10 @@ class SolverStats:
 
 def _refactor(lin, x: np.ndarray, stats: SolverStats) -> None:
     """A new factor of the step Jacobian at ``x``, or a kept one (:class:`~vfedema.linalg.reuse.ReusedLU`)."""
-    if lin.factor(x) is False:
-        stats.factor_reuses += 1
-    else:
+    if lin.factor(x):
         stats.factorizations += 1
+    else:
+        stats.factor_reuses += 1
 
 
 def newmark_newton_step(
@@ -68,7 +68,7 @@ def newmark_newton_step(
 ) -> NewmarkState:
     """One Newmark step. ``residual(u, v, a)`` is M a + C v + f(u); ``lin`` a linear
     solver of the step Jacobian (:mod:`vfedema.linalg`) with ``ready``,
-    ``factor(x)`` and ``solve(b, x)``. With ``kinematics=False`` the residual gets
+    ``factor(x)`` (whether it factored anew) and ``solve(b, x)``. With ``kinematics=False`` the residual gets
     v = a = None (it has the Newmark kinematics built in, see
     :meth:`NewmarkParameters.affine`) and v, a are computed once, at convergence.
     ``update(x, x + dx)``, if given, may change each Newton update before its residual
