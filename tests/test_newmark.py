@@ -17,7 +17,12 @@ def cantilever(eta=0.0):
     return mesh, disc, SolidModel(disc, cell_fields(mesh, params, 1.0), params)
 
 
-def integrate(model, x0, nm, n_steps, opts=SolverOptions(), v0=None):
+# Newton converged well below this beam's forces (the voicing default, 5e-2 dyn, is
+# set for the fold's): the checks are of the integrator, not of the tolerance
+TIGHT = SolverOptions(abs_tol=1e-6)
+
+
+def integrate(model, x0, nm, n_steps, opts=TIGHT, v0=None):
     res = lambda x, v, a: model.M @ a + model.C @ v + model.static_residual(x)
     jac = lambda x: model.disc.pattern.csr(
         nm.c_a * model.M_data + nm.c_v * model.C_data + model.elastic_tangent_data(x) + model.Kepi_data
@@ -85,3 +90,30 @@ def test_free_vibration_at_lowest_eigenfrequency():
     f_sim = 0.5 / np.mean(np.diff(tz))
     assert f_sim == pytest.approx(f1, rel=0.02)
     assert 1.0 < f1 < 1e4  # a sane number for a 1.5 cm soft-tissue beam
+
+
+def test_updates_accepted_on_their_predicted_residual_are_converged():
+    """``solver.predict_ratio``: a step whose last update is accepted without its
+    residual (predicted from the contraction of the iterations before it) still ends
+    within the tolerance, takes the same updates as when every one is checked, and
+    saves a residual per such step; 0 checks them all."""
+    mesh, disc, model = cantilever(eta=1.0)
+    f1, phi = lowest_mode(model)
+    v0 = 2 * np.pi * f1 * 0.03 * phi / np.max(np.abs(phi))
+    nm = NewmarkParameters(dt=1 / (60 * f1))
+    tol = 1e-6
+    runs = {}
+    for ratio in (0.0, 0.2):
+        opts = SolverOptions(abs_tol=tol, rel_tol=0.0, predict_ratio=ratio)
+        runs[ratio] = integrate(model, np.zeros(model.n), nm, 120, opts=opts, v0=v0)
+    (checked, st0), (predicted, st1) = runs[0.0], runs[0.2]
+    assert st0.unchecked == 0 and st1.unchecked > 20
+    assert st1.iterations == st0.iterations
+    for a, b in zip(predicted[:-1], predicted[1:]):
+        r = model.M @ b.a + model.C @ b.v + model.static_residual(b.u)
+        assert np.linalg.norm(r) <= tol
+        assert np.allclose(nm.kinematics(b.u, a)[1], b.a)  # v, a are those of the accepted u
+    scale = np.max(np.abs(checked[-1].u))
+    assert np.max(np.abs(predicted[-1].u - checked[-1].u)) < 1e-6 * scale
+    with pytest.raises(ValueError, match="predict_ratio"):
+        SolverOptions(predict_ratio=1.0)

@@ -43,6 +43,7 @@ def test_bad_protocol_values_are_named():
         ("periods", "-1"),
         ("settle_tol", "-0.1"),
         ("settle", '"soon"'),
+        ("voice_periods", "1"),
     ):
         with pytest.raises(ConfigError, match=f"voicing.{key}"):
             load_config("paper", [f"voicing.{key}={value}"])
@@ -52,6 +53,8 @@ def test_bad_protocol_values_are_named():
     assert voicing_settings(load_config("paper", ["voicing.settle_tol=0.005"])).protocol.tolerance == 0.005
     # and periods = 0 each rule's own number of cycles
     assert voicing_settings(load_config("paper")).protocol.cycles == 20
+    assert voicing_settings(load_config("paper", ["voicing.voice_periods=12"])).protocol.cycles == 12
+    assert voicing_settings(load_config("paper", ["voicing.periods=8"])).protocol.cycles == 8
     assert voicing_settings(load_config("paper", ["voicing.settle=repeat"])).protocol.cycles == 10
     # "auto" settles tissue runs by the voice rule, the finite differences of analyses by whole repeats
     cfg = load_config("paper-vd-fast")

@@ -264,12 +264,16 @@ def test_paper_mesh_summary_unchanged_by_the_speed_work(paper_mesh_path):
     """The speed work of issue 18 changes the order of some sums only: the paper case's
     summary after 2,048 steps is the one computed before it, to 1e-7 (rounding differences
     grow over the steps and differ with the number of threads). The reference was computed
-    with Newton's absolute tolerance at 1e-3 dyn and plain Newton updates, so this run uses
-    them too; the defaults (1e-2 dyn, the contact's cubic step) move the summary by less
+    with Newton's absolute tolerance at 1e-3 dyn, plain Newton updates and every update's
+    residual checked, so this run uses them too; the defaults (5e-2 dyn, the contact's
+    cubic step, updates accepted on their predicted residual) move the summary by less
     than 1e-5, in fewer iterations."""
     base = (f"mesh.source={paper_mesh_path}", "output.field_every=0")
     tight = run_voicing_case(
-        "paper", None, n_steps=2048, overrides=(*base, "solver.abs_tol=1e-3", "solver.contact_step=newton")
+        "paper",
+        None,
+        n_steps=2048,
+        overrides=(*base, "solver.abs_tol=1e-3", "solver.contact_step=newton", "solver.predict_ratio=0"),
     )
     for key, value in PAPER_2048_STEPS.items():
         assert tight.summary[key] == pytest.approx(value, rel=1e-7), key

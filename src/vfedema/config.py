@@ -81,7 +81,7 @@ class VoicingConfig:
     """Subglottal pressure (Pa; 400 Pa nominal, Table I) and its onset: applied as a
     step at t = 0 (``psub_ramp_s = 0``, the paper's) or ramped linearly over
     ``psub_ramp_s`` seconds. ``start``, ``average``, ``periods``, ``settle_tol``,
-    ``settle``: how a run starts and what it averages
+    ``settle``, ``voice_periods``: how a run starts and what it averages
     (:class:`~vfedema.voicing.settings.ProtocolOptions`: rest or warm; the latter half
     of ``time.n_steps`` steps, or ``periods`` whole glottal cycles once settled by the
     rule ``settle``)."""
@@ -93,12 +93,20 @@ class VoicingConfig:
     periods: int = ProtocolOptions.periods
     settle_tol: float = ProtocolOptions.settle_tol
     settle: str = ProtocolOptions.settle
+    voice_periods: int = ProtocolOptions.voice_periods
 
     def __post_init__(self):
-        self.protocol()  # checks start, average and settle
+        self.protocol()  # checks start, average, settle and voice_periods
 
     def protocol(self) -> ProtocolOptions:
-        return ProtocolOptions(self.start, self.average, self.periods, self.settle_tol, settle=self.settle)
+        return ProtocolOptions(
+            self.start,
+            self.average,
+            self.periods,
+            self.settle_tol,
+            settle=self.settle,
+            voice_periods=self.voice_periods,
+        )
 
 
 @dataclass(frozen=True)
@@ -160,6 +168,7 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "solver.slow_ratio": (1e-3, 1.0),
     "solver.max_reuse_iters": (1, 100),
     "solver.keep_factors": (0, 64),
+    "solver.predict_ratio": (0.0, 0.99),  # 0: every update's residual is checked
     "output.field_every": (0, 10_000_000),
     "output.audio_full_scale_pa": (1e-3, 1e4),
     "output.audio_seconds": (0.0, 60.0),
@@ -167,6 +176,7 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "voicing.psub_ramp_s": (0.0, 0.2),
     "voicing.periods": (0, 10_000),  # 0: the settling rule's own
     "voicing.settle_tol": (0.0, 1.0),  # 0: the settling rule's own
+    "voicing.voice_periods": (2, 10_000),
     "tissue.K": (0.0, 1.0),
     "tissue.H": (0.0, 100.0),
     "tissue.K_cover": (0.0, 1.0),

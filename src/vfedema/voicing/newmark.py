@@ -42,6 +42,7 @@ class SolverStats:
     iterations: int = 0
     factorizations: int = 0
     factor_reuses: int = 0  # kept factors taken instead of a factorization
+    unchecked: int = 0  # steps whose last update was accepted on its predicted residual
     steps: int = 0
     max_iterations: int = 0
     per_step: list = field(default_factory=list)
@@ -53,6 +54,16 @@ def _refactor(lin, x: np.ndarray, stats: SolverStats) -> None:
         stats.factorizations += 1
     else:
         stats.factor_reuses += 1
+
+
+def _predicted_converged(hist: list[float], tol: float, predict_ratio: float) -> bool:
+    """Whether the update from the last residual ``hist[-1]`` (dyn) is predicted to
+    converge: hist[-1] * max(predict_ratio, hist[-1] / hist[-2]) <= tol (never with
+    predict_ratio = 0)."""
+    if predict_ratio <= 0.0:
+        return False
+    ratio = hist[-1] / hist[-2] if len(hist) > 1 and hist[-2] > 0 else 0.0
+    return hist[-1] * max(predict_ratio, ratio) <= tol
 
 
 def newmark_newton_step(
@@ -73,8 +84,10 @@ def newmark_newton_step(
     :meth:`NewmarkParameters.affine`) and v, a are computed once, at convergence.
     ``update(x, x + dx)``, if given, may change each Newton update before its residual
     is evaluated (the contact's :meth:`~vfedema.voicing.model.ContactCoupling.cubic_step`);
-    convergence is still judged by the residual. Raises :class:`DivergenceError` if
-    Newton fails."""
+    convergence is still judged by the residual. With ``opts.predict_ratio`` > 0 the
+    last update is accepted unevaluated where the residual before it, times
+    max(predict_ratio, the last ratio of successive residuals), is within the
+    tolerance (:class:`SolverOptions`). Raises :class:`DivergenceError` if Newton fails."""
     kin = p.kinematics if kinematics else (lambda x, s: (None, None))
     x = p.predictor(s)
     v, a = kin(x, s)
@@ -83,6 +96,7 @@ def newmark_newton_step(
     tol = max(opts.abs_tol, opts.rel_tol * rn)
     hist = [rn]
     it = 0
+    unchecked = False
     if not lin.ready or not opts.reuse:
         _refactor(lin, x, stats)
     while rn > tol:
@@ -93,10 +107,14 @@ def newmark_newton_step(
             )
         dx = lin.solve(-r, x)
         x = x + dx if update is None else update(x, x + dx)
+        it += 1
+        if _predicted_converged(hist, tol, opts.predict_ratio):
+            unchecked = True
+            stats.unchecked += 1
+            break
         v, a = kin(x, s)
         r = residual(x, v, a)
         new = float(np.linalg.norm(r))
-        it += 1
         ratio = new / rn if rn > 0 else 0.0
         hist.append(new)
         rn = new
@@ -107,6 +125,6 @@ def newmark_newton_step(
     stats.steps += 1
     stats.max_iterations = max(stats.max_iterations, it)
     stats.per_step.append(it)
-    if not kinematics:
+    if unchecked or not kinematics:
         v, a = p.kinematics(x, s)
     return NewmarkState(s.t + p.dt, x, v, a, s.a)

@@ -158,6 +158,7 @@ def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
         newton_iters_max=st.max_iterations,
         factorizations=st.factorizations,
         factor_reuses=st.factor_reuses,
+        newton_unchecked=st.unchecked,
         status=res.status,
     )
     return out

@@ -183,7 +183,7 @@ class SolverOptions:
     """Newton options per time step.
 
     Converged when ||R|| <= max(abs_tol, rel_tol ||R(predictor)||) (dyn). The defaults
-    (1e-2 dyn, 1e-5) are looser than the reference code's (1e-8, 1e-10). Measured on
+    (5e-2 dyn, 1e-5) are looser than the reference code's (1e-8, 1e-10). Measured on
     the full paper run (8,191 steps, LDL^T solver, consistent contact) against
     1e-8/1e-10: with 1e-3 dyn, F0, SPL, p_rms, mean and AC flow, max |u| and the volume
     means of both damage measures changed by <= 1.3e-5 relative, the flow history by
@@ -193,7 +193,13 @@ class SolverOptions:
     iterations per step at 1e-2 against 2.62 at 1e-3 (22.7 s against 26.3 s), F0, SPL
     and mean flow unchanged to the digits printed; the ``paper-vd-fast`` tissue run
     (warm starts) 2.63 against 3.26 (166 s against 191 s), its end values (p_sub,
-    peak, mean swelling, volume above 5%) the same to 1e-4 relative. The residual's
+    peak, mean swelling, volume above 5%) the same to 1e-4 relative. 5e-2 dyn (session
+    14), on two swollen warm runs of ``paper-vd-fast`` (0.12 h, 0.16 h; 3,366 and 3,621
+    steps) against 1e-3: per-cell viscous dissipation and strain energy rate within
+    3.3e-5 and 1.0e-5 (1e-2: 9.8e-5, 4.4e-5; volume-weighted L2, relative), SPL within
+    3.2e-5 dB, mean and AC flow within 1.7e-6, F0 within 2e-7, for 2.10 and 2.16
+    iterations per step against 2.37 and 2.50 at 1e-2 (3.02, 3.15 at 1e-3); 0.1 dyn
+    took 1.98 and 2.04 but moved the fields by 1.5e-4. The residual's
     norm over all dofs shrinks only as h^(1/2) under refinement (nodal forces ~ h^2,
     sqrt(dofs) ~ h^(-3/2)), so the tolerance holds on the refinement series' finer
     meshes too.
@@ -221,12 +227,21 @@ class SolverOptions:
     update moves out of deep penetration where the cubic penalty wants them
     (:meth:`~vfedema.voicing.model.ContactCoupling.cubic_step`; 2.50 instead of 2.81
     iterations per step on a swollen warm run), "newton" keeps the plain update.
+    ``predict_ratio``: an update is accepted without evaluating the residual it leads
+    to when the residual before it times max(``predict_ratio``, the step's last ratio
+    of successive residuals) is within the tolerance: the contraction that Newton's
+    iterations show predicts that it converges, so the residual that would only
+    confirm it (one of about three per step) is not computed; 0 checks every update.
+    Measured in session 14 (histories of 3,621 steps of a swollen warm run): with
+    0.2 the residuals per step fall from 3.08 to 2.70, and every update so accepted
+    had, evaluated, a residual below 0.48 of the tolerance (0.1: 2.52 per step, but 1%
+    of them above the tolerance, up to 1.8 times it).
     ``precision``: "single" factors in float32 (the factor is only an approximate
     inverse for the Newton iteration, whose residual stays float64: the iterations
     did not change), "double" in float64.
     """
 
-    abs_tol: float = 1e-2
+    abs_tol: float = 5e-2
     rel_tol: float = 1e-5
     max_iter: int = 30
     reuse: bool = True
@@ -237,8 +252,13 @@ class SolverOptions:
     precision: str = "single"
     contact_step: str = "cubic"
     keep_factors: int = 8
+    predict_ratio: float = 0.2
 
     def __post_init__(self):
+        if not 0.0 <= self.predict_ratio < 1.0:
+            raise ParameterError(
+                f"solver.predict_ratio = {self.predict_ratio} must be in [0, 1) (0: check every update)"
+            )
         if self.contact_step not in ("cubic", "newton"):
             raise ParameterError(f"solver.contact_step = {self.contact_step!r} must be 'cubic' or 'newton'")
         if self.precision not in ("single", "double"):
@@ -302,7 +322,7 @@ SETTLE_PAIRS = 3  # the repeat rule: consecutive cycles that must each agree wit
 # each rule's tolerance where voicing.settle_tol = 0: relative change of the voice measures' block means
 # (voice), of each cycle from one repeat before, damage fields included (repeat)
 SETTLE_TOL_DEFAULT = {"voice": 1e-3, "repeat": 0.02}
-PERIODS_DEFAULT = {"voice": 20, "repeat": 10}  # cycles averaged (at least) where voicing.periods = 0
+REPEAT_PERIODS = 10  # the repeat rule's cycles (at least) where voicing.periods = 0
 
 
 @dataclass(frozen=True)
@@ -329,8 +349,18 @@ class ProtocolOptions:
     differences need each cell's mean exact, "voice" for tissue runs and everything
     else; see :func:`vfedema.config.analysis_config`). ``settle_tol = 0`` and ``periods = 0``
     (the defaults): the rule's own tolerance and number of cycles
-    (:data:`SETTLE_TOL_DEFAULT`, :data:`PERIODS_DEFAULT`: 1e-3 and 20 for "voice",
-    0.02 and 10 for "repeat"). :mod:`.cycles` says why and what each costs."""
+    (:data:`SETTLE_TOL_DEFAULT`: 1e-3 for "voice", 0.02 for "repeat"; ``voice_periods``
+    cycles for "voice", :data:`REPEAT_PERIODS` = 10 for "repeat").
+    ``voice_periods``: the cycles the voice rule averages where ``periods = 0`` (20).
+    Fewer are faster but noisier. On three states of ``paper-vd-fast`` (unswollen,
+    0.12 h, 0.16 h; long warm runs of 102-107 settled cycles) the per-cell viscous
+    dissipation of a 16-cycle window is off the long mean by 0.24%, 0.41%, 0.14%
+    (volume-weighted L2, mean over window positions; 20 cycles: 0.19%, 0.27%, 0.13%),
+    the strain energy rate by 0.04-0.08% and the RMS dQ/dt (the radiated p_rms) by
+    <= 0.04%; but that noise sits in the few cells under the contact, which hold the
+    peak swelling, and a ``paper-vd-fast`` run with 16 ended 2.8 points of peak
+    swelling below the paper's protocol (20: within 0.2 points).
+    :mod:`.cycles` says why and what each costs."""
 
     start: str = "warm"
     average: str = "auto"
@@ -338,6 +368,7 @@ class ProtocolOptions:
     settle_tol: float = 0.0
     settle_pairs: int = SETTLE_PAIRS
     settle: str = "auto"
+    voice_periods: int = 20
 
     def __post_init__(self):
         if self.start not in STARTS:
@@ -348,6 +379,8 @@ class ProtocolOptions:
             raise ParameterError(f"voicing.settle = {self.settle!r} must be one of {list(SETTLES)}")
         if self.periods < 0 or self.settle_pairs < 1:
             raise ParameterError(f"voicing.periods = {self.periods} must be >= 0 (0: the rule's own)")
+        if self.voice_periods < 2:
+            raise ParameterError(f"voicing.voice_periods = {self.voice_periods} must be >= 2 (cycles)")
         if not self.settle_tol >= 0:
             raise ParameterError(f"voicing.settle_tol = {self.settle_tol} must be >= 0 (0: the rule's own)")
 
@@ -360,7 +393,7 @@ class ProtocolOptions:
     @property
     def cycles(self) -> int:
         """The cycles to average (at least, for "repeat"): ``periods``, or the rule's own if 0."""
-        return self.periods or PERIODS_DEFAULT[self.rule]
+        return self.periods or (self.voice_periods if self.rule == "voice" else REPEAT_PERIODS)
 
     @property
     def tolerance(self) -> float:
