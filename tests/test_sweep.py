@@ -105,7 +105,10 @@ def test_sweep_resumes_only_missing_points(swept):
     for a, b in zip(first["points"], again["points"]):
         assert a["status"] == b["status"]
         if a["status"] == "complete":
-            assert a["summary"]["spl_db"] == pytest.approx(b["summary"]["spl_db"], rel=1e-12)
+            # the rerun point has 2 threads instead of 1: the element sums round
+            # differently, and where a Newton step sits at its tolerance (5e-2 dyn) that
+            # can take one iteration more or less (2.6e-12 relative in SPL, measured)
+            assert a["summary"]["spl_db"] == pytest.approx(b["summary"]["spl_db"], rel=1e-9)
     with pytest.raises(ConfigError, match="different sweep"):
         run_sweep("coarse", [parse_axis("voicing.psub_pa=300,500,3000")], out, overrides=("time.n_steps=100",))
 
