@@ -290,8 +290,7 @@ def _svk_damage_range(x, v, edof, dN, lam, g, sa, sb, sc, eta, lo, hi, vd, ser):
         A12 = H01 * G02 + F11 * G12 + H21 * G22
         A21 = H02 * G01 + H12 * G11 + F22 * G21
         w = S00 * A00 + S11 * A11 + S22 * A22 + S01 * (A01 + A10) + S02 * (A02 + A20) + S12 * (A12 + A21)
-        if w > 0.0:
-            ser[e] += w
+        ser[e] += max(w, 0.0)  # the positive part without a branch (its sign is random across cells)
 
 
 @njit(cache=True, inline="always")
