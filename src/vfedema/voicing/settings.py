@@ -193,8 +193,8 @@ class SolverOptions:
     iterations per step at 1e-2 against 2.62 at 1e-3 (22.7 s against 26.3 s), F0, SPL
     and mean flow unchanged to the digits printed; the ``paper-vd-fast`` tissue run
     (warm starts) 2.63 against 3.26 (166 s against 191 s), its end values (p_sub,
-    peak, mean swelling, volume above 5%) the same to 1e-4 relative. 5e-2 dyn (session
-    14), on two swollen warm runs of ``paper-vd-fast`` (0.12 h, 0.16 h; 3,366 and 3,621
+    peak, mean swelling, volume above 5%) the same to 1e-4 relative. 5e-2 dyn, on two
+    swollen warm runs of ``paper-vd-fast`` (0.12 h, 0.16 h; 3,366 and 3,621
     steps) against 1e-3: per-cell viscous dissipation and strain energy rate within
     3.3e-5 and 1.0e-5 (1e-2: 9.8e-5, 4.4e-5; volume-weighted L2, relative), SPL within
     3.2e-5 dB, mean and AC flow within 1.7e-6, F0 within 2e-7, for 2.10 and 2.16
@@ -232,7 +232,7 @@ class SolverOptions:
     of successive residuals) is within the tolerance: the contraction that Newton's
     iterations show predicts that it converges, so the residual that would only
     confirm it (one of about three per step) is not computed; 0 checks every update.
-    Measured in session 14 (histories of 3,621 steps of a swollen warm run): with
+    Measured on the Newton histories of a swollen warm run (3,621 steps): with
     0.2 the residuals per step fall from 3.08 to 2.70, and every update so accepted
     had, evaluated, a residual below 0.48 of the tolerance (0.1: 2.52 per step, but 1%
     of them above the tolerance, up to 1.8 times it).
