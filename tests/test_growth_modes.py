@@ -156,8 +156,12 @@ def test_modes_of_the_coarse_fold(tmp_path):
     rep = modes_with_figures("coarse", tmp_path / "m", overrides=mode_sets, workers=2)
     g = growth_rate_case("coarse", overrides=sets, workers=2)
     D = g["measures"]["viscous_dissipation"]["D"]
-    assert rep["apriori"]["D_paper_forward"] == pytest.approx(D, rel=1e-9)
-    assert rep["apriori"]["paper_K_c"] == pytest.approx(g["measures"]["viscous_dissipation"]["K_c"], rel=1e-9)
+    # the same runs, but not on the same threads (the modes' side by side, the analysis's
+    # one after another on both cores): the element sums round differently, and a Newton
+    # step at its tolerance (5e-2 dyn) may take one iteration more or less, which the
+    # finite difference magnifies (3e-9 relative measured)
+    assert rep["apriori"]["D_paper_forward"] == pytest.approx(D, rel=1e-7)
+    assert rep["apriori"]["paper_K_c"] == pytest.approx(g["measures"]["viscous_dissipation"]["K_c"], rel=1e-7)
     assert len(rep["sigma"]) == 2 and all(r is not None and np.isfinite(r) for r in rep["residuals"])
     assert 0.0 <= rep["apriori"]["cosine_mode1"] <= 1.0
     assert rep["cost"]["voicing_runs"] >= 2 + 2 * rep["cost"]["matvecs"] - 2 * rep["cost"]["matvecs_from_store"] - 2
