@@ -11,7 +11,8 @@ it does not hold). Every run restarts tissue step k at its stored swelling, p_su
 warm start (the end of step k - 1), as the tissue run did. Prints per run: steps, wall
 time (s), Newton iterations per step, ms per step, factorizations / kept factors
 taken, and p_rms (Pa) and the volume-mean viscous dissipation (erg cm^-3 s^-1), so
-that results as well as times can be compared; then each variant's totals.
+that results as well as times can be compared; then each variant's totals, with the
+machine's speed (``machine_probe.py``) before and after.
 """
 
 from __future__ import annotations
@@ -42,6 +43,9 @@ def main() -> None:
     first, before = store.read_step(steps[0]), store.read_step(steps[0] - 1)
     for ev in evs.values():  # compiles and warms the caches outside the timings
         ev.run(first.mu, first.psub_pa, before.end)
+    from machine_probe import report  # benchmarks/, on the path of a script run from there
+
+    report("before")
     totals = {v: [0.0, 0, 0.0] for v in variants}
     for k in steps:
         rec, prev = store.read_step(k), store.read_step(k - 1)
@@ -61,6 +65,7 @@ def main() -> None:
         print(
             f"TOTAL {v or 'stored':36s} wall {wall:.2f} s, {n} steps, its/step {its / n:.3f}, ms/step {wall / n * 1e3:.3f}"
         )
+    report("after")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,8 @@ by hand on an idle machine:
 - growth: the growth-rate analysis with each protocol; wall time, D, K_fast.
 
 A run already in ``--out`` (with its ``bench_wall.json``) is read, not re-run,
-so the two protocols can be run one at a time (``--only``).
+so the two protocols can be run one at a time (``--only``). The machine's speed
+(``machine_probe.py``) is printed before and after.
 """
 
 from __future__ import annotations
@@ -123,7 +124,11 @@ def main() -> None:
     ap.add_argument("--only", choices=list(PROTOCOLS))
     ap.add_argument("--set", action="append", default=[], help="a configuration override for both protocols")
     a = ap.parse_args()
+    from machine_probe import report  # benchmarks/, on the path of a script run from there
+
+    report("before")
     (tissue if a.what == "tissue" else growth)(a.preset, a.out, a.only, tuple(a.set))
+    report("after")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,45 @@
+"""How fast this machine is right now: one call of the paper fold's element force
+(ms, the median of 5 x 100 calls), the hot loop of every voicing run. On this
+project's 2-core machine it reads 0.21-0.25 ms when the machine is fast and 0.3-0.7
+ms when it is not, with nothing else running; the other benchmarks print it before
+and after their timings, so that a time comes with the state it was taken in:
+
+    python benchmarks/machine_probe.py
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def element_force_ms() -> float:
+    from vfedema import enable_x64
+    from vfedema.config import load_config, voicing_settings
+    from vfedema.mesh.from_config import mesh_from_config
+    from vfedema.solid import Discretization, SolidModel, cell_fields
+
+    enable_x64()
+    cfg = load_config("paper")
+    mesh = mesh_from_config(cfg.mesh)
+    params = voicing_settings(cfg).solid
+    model = SolidModel(Discretization.build(mesh), cell_fields(mesh, params, np.ones(mesh.n_cells)), params)
+    x = 1e-3 * np.random.default_rng(0).standard_normal(model.n)
+    out = np.zeros(model.n)
+    model.elastic_residual(x, out=out)  # compiled, caches warm
+    times = []
+    for _ in range(5):
+        t = time.perf_counter()
+        for _ in range(100):
+            model.elastic_residual(x, out=out)
+        times.append((time.perf_counter() - t) / 100 * 1e3)
+    return float(np.median(times))
+
+
+def report(label: str) -> None:
+    print(f"machine probe ({label}): element force {element_force_ms():.3f} ms a call, {time.strftime('%H:%M:%S')}")
+
+
+if __name__ == "__main__":
+    report("now")
