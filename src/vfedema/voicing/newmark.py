@@ -56,14 +56,11 @@ def _refactor(lin, x: np.ndarray, stats: SolverStats) -> None:
         stats.factor_reuses += 1
 
 
-def _predicted_converged(hist: list[float], tol: float, predict_ratio: float) -> bool:
-    """Whether the update from the last residual ``hist[-1]`` (dyn) is predicted to
-    converge: hist[-1] * max(predict_ratio, hist[-1] / hist[-2]) <= tol (never with
-    predict_ratio = 0)."""
-    if predict_ratio <= 0.0:
-        return False
-    ratio = hist[-1] / hist[-2] if len(hist) > 1 and hist[-2] > 0 else 0.0
-    return hist[-1] * max(predict_ratio, ratio) <= tol
+def _predicted_converged(rn: float, ratio: float, tol: float, predict_ratio: float) -> bool:
+    """Whether the update from the residual ``rn`` (dyn) is predicted to converge:
+    rn * max(predict_ratio, ratio) <= tol, ``ratio`` the last ratio of successive
+    residuals (0 before there is one); never with predict_ratio = 0."""
+    return predict_ratio > 0.0 and rn * max(predict_ratio, ratio) <= tol
 
 
 def newmark_newton_step(
@@ -96,6 +93,7 @@ def newmark_newton_step(
     tol = max(opts.abs_tol, opts.rel_tol * rn)
     hist = [rn]
     it = 0
+    ratio = 0.0  # the last ratio of successive residuals (none yet)
     unchecked = False
     if not lin.ready or not opts.reuse:
         _refactor(lin, x, stats)
@@ -108,7 +106,7 @@ def newmark_newton_step(
         dx = lin.solve(-r, x)
         x = x + dx if update is None else update(x, x + dx)
         it += 1
-        if _predicted_converged(hist, tol, opts.predict_ratio):
+        if _predicted_converged(rn, ratio, tol, opts.predict_ratio):
             unchecked = True
             stats.unchecked += 1
             break
