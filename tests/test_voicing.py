@@ -116,7 +116,10 @@ def test_bad_config_values_are_named():
 
 def test_linear_solver_choices_agree():
     """LDL^T/float32 (default), Cholesky and LU/float64 factors are only Newton's approximate
-    inverse: all converge to the same steps within the tolerance."""
+    inverse: all converge to the same steps within the tolerance. (Each step stops
+    somewhere within it, and the displacement predictor starts the next step from the
+    last three: after 300 steps the displacements differ by up to 8e-8 cm, 1.6e-6 of
+    their largest.)"""
     runs = {}
     for solver, prec in (("ldl", "single"), ("cholesky", "single"), ("lu", "double")):
         res = run_voicing_case(
@@ -129,7 +132,7 @@ def test_linear_solver_choices_agree():
     b = runs["lu"]
     for a in (runs["ldl"], runs["cholesky"]):
         assert np.max(np.abs(a.flow - b.flow)) <= 1e-6 * np.max(np.abs(b.flow))
-        assert np.max(np.abs(a.final_state.u - b.final_state.u)) <= 1e-8
+        assert np.max(np.abs(a.final_state.u - b.final_state.u)) <= 1e-5 * np.max(np.abs(b.final_state.u))
 
 
 @pytest.mark.parametrize("distribution", ["lumped", "consistent"])
@@ -264,16 +267,23 @@ def test_paper_mesh_summary_unchanged_by_the_speed_work(paper_mesh_path):
     """The speed work of issue 18 changes the order of some sums only: the paper case's
     summary after 2,048 steps is the one computed before it, to 1e-7 (rounding differences
     grow over the steps and differ with the number of threads). The reference was computed
-    with Newton's absolute tolerance at 1e-3 dyn, plain Newton updates and every update's
-    residual checked, so this run uses them too; the defaults (5e-2 dyn, the contact's
-    cubic step, updates accepted on their predicted residual) move the summary by less
-    than 1e-5, in fewer iterations."""
+    with Newton's absolute tolerance at 1e-3 dyn, plain Newton updates from Newmark's
+    acceleration predictor and every update's residual checked, so this run uses them
+    too; the defaults (5e-2 dyn, the contact's cubic step, the displacement predictor,
+    updates accepted on their predicted residual) move the summary by less than 1e-5,
+    in fewer iterations."""
     base = (f"mesh.source={paper_mesh_path}", "output.field_every=0")
     tight = run_voicing_case(
         "paper",
         None,
         n_steps=2048,
-        overrides=(*base, "solver.abs_tol=1e-3", "solver.contact_step=newton", "solver.predict_ratio=0"),
+        overrides=(
+            *base,
+            "solver.abs_tol=1e-3",
+            "solver.contact_step=newton",
+            "solver.predict_ratio=0",
+            "solver.predictor=acceleration",
+        ),
     )
     for key, value in PAPER_2048_STEPS.items():
         assert tight.summary[key] == pytest.approx(value, rel=1e-7), key

@@ -479,6 +479,11 @@ def config_from_toml(text: str, what: str = "stored configuration") -> Config:
         # written before solver.contact_step and keep_factors existed: its Newton
         # updates were plain, and each refactorization a factorization
         data["solver"] = {**solver, "contact_step": "newton", "keep_factors": 0}
+    solver = data.get("solver")
+    if isinstance(solver, dict) and "predictor" not in solver:
+        # written before solver.predictor existed: Newton started from Newmark's
+        # acceleration predictor
+        data["solver"] = {**solver, "predictor": "acceleration"}
     comp = data.get("compensation")
     if isinstance(comp, dict) and "first_slope" not in comp:
         # written before compensation.first_slope existed: its first slope was a difference

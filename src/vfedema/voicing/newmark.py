@@ -86,7 +86,7 @@ def newmark_newton_step(
     max(predict_ratio, the last ratio of successive residuals), is within the
     tolerance (:class:`SolverOptions`). Raises :class:`DivergenceError` if Newton fails."""
     kin = p.kinematics if kinematics else (lambda x, s: (None, None))
-    x = p.predictor(s)
+    x = p.predictor(s, opts.predictor)
     v, a = kin(x, s)
     r = residual(x, v, a)
     rn = float(np.linalg.norm(r))
@@ -125,4 +125,4 @@ def newmark_newton_step(
     stats.per_step.append(it)
     if unchecked or not kinematics:
         v, a = p.kinematics(x, s)
-    return NewmarkState(s.t + p.dt, x, v, a, s.a)
+    return NewmarkState(s.t + p.dt, x, v, a, s.a, s.u, s.u_prev)

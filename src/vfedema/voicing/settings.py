@@ -94,15 +94,18 @@ class AcousticParameters:
 
 @dataclass(frozen=True)
 class NewmarkState:
-    """Time (s), u, v, a at step n; ``a_prev`` is a_{n-1} (None at the first step),
-    used only by the predictor (plain data, here so that the parameters' methods
-    below can name it without importing the stepper)."""
+    """Time (s), u, v, a at step n; ``a_prev`` is a_{n-1}, ``u_prev`` and ``u_prev2``
+    are u_{n-1} and u_{n-2} (None until there are such steps), used only by the
+    predictor (plain data, here so that the parameters' methods below can name it
+    without importing the stepper)."""
 
     t: float
     u: np.ndarray
     v: np.ndarray
     a: np.ndarray
     a_prev: np.ndarray | None = None
+    u_prev: np.ndarray | None = None
+    u_prev2: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -166,16 +169,24 @@ class NewmarkParameters:
         v0 = s.v + dt * ((1.0 - g) * s.a + g * a0)
         return a0, v0
 
-    def predictor(self, s: NewmarkState) -> np.ndarray:
-        """Newmark's displacement update with a_{n+1} extrapolated linearly,
-        a_{n+1} ~ 2 a_n - a_{n-1}: u_n + dt v_n + dt^2 ((1/2 - beta) a_n + beta (2 a_n -
-        a_{n-1})); the constant-acceleration u_n + dt v_n + dt^2/2 a_n without a_{n-1}.
-        It only sets Newton's starting point: on the paper case it cut the residual at
-        the start of a step 4x and the iterations by 5% (3,000 steps)."""
+    def predictor(self, s: NewmarkState, kind: str = "acceleration") -> np.ndarray:
+        """Newton's starting point for u_{n+1} (cm; ``solver.predictor``).
+
+        "displacement": the parabola through the last three displacements,
+        3 u_n - 3 u_{n-1} + u_{n-2}. "acceleration": Newmark's displacement update with
+        a_{n+1} extrapolated linearly, a_{n+1} ~ 2 a_n - a_{n-1}: u_n + dt v_n +
+        dt^2 ((1/2 - beta) a_n + beta (2 a_n - a_{n-1})), which "displacement" falls
+        back to until three displacements are known; without a_{n-1} (the first step
+        from rest), the constant-acceleration u_n + dt v_n + dt^2/2 a_n."""
         dt, b = self.dt, self.beta
+        if kind == "displacement" and s.u_prev is not None and s.u_prev2 is not None:
+            return 3.0 * (s.u - s.u_prev) + s.u_prev2
         if s.a_prev is None:
             return s.u + dt * s.v + 0.5 * dt * dt * s.a
         return s.u + dt * s.v + dt * dt * ((0.5 - b) * s.a + b * (2.0 * s.a - s.a_prev))
+
+
+PREDICTORS = ("displacement", "acceleration")  # solver.predictor, see NewmarkParameters.predictor
 
 
 @dataclass(frozen=True)
@@ -235,7 +246,22 @@ class SolverOptions:
     Measured on the Newton histories of a swollen warm run (3,621 steps): with
     0.2 the residuals per step fall from 3.08 to 2.70, and every update so accepted
     had, evaluated, a residual below 0.48 of the tolerance (0.1: 2.52 per step, but 1%
-    of them above the tolerance, up to 1.8 times it).
+    of them above the tolerance, up to 1.8 times it). With the displacement predictor
+    (warm runs of tissue steps 4 and 6, 3,366 and 3,492 steps): 2.45 and 2.43 residuals
+    a step against 2.74 and 2.75 checking every update, every update so accepted below
+    0.29 and 0.58 of the tolerance.
+    ``predictor``: where Newton starts each step (:meth:`NewmarkParameters.predictor`):
+    "displacement" (default), the parabola through the last three displacements, or
+    "acceleration", Newmark's update with the acceleration extrapolated (the default
+    before). On warm runs of ``paper-vd-fast`` (tissue steps 2, 4, 6; 3,098-3,492
+    steps; interleaved in one process) "displacement" took 1.67, 1.74, 1.75 Newton
+    iterations per step against 1.80, 2.07, 2.19, and 2.34-2.47 against 2.36-3.02 ms
+    a step (1-3% less at step 2, 12-18% at steps 4 and 6); p_rms and the volume-mean
+    damage agree to 1e-4. Its first residual is
+    larger (median 28 against 5 dyn on step 6), but lies in what Newton removes at
+    once: Newmark's trapezoidal rule keeps the stiff modes' acceleration ringing
+    undamped, and the acceleration predictor extrapolates that ringing. With few
+    steps per period (the test beam's 60) the acceleration predictor is the better one.
     ``precision``: "single" factors in float32 (the factor is only an approximate
     inverse for the Newton iteration, whose residual stays float64: the iterations
     did not change), "double" in float64.
@@ -253,8 +279,11 @@ class SolverOptions:
     contact_step: str = "cubic"
     keep_factors: int = 8
     predict_ratio: float = 0.2
+    predictor: str = "displacement"
 
     def __post_init__(self):
+        if self.predictor not in PREDICTORS:
+            raise ParameterError(f"solver.predictor = {self.predictor!r} must be one of {list(PREDICTORS)}")
         if not 0.0 <= self.predict_ratio < 1.0:
             raise ParameterError(
                 f"solver.predict_ratio = {self.predict_ratio} must be in [0, 1) (0: check every update)"
