@@ -42,6 +42,10 @@ def _tissue_numbers(path: Path, wall_s: float) -> dict:
     s = statistics_at(d, t_end)
     runs = np.asarray(d["runs"])[1:]
     run_walls = [x.get("wall_s", np.nan) for x in d["summary"]]
+    # every run of every step: the compensation's trial runs too (those stopped early
+    # included), where the step records them, else the accepted run alone
+    all_walls = [w for x in d["summary"] for w in x.get("compensation_run_walls_s") or [x.get("wall_s", np.nan)]]
+    stopped = sum(int(x.get("compensation_runs_stopped_early", 0)) for x in d["summary"])
     steps = [x.get("steps", np.nan) for x in d["summary"]]
     iters = [x.get("newton_iters_mean", np.nan) for x in d["summary"]]
     return {
@@ -50,6 +54,9 @@ def _tissue_numbers(path: Path, wall_s: float) -> dict:
         "tissue_steps": int(runs.size),
         "runs_per_step": float(runs.mean()) if runs.size else float("nan"),
         "voicing_run_wall_s (accepted runs)": float(np.nanmean(run_walls)),
+        "voicing_run_wall_s (accepted warm runs, steps >= 1)": float(np.nanmean(run_walls[1:])),
+        "voicing_run_wall_s (all runs)": float(np.nanmean(all_walls)),
+        "voicing_runs_stopped_early": stopped,
         "voicing_steps_per_run": float(np.nanmean(steps)),
         "newton_iters_per_step": float(np.nanmean(iters)),
         **{k: v for k, v in s.items() if k not in ("t_h",)},

@@ -42,7 +42,7 @@ class LinearFold:
         s = float(np.sum((mu - 1) * self.volumes) / self.volumes.sum())
         return 0.024 * (p / 400.0) ** 1.5 * (1 - 2 * s)
 
-    def run(self, mu, psub_pa):
+    def run(self, mu, psub_pa, start=None, stop_band_pa=None):  # closed form: no start, no cycles to stop
         self.runs += 1
         d, pr = self.dbar(mu, psub_pa), self.prms(mu, psub_pa)
         z = np.zeros(4)

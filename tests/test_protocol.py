@@ -87,6 +87,14 @@ def test_stored_configuration_without_protocol_keys_is_the_papers():
     fd = "\n".join(line for line in prop.splitlines() if not line.startswith("first_slope ="))
     assert config_from_toml(fd).compensation.first_slope == "difference"
     assert load_config("reference-vd-fast").compensation.first_slope == "difference"
+    # one stored before solver.predictor existed started Newton from Newmark's acceleration predictor
+    assert config_from_toml(text).solver.predictor == "displacement"
+    newmark = "\n".join(line for line in text.splitlines() if not line.startswith("predictor ="))
+    assert config_from_toml(newmark).solver.predictor == "acceleration"
+    # and one stored before compensation.early_stop existed ran every trial run to its end
+    assert config_from_toml(text).compensation.early_stop == 2.0
+    full = "\n".join(line for line in text.splitlines() if not line.startswith("early_stop ="))
+    assert config_from_toml(full).compensation.early_stop == 0.0
 
 
 def test_a_run_that_does_not_settle_says_so_and_uses_the_papers_window():
@@ -139,3 +147,26 @@ def test_warm_start_of_an_unchanged_state_is_periodic_at_once():
     ref = run_voicing(_model(cfg, "latter-half"), start=start)
     assert abs(warm.summary["spl_db"] - ref.summary["spl_db"]) < 0.05
     assert warm.summary["mean_flow_cm3s"] == pytest.approx(ref.summary["mean_flow_cm3s"], rel=2e-2)
+    _check_stop_band(cfg, start, warm)
+
+
+def _check_stop_band(cfg, start, warm):
+    """``stop_band``: the same run, with a p_rms band it misses by far, stops at its
+    first check (8 settled cycles), on the same motion, with the p_rms of those cycles
+    computed as a whole run's is; a band that holds its p_rms changes nothing."""
+    from vfedema.voicing import acoustics
+    from vfedema.voicing.run import STOP_MIN_CYCLES, run_voicing
+
+    p = warm.summary["p_rms_dyn_cm2"]
+    stopped = run_voicing(_model(cfg, "periods"), start=start, stop_band=(2 * p, 3 * p))
+    pr = stopped.summary["protocol"]
+    assert stopped.status.startswith("stopped early") and "outside" in pr["stopped_early"], stopped.status
+    assert pr["periods_averaged"] == STOP_MIN_CYCLES and stopped.t.size < warm.t.size
+    np.testing.assert_array_equal(stopped.flow, warm.flow[: stopped.t.size])
+    i0, i1 = stopped.window
+    ap = dataclasses.replace(voicing_settings(cfg).acoustics, window="none")
+    p_cycles = acoustics.rms(acoustics.radiated_pressure(warm.flow[i0:i1], cfg.time.dt, ap))
+    assert stopped.summary["p_rms_dyn_cm2"] == pytest.approx(p_cycles, rel=1e-12) and not p_cycles > 2 * p
+    kept = run_voicing(_model(cfg, "periods"), start=start, stop_band=(0.5 * p, 1.5 * p))
+    assert kept.status == "complete" and kept.window == warm.window
+    np.testing.assert_array_equal(kept.viscous_dissipation, warm.viscous_dissipation)

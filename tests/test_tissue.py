@@ -139,7 +139,7 @@ class SyntheticEvaluator:
     def unswollen_mu(self):
         return np.ones(self.mesh.n_cells)
 
-    def run(self, mu, psub_pa):
+    def run(self, mu, psub_pa, start=None, stop_band_pa=None):  # closed form: no start, no cycles to stop
         self.runs += 1
         if self.fail_after is not None and self.runs > self.fail_after:
             raise KeyboardInterrupt("killed")
@@ -241,10 +241,10 @@ def test_resume_with_the_real_model_is_bitwise_identical(tmp_path):
             super().__init__(cfg)
             self.after = after
 
-        def run(self, mu, psub_pa, start=None):
+        def run(self, mu, psub_pa, start=None, stop_band_pa=None):
             if self.runs >= self.after:
                 raise KeyboardInterrupt("killed")
-            return super().run(mu, psub_pa, start)
+            return super().run(mu, psub_pa, start, stop_band_pa)
 
     full = ProgressStore(run_progress(cfg, tmp_path / "full")).read_all()
     assert len(full["t_h"]) >= 3

@@ -47,6 +47,8 @@ def test_tissue_step_euler_then_compensation_at_the_new_swelling():
         "compensation_history_pa": [(400.0, 0.9 * 0.024), (402.0, 0.024)],
         "compensation_guess_pa": 400.0,
         "compensation_guess_from": "time extrapolation",
+        "compensation_run_walls_s": [],  # the stand-in's compensation keeps no runs
+        "compensation_runs_stopped_early": 0,
     }
     # the next step starts from where this step's run ended (its warm start)
     assert new.warm is rec.end and new.prev_mu is s.mu
@@ -71,3 +73,39 @@ def test_psub_prediction_along_the_swelling_step():
     s2.secant_error = 4.0
     guess, how, secant = _predict_psub(s2, mu2, 0.2, sens)
     assert (guess, how, secant) == (pytest.approx(416.5), "swelling secant + curvature", pytest.approx(415.0))
+
+
+def test_compensation_runs_carry_the_early_stop_band():
+    """``compensation.early_stop``: the trial runs of a search over whole periods carry
+    the p_rms band (target +- early_stop x tol_pa, Pa) beyond which they stop; with 0,
+    or with the paper's latter-half runs, none; values in (0, 1] are refused."""
+    from vfedema.config import ConfigError, load_config
+    from vfedema.tissue.loop import _compensator
+
+    class Runs:
+        def __init__(self):
+            self.jobs = []
+
+        def run_many(self, jobs):
+            self.jobs += jobs
+            return [
+                VoicingOutcome(j[1], 0.024, np.zeros(2), np.zeros(2), {"p_rms_pa": 0.024, "wall_s": 1.0}, *[None] * 3)
+                for j in jobs
+            ]
+
+    for overrides, band in (
+        ([], (0.024 - 2e-4, 0.024 + 2e-4)),
+        (["compensation.early_stop=3"], (0.024 - 3e-4, 0.024 + 3e-4)),
+        (["compensation.early_stop=0"], None),
+        (["voicing.average=latter-half"], None),
+    ):
+        runs = Runs()
+        comp = _compensator(load_config("paper-vd-fast", overrides), runs)(np.ones(2), 0.024, 400.0, 1e-4, None, None)
+        assert comp.runs == 1 and len(runs.jobs) == 1
+        job = runs.jobs[0]
+        if band is None:
+            assert len(job) == 3
+        else:
+            assert job[3] == pytest.approx(band)
+    with pytest.raises(ConfigError, match="compensation.early_stop"):
+        load_config("paper-vd-fast", ["compensation.early_stop=0.5"])

@@ -488,6 +488,10 @@ def config_from_toml(text: str, what: str = "stored configuration") -> Config:
     if isinstance(comp, dict) and "first_slope" not in comp:
         # written before compensation.first_slope existed: its first slope was a difference
         data["compensation"] = {**comp, "first_slope": "difference"}
+    comp = data.get("compensation")
+    if isinstance(comp, dict) and "early_stop" not in comp:
+        # written before compensation.early_stop existed: every trial run ran to its end
+        data["compensation"] = {**comp, "early_stop": 0.0}
     return config_from_dict(data)
 
 

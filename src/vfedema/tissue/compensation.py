@@ -46,6 +46,7 @@ class CompensationResult:
     slope_pa_per_pa: float  # d p_rms / d p_sub at the solution (secant)
     runs: int
     history: list = field(default_factory=list)  # (psub_pa, p_rms_pa)
+    tried: list = field(default_factory=list)  # the results of the runs in ``history``, in its order
 
 
 class _Failures:
@@ -376,4 +377,5 @@ def compensate_parallel(
         if runs.n() == n_before:
             raise CompensationError(f"compensation: no new p_sub to try (stuck at the bounds?); history {runs.hist}")
     p, prms = runs.best()
-    return CompensationResult(p, runs.results[p], prms, _final_slope(runs.hist, p, slope), runs.n(), runs.hist)
+    tried = [runs.results[h[0]] for h in runs.hist]
+    return CompensationResult(p, runs.results[p], prms, _final_slope(runs.hist, p, slope), runs.n(), runs.hist, tried)

@@ -78,9 +78,16 @@ class VoicingEvaluator:
     def unswollen_mu(self) -> np.ndarray:
         return swelling_from_config(self.cfg.swelling, self.mesh)
 
-    def run(self, mu: np.ndarray, psub_pa: float, start: WarmStart | None = None) -> VoicingOutcome:
+    def run(
+        self,
+        mu: np.ndarray,
+        psub_pa: float,
+        start: WarmStart | None = None,
+        stop_band_pa: tuple[float, float] | None = None,
+    ) -> VoicingOutcome:
         """The run at swelling ``mu`` and ``psub_pa`` (Pa), from rest or, if given and
-        ``voicing.start = "warm"``, from ``start``."""
+        ``voicing.start = "warm"``, from ``start``; stopped early once its p_rms lies
+        outside ``stop_band_pa`` (lo, hi in Pa; see :func:`~vfedema.voicing.run.run_voicing`)."""
         from ..solid import cell_fields
         from ..voicing.contact import contact_cells
         from ..voicing.run import VoicingModel, run_voicing
@@ -91,7 +98,8 @@ class VoicingEvaluator:
         if key not in self._static:
             self._static = {key: model.static_state()}  # keep only the current field
         start = start if self.settings.protocol.warm else None
-        res = run_voicing(model, psub=psub_pa * PA, u0=self._static[key], start=start)
+        band = None if stop_band_pa is None else (stop_band_pa[0] * PA, stop_band_pa[1] * PA)
+        res = run_voicing(model, psub=psub_pa * PA, u0=self._static[key], start=start, stop_band=band)
         self.runs += 1
         i0, i1 = res.window
         mid = model.planes.nearest(0.5 * (model.planes.z[0] + model.planes.z[-1]))
@@ -123,11 +131,14 @@ class RunFailure:
         return self.message
 
 
-def _run_or_failure(ev, mu: np.ndarray, psub_pa: float, start: WarmStart | None = None) -> VoicingOutcome | RunFailure:
+def _run_or_failure(
+    ev, mu: np.ndarray, psub_pa: float, start: WarmStart | None = None, stop_band_pa: tuple | None = None
+) -> VoicingOutcome | RunFailure:
     from ..voicing.run import VoicingFailed
 
+    band = {} if stop_band_pa is None else {"stop_band_pa": stop_band_pa}
     try:
-        return ev.run(mu, psub_pa, start) if start is not None else ev.run(mu, psub_pa)
+        return ev.run(mu, psub_pa, start, **band) if start is not None or band else ev.run(mu, psub_pa)
     except VoicingFailed as exc:
         return RunFailure(float(psub_pa), str(exc))
 
@@ -138,17 +149,23 @@ def _prms_and_result(o: VoicingOutcome | RunFailure) -> tuple[float, object]:
 
 
 def voicing_task(
-    cfg_toml: str, mesh, mu: np.ndarray, psub_pa: float, start: WarmStart | None = None
+    cfg_toml: str,
+    mesh,
+    mu: np.ndarray,
+    psub_pa: float,
+    start: WarmStart | None = None,
+    stop_band_pa: tuple[float, float] | None = None,
 ) -> VoicingOutcome | RunFailure:
     """One voicing run as an executor task: the worker's evaluator for this
     configuration and mesh (kept between its tasks), the run at (``mu``, ``psub_pa``
-    in Pa) from rest or from ``start``; a run that fails gives a :class:`RunFailure`.
+    in Pa) from rest or from ``start`` (stopped early outside ``stop_band_pa``, Pa);
+    a run that fails gives a :class:`RunFailure`.
     Reads no file: the mesh, the swelling field and the start come with the task."""
     ev = worker_cache().get(
         ("voicing-evaluator", cfg_toml, mesh.n_nodes, mesh.n_cells),
         lambda: VoicingEvaluator(config_from_toml(cfg_toml), mesh=mesh),
     )
-    return _run_or_failure(ev, np.asarray(mu, dtype=float), float(psub_pa), start)
+    return _run_or_failure(ev, np.asarray(mu, dtype=float), float(psub_pa), start, stop_band_pa)
 
 
 def _failed(failures: list[RunFailure]) -> RunFailedError:
@@ -202,8 +219,9 @@ class VoicingRuns(_Runs):
             self.progress(RUNS_TASK, self.done, self.submitted)
 
     def run_many(self, jobs: list[tuple]) -> list[VoicingOutcome | RunFailure]:
-        """The runs' outcomes, in the order of ``jobs`` ((mu, p_sub in Pa) or (mu,
-        p_sub, warm start) each), side by side on the executor; a run that failed gives
+        """The runs' outcomes, in the order of ``jobs`` ((mu, p_sub in Pa), (mu, p_sub,
+        warm start or None) or (mu, p_sub, warm start or None, p_rms stop band in Pa or
+        None) each), side by side on the executor; a run that failed gives
         a :class:`RunFailure`."""
         futs = [
             self.executor.submit(voicing_task, self.toml, self.mesh, np.asarray(j[0], float), float(j[1]), *j[2:])
@@ -221,7 +239,8 @@ class VoicingRuns(_Runs):
 
 class InProcessRuns(_Runs):
     """:class:`VoicingRuns`' interface over an evaluator-like object ``ev`` (``run(mu,
-    p_sub)``, ``mesh``, ``volumes``, ``cover``, ``unswollen_mu()``) run in this process:
+    p_sub)``, and ``run(mu, p_sub, start, stop_band_pa=...)`` for the jobs that carry
+    them, as :meth:`VoicingEvaluator.run`; ``mesh``, ``volumes``, ``cover``, ``unswollen_mu()``) run in this process:
     for a model of one's own, or a stand-in in tests."""
 
     def __init__(self, ev):

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import Config, to_toml
+from ..config import Config, to_toml, voicing_settings
 from ..errors import ParameterError, ResumeError
 from ..execution import Executor, open_executor
 from ..progress import TISSUE_TASK, Progress
@@ -234,26 +234,36 @@ def _compensator(cfg: Config, runs) -> Compensator:
     same state (``start``: the last accepted run's end, or rest). The search is the
     same wherever the runs go."""
     width = cfg.compensation.width(cfg.voicing.start == "warm")
+    opts = cfg.compensation
+    periods = voicing_settings(cfg, series=True).protocol.average == "periods"
 
-    def jobs(mu, ps, start):  # start None: from rest
-        return [(mu, p, start) for p in ps]
+    def jobs(mu, ps, start, target):  # start None: from rest
+        if not (periods and opts.early_stop > 0):
+            return [(mu, p, start) for p in ps]
+        miss = opts.early_stop * opts.tol_pa
+        return [(mu, p, start, (target - miss, target + miss)) for p in ps]
 
     if width > 1:
 
         def side_by_side(mu, target, guess, slope, correction, start):
             def many(ps):
-                return [_prms_and_result(o) for o in runs.run_many(jobs(mu, ps, start))]
+                return [_prms_and_result(o) for o in runs.run_many(jobs(mu, ps, start, target))]
 
-            return compensate_parallel(many, target, guess, cfg.compensation, slope, correction, width=width)
+            return compensate_parallel(many, target, guess, opts, slope, correction, width=width)
 
         return side_by_side
 
     def one_by_one(mu, target, guess, slope, correction, start):
         return compensate(
-            lambda p: _prms_and_result(runs.run_many(jobs(mu, [p], start))[0]), target, guess, cfg.compensation, slope
+            lambda p: _prms_and_result(runs.run_many(jobs(mu, [p], start, target))[0]), target, guess, opts, slope
         )
 
     return one_by_one
+
+
+def _with_summary(results) -> list:
+    """The results (voicing outcomes) among ``results`` that carry a run summary."""
+    return [r for r in results if isinstance(getattr(r, "summary", None), dict)]
 
 
 def _compensate_warm_or_rest(compensator: Compensator, mu, target, guess, slope, correction, warm):
@@ -294,6 +304,10 @@ def _tissue_step(
         "compensation_history_pa": comp.history,
         "compensation_guess_pa": guess,
         "compensation_guess_from": how,
+        "compensation_run_walls_s": [float(r.summary.get("wall_s", np.nan)) for r in _with_summary(comp.tried)],
+        "compensation_runs_stopped_early": sum(
+            str(r.summary.get("status", "")).startswith("stopped early") for r in _with_summary(comp.tried)
+        ),
         **({"compensation_warm_start_failed": warm_note} if warm_note else {}),
         **({"compensation_secant_pa": secant} if secant is not None else {}),
     }

@@ -142,8 +142,21 @@ class CompensationOptions:
     # a coarse fold with 400-step runs it took the search onto a branch whose target it
     # could not reach, where "difference" reached it; so not the default)
     first_slope: str = "difference"
+    # a trial run of the search whose p_rms, over its first 8 or more settled cycles,
+    # misses the target by more than early_stop x tol_pa stops there ("periods" runs
+    # only; its p_rms is all the search needs of it, and it is never the one accepted;
+    # over 8 cycles p_rms is within 0.05% of its long mean, an eighth of tol_pa);
+    # 0 = every run averages all its cycles. paper-vd-fast: 2 of 9 runs stopped (3.8
+    # and 4.5 s against 6.7-10.8 s), 90 s against 112 s with 0 (whose path took one
+    # tissue step more); paper-vd-slow: 6 of 22, 186 s against 214 s
+    early_stop: float = 2.0
 
     def __post_init__(self):
+        if not (self.early_stop == 0 or self.early_stop > 1):
+            raise ParameterError(
+                f"compensation.early_stop = {self.early_stop} must be 0 (off) or > 1 (a multiple of tol_pa "
+                "beyond which a trial run stops: within the tolerance a run must run to its end)"
+            )
         if self.first_slope not in ("proportional", "difference"):
             raise ParameterError(
                 f"compensation.first_slope = {self.first_slope!r} must be 'proportional' or 'difference'"

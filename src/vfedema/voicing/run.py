@@ -164,13 +164,25 @@ def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
     return out
 
 
+# settled cycles a run averages before ``stop_band`` may stop it: over 8 cycles the
+# radiated p_rms of the paper fold's warm runs is within 0.05% of a 100-cycle mean
+STOP_MIN_CYCLES = 8
+
+
 class _Recorder:
     """The histories of one voicing run, sample by sample (sample 0 is the start), and
     the phonotrauma and contact means (eqs. 7-8): over the latter half of the planned
     samples, and with ``cycles`` (a :class:`~.cycles.Settling`) also per glottal cycle,
     so that the run can stop once it has averaged enough settled cycles."""
 
-    def __init__(self, model: VoicingModel, n_samples: int, settling: Settling | None = None, period_s: float = 0.0):
+    def __init__(
+        self,
+        model: VoicingModel,
+        n_samples: int,
+        settling: Settling | None = None,
+        period_s: float = 0.0,
+        stop_band: tuple[float, float] | None = None,
+    ):
         out, pl = model.settings.output, model.planes
         self.model, self.n_samples = model, n_samples
         self.i_half = latter_half_start(n_samples)
@@ -194,6 +206,8 @@ class _Recorder:
         self.settling = settling
         self.detector = CycleDetector(model.settings.newmark.dt, period_s) if settling is not None else None
         self.integrals: CycleIntegrals | None = None
+        self.stop_band = stop_band
+        self.stopped: str | None = None  # why the run stopped before its window was complete
 
     def record(self, i: int, s: NewmarkState, flow) -> None:
         m = self.model
@@ -238,16 +252,39 @@ class _Recorder:
         closed = self.integrals.add(s.t, values, Q, None if pos is None else pos - (i - 1))
         if closed is not None:
             self.settling.update(self.integrals.cycles)
+            if self.stop_band is not None and not self.settling.complete(self.integrals.cycles):
+                self._check_band()
+
+    def _check_band(self) -> None:
+        """Stop (``stopped``) once the p_rms of the settled cycles so far, at least
+        :data:`STOP_MIN_CYCLES` of them, lies outside ``stop_band`` (dyn/cm^2): computed as
+        :func:`voice_measures` computes the run's p_rms, over those whole cycles."""
+        window = self.settling.window(self.integrals.cycles)
+        if len(window) < STOP_MIN_CYCLES:
+            return
+        dt = self.model.settings.newmark.dt
+        i0, i1 = int(round(window[0].t0 / dt)), int(round(window[-1].t1 / dt))
+        ap = dataclasses.replace(self.model.settings.acoustics, window="none")
+        Q = total_flow(self.q[i0:i1], self.model.planes.z)
+        p_rms = acoustics.rms(acoustics.radiated_pressure(Q, dt, ap))
+        lo, hi = self.stop_band
+        if not lo <= p_rms <= hi:
+            self.stopped = (
+                f"p_rms {p_rms / PA:.6g} Pa over {len(window)} settled cycles lies outside "
+                f"[{lo / PA:.6g}, {hi / PA:.6g}] Pa"
+            )
 
     def finished(self) -> bool:
-        """Whether enough settled cycles are averaged for the run to stop."""
-        return (
+        """Whether enough settled cycles are averaged for the run to stop, or it was
+        stopped early (``stop_band``)."""
+        return self.stopped is not None or (
             self.settling is not None and self.integrals is not None and self.settling.complete(self.integrals.cycles)
         )
 
     def averages(self, keep: int) -> dict:
         """The damage and contact means and their window: over the settled cycles if
-        complete, else over the latter half of the planned samples (the paper's)."""
+        complete (or those so far, if stopped early), else over the latter half of the
+        planned samples (the paper's)."""
         if self.finished():
             cycles = self.settling.window(self.integrals.cycles)
             mean, _, t0, t1 = cycle_average(cycles)
@@ -292,6 +329,8 @@ class _Recorder:
             )
             if isinstance(self.settling, VoiceSettling) and self.finished():
                 out["damage_halves_change"] = self.settling.halves_change(cycles)
+        if self.stopped is not None:
+            out["stopped_early"] = self.stopped
         return out
 
     def histories(self, keep: int) -> dict:
@@ -368,6 +407,7 @@ def run_voicing(
     u0: np.ndarray | None = None,
     start: WarmStart | None = None,
     progress: Callable[[int], None] | None = None,
+    stop_band: tuple[float, float] | None = None,
 ) -> VoicingResult:
     """Integrate one voicing run from the static swollen state ``u0`` (free dofs, cm;
     computed if not given) with p_sub applied as a step at t = 0 (or ramped in over
@@ -379,7 +419,11 @@ def run_voicing(
     ``settings.protocol.average``: "latter-half" (the paper's) runs ``n_steps`` steps
     and averages the latter half; "periods" stops once ``protocol.cycles`` settled
     cycles are averaged (:mod:`.cycles`), or after ``n_steps`` steps with the latter
-    half's averages and a status that says it did not settle.
+    half's averages and a status that says it did not settle. ``stop_band`` (lo, hi)
+    in dyn/cm^2, for "periods" runs: the run stops early, with the means of the
+    settled cycles so far and a status that says so, once the radiated p_rms over at
+    least :data:`STOP_MIN_CYCLES` of them lies outside it (a compensation's trial run
+    that misses its target by far: its p_rms is all the search needs of it).
 
     Raises :class:`VoicingFailed` (with the history so far) on divergence.
 
@@ -387,10 +431,10 @@ def run_voicing(
     element loops own the cores.
     """
     with serial_blas():
-        return _integrate(model, psub, n_steps, u0, start, progress)
+        return _integrate(model, psub, n_steps, u0, start, progress, stop_band)
 
 
-def _integrate(model, psub, n_steps, u0, start, progress) -> VoicingResult:
+def _integrate(model, psub, n_steps, u0, start, progress, stop_band=None) -> VoicingResult:
     """:func:`run_voicing`'s time loop."""
     st_ = model.settings
     psub, n_steps = _checked(st_, psub, n_steps)
@@ -399,7 +443,8 @@ def _integrate(model, psub, n_steps, u0, start, progress) -> VoicingResult:
     x_static = model.static_state() if u0 is None else np.asarray(u0, dtype=float)
     n_samples = n_steps + 1
     settling = _settling(model) if proto.average == "periods" else None
-    rec = _Recorder(model, n_samples, settling, start.period_s if start is not None else 0.0)
+    band = stop_band if settling is not None else None
+    rec = _Recorder(model, n_samples, settling, start.period_s if start is not None else 0.0, band)
     stats = SolverStats()
     load = _StepLoad()
     lin = model.linear_solver(nm, load)
@@ -438,6 +483,8 @@ def _integrate(model, psub, n_steps, u0, start, progress) -> VoicingResult:
         message = f"{exc} (p_sub = {psub / PA:.6g} Pa)"
         status = f"failed: {message}"
     cycles = rec.periods()
+    if rec.stopped is not None and not message:
+        status = f"stopped early: {rec.stopped}"
     if settling is not None and not message and not rec.finished():
         status = (
             f"not settled: {proto.cycles} settled glottal cycles (changes <= {proto.tolerance:g}) were not reached "
