@@ -152,3 +152,8 @@ def test_displacement_predictor_extrapolates_the_last_three_steps():
     assert np.max(np.abs(states[-1].u - runs["acceleration"][0][-1].u)) < 1e-4 * scale
     with pytest.raises(ValueError, match="solver.predictor"):
         SolverOptions(predictor="cubic")
+    # "auto" (the default): the displacement predictor for warm starts, Newmark's from rest
+    auto = SolverOptions()
+    assert auto.predictor == "auto"
+    assert auto.for_start(True).predictor == "displacement" and auto.for_start(False).predictor == "acceleration"
+    assert SolverOptions(predictor="displacement").for_start(False).predictor == "displacement"

@@ -88,7 +88,7 @@ def test_stored_configuration_without_protocol_keys_is_the_papers():
     assert config_from_toml(fd).compensation.first_slope == "difference"
     assert load_config("reference-vd-fast").compensation.first_slope == "difference"
     # one stored before solver.predictor existed started Newton from Newmark's acceleration predictor
-    assert config_from_toml(text).solver.predictor == "displacement"
+    assert config_from_toml(text).solver.predictor == "auto"
     newmark = "\n".join(line for line in text.splitlines() if not line.startswith("predictor ="))
     assert config_from_toml(newmark).solver.predictor == "acceleration"
     # and one stored before compensation.early_stop existed ran every trial run to its end

@@ -269,9 +269,9 @@ def test_paper_mesh_summary_unchanged_by_the_speed_work(paper_mesh_path):
     grow over the steps and differ with the number of threads). The reference was computed
     with Newton's absolute tolerance at 1e-3 dyn, plain Newton updates from Newmark's
     acceleration predictor and every update's residual checked, so this run uses them
-    too; the defaults (5e-2 dyn, the contact's cubic step, the displacement predictor,
-    updates accepted on their predicted residual) move the summary by less than 1e-5,
-    in fewer iterations."""
+    too; the defaults (5e-2 dyn, the contact's cubic step, updates accepted on their
+    predicted residual; from rest, "auto" takes the acceleration predictor) move the
+    summary by less than 1e-5, in fewer iterations."""
     base = (f"mesh.source={paper_mesh_path}", "output.field_every=0")
     tight = run_voicing_case(
         "paper",

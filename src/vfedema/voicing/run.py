@@ -438,7 +438,7 @@ def _integrate(model, psub, n_steps, u0, start, progress, stop_band=None) -> Voi
     """:func:`run_voicing`'s time loop."""
     st_ = model.settings
     psub, n_steps = _checked(st_, psub, n_steps)
-    nm, opts, proto = st_.newmark, st_.solver, st_.protocol
+    nm, opts, proto = st_.newmark, st_.solver.for_start(start is not None), st_.protocol
     t_start = time.perf_counter()
     x_static = model.static_state() if u0 is None else np.asarray(u0, dtype=float)
     n_samples = n_steps + 1

@@ -176,8 +176,9 @@ class NewmarkParameters:
         3 u_n - 3 u_{n-1} + u_{n-2}. "acceleration": Newmark's displacement update with
         a_{n+1} extrapolated linearly, a_{n+1} ~ 2 a_n - a_{n-1}: u_n + dt v_n +
         dt^2 ((1/2 - beta) a_n + beta (2 a_n - a_{n-1})), which "displacement" falls
-        back to until three displacements are known; without a_{n-1} (the first step
-        from rest), the constant-acceleration u_n + dt v_n + dt^2/2 a_n."""
+        back to until three displacements are known (and any other ``kind`` takes);
+        without a_{n-1} (the first step from rest), the constant-acceleration u_n + dt
+        v_n + dt^2/2 a_n."""
         dt, b = self.dt, self.beta
         if kind == "displacement" and s.u_prev is not None and s.u_prev2 is not None:
             return 3.0 * (s.u - s.u_prev) + s.u_prev2
@@ -186,7 +187,8 @@ class NewmarkParameters:
         return s.u + dt * s.v + dt * dt * ((0.5 - b) * s.a + b * (2.0 * s.a - s.a_prev))
 
 
-PREDICTORS = ("displacement", "acceleration")  # solver.predictor, see NewmarkParameters.predictor
+# solver.predictor: "auto", or one of NewmarkParameters.predictor's kinds
+PREDICTORS = ("auto", "displacement", "acceleration")
 
 
 @dataclass(frozen=True)
@@ -251,17 +253,23 @@ class SolverOptions:
     a step against 2.74 and 2.75 checking every update, every update so accepted below
     0.29 and 0.58 of the tolerance.
     ``predictor``: where Newton starts each step (:meth:`NewmarkParameters.predictor`):
-    "displacement" (default), the parabola through the last three displacements, or
-    "acceleration", Newmark's update with the acceleration extrapolated (the default
-    before). On warm runs of ``paper-vd-fast`` (tissue steps 2, 4, 6; 3,098-3,492
-    steps; interleaved in one process) "displacement" took 1.67, 1.74, 1.75 Newton
-    iterations per step against 1.80, 2.07, 2.19, and 2.34-2.47 against 2.36-3.02 ms
-    a step (1-3% less at step 2, 12-18% at steps 4 and 6); p_rms and the volume-mean
-    damage agree to 1e-4. Its first residual is
-    larger (median 28 against 5 dyn on step 6), but lies in what Newton removes at
-    once: Newmark's trapezoidal rule keeps the stiff modes' acceleration ringing
-    undamped, and the acceleration predictor extrapolates that ringing. With few
-    steps per period (the test beam's 60) the acceleration predictor is the better one.
+    "displacement", the parabola through the last three displacements; "acceleration",
+    Newmark's update with the acceleration extrapolated; "auto" (default) the first for
+    runs from a warm start, the second from rest (:meth:`for_start`). On warm runs of
+    ``paper-vd-fast`` (tissue steps 2, 4, 6; 3,098-3,492 steps; interleaved in one
+    process) "displacement" took 1.67, 1.74, 1.75 Newton iterations per step against
+    1.80, 2.07, 2.19, and 2.34-2.47 against 2.36-3.02 ms a step (1-3% less at step 2,
+    12-18% at steps 4 and 6). Its first residual is larger (median 28 against 5 dyn
+    on step 6), but lies in what Newton removes at once: Newmark's trapezoidal rule
+    keeps the stiff modes' acceleration ringing undamped, and the acceleration
+    predictor extrapolates that ringing. Against a run at 1e-4 dyn (step 6), both are
+    as close: per-cell viscous dissipation 9.2e-4 against 5.0e-4 (volume-weighted L2;
+    at 1e-2 dyn "displacement" gave 5.5e-4: the contact cells, not the tolerance),
+    strain energy rate 1.5e-4 against 1.8e-4, p_rms 4e-6 against 3.4e-5. From rest it
+    saves nothing (the paper's 8,192-step run: 1.526 against 1.529 iterations) and
+    moves the results more (p_rms 3.6e-5, volume-mean viscous dissipation 1.1e-4 from
+    those at 1e-4 dyn, against 5.5e-6 and 1.3e-5), hence "auto". With few steps per
+    period (the test beam's 60) the acceleration predictor is the better one.
     ``precision``: "single" factors in float32 (the factor is only an approximate
     inverse for the Newton iteration, whose residual stays float64: the iterations
     did not change), "double" in float64.
@@ -279,7 +287,7 @@ class SolverOptions:
     contact_step: str = "cubic"
     keep_factors: int = 8
     predict_ratio: float = 0.2
-    predictor: str = "displacement"
+    predictor: str = "auto"
 
     def __post_init__(self):
         if self.predictor not in PREDICTORS:
@@ -298,6 +306,14 @@ class SolverOptions:
     @property
     def factor_dtype(self):
         return np.float32 if self.precision == "single" else np.float64
+
+    def for_start(self, warm: bool) -> SolverOptions:
+        """These options for a run from rest (``warm`` False) or from a warm start, with
+        ``predictor = "auto"`` resolved: "displacement" for a warm start, "acceleration"
+        from rest."""
+        if self.predictor != "auto":
+            return self
+        return replace(self, predictor="displacement" if warm else "acceleration")
 
 
 @dataclass(frozen=True)
