@@ -92,7 +92,7 @@ def test_stored_configuration_without_protocol_keys_is_the_papers():
     newmark = "\n".join(line for line in text.splitlines() if not line.startswith("predictor ="))
     assert config_from_toml(newmark).solver.predictor == "acceleration"
     # and one stored before compensation.early_stop existed ran every trial run to its end
-    assert config_from_toml(text).compensation.early_stop == 2.0
+    assert config_from_toml(text).compensation.early_stop == 1.25
     full = "\n".join(line for line in text.splitlines() if not line.startswith("early_stop ="))
     assert config_from_toml(full).compensation.early_stop == 0.0
 

@@ -94,7 +94,7 @@ def test_compensation_runs_carry_the_early_stop_band():
             ]
 
     for overrides, band in (
-        ([], (0.024 - 2e-4, 0.024 + 2e-4)),
+        ([], (0.024 - 1.25e-4, 0.024 + 1.25e-4)),
         (["compensation.early_stop=3"], (0.024 - 3e-4, 0.024 + 3e-4)),
         (["compensation.early_stop=0"], None),
         (["voicing.average=latter-half"], None),

@@ -144,12 +144,12 @@ class CompensationOptions:
     first_slope: str = "difference"
     # a trial run of the search whose p_rms, over its first 8 or more settled cycles,
     # misses the target by more than early_stop x tol_pa stops there ("periods" runs
-    # only; its p_rms is all the search needs of it, and it is never the one accepted;
-    # over 8 cycles p_rms is within 0.05% of its long mean, an eighth of tol_pa);
-    # 0 = every run averages all its cycles. paper-vd-fast: 2 of 9 runs stopped (3.8
-    # and 4.5 s against 6.7-10.8 s), 90 s against 112 s with 0 (whose path took one
-    # tissue step more); paper-vd-slow: 6 of 22, 186 s against 214 s
-    early_stop: float = 2.0
+    # only; its p_rms is all the search needs of it, and it is never the one accepted);
+    # 0 = every run averages all its cycles. The margin over 1 is what 8 cycles can
+    # be off from the run's 20: on long warm runs of paper-vd-fast (102-107 settled
+    # cycles) at most 0.06 tol_pa, and the voice rule settles with its blocks within
+    # 1e-3 of each other in RMS dQ/dt, 0.25 tol_pa
+    early_stop: float = 1.25
 
     def __post_init__(self):
         if not (self.early_stop == 0 or self.early_stop > 1):
