@@ -166,7 +166,7 @@ def _check_stop_band(cfg, start, warm):
     i0, i1 = stopped.window
     ap = dataclasses.replace(voicing_settings(cfg).acoustics, window="none")
     p_cycles = acoustics.rms(acoustics.radiated_pressure(warm.flow[i0:i1], cfg.time.dt, ap))
-    assert stopped.summary["p_rms_dyn_cm2"] == pytest.approx(p_cycles, rel=1e-12) and not p_cycles > 2 * p
+    assert stopped.summary["p_rms_dyn_cm2"] == pytest.approx(p_cycles, rel=1e-12) and p_cycles < 2 * p
     kept = run_voicing(_model(cfg, "periods"), start=start, stop_band=(0.5 * p, 1.5 * p))
     assert kept.status == "complete" and kept.window == warm.window
     np.testing.assert_array_equal(kept.viscous_dissipation, warm.viscous_dissipation)

@@ -116,10 +116,7 @@ def test_bad_config_values_are_named():
 
 def test_linear_solver_choices_agree():
     """LDL^T/float32 (default), Cholesky and LU/float64 factors are only Newton's approximate
-    inverse: all converge to the same steps within the tolerance. (Each step stops
-    somewhere within it, and the displacement predictor starts the next step from the
-    last three: after 300 steps the displacements differ by up to 8e-8 cm, 1.6e-6 of
-    their largest.)"""
+    inverse: all converge to the same steps within the tolerance."""
     runs = {}
     for solver, prec in (("ldl", "single"), ("cholesky", "single"), ("lu", "double")):
         res = run_voicing_case(
@@ -132,7 +129,7 @@ def test_linear_solver_choices_agree():
     b = runs["lu"]
     for a in (runs["ldl"], runs["cholesky"]):
         assert np.max(np.abs(a.flow - b.flow)) <= 1e-6 * np.max(np.abs(b.flow))
-        assert np.max(np.abs(a.final_state.u - b.final_state.u)) <= 1e-5 * np.max(np.abs(b.final_state.u))
+        assert np.max(np.abs(a.final_state.u - b.final_state.u)) <= 1e-8
 
 
 @pytest.mark.parametrize("distribution", ["lumped", "consistent"])
