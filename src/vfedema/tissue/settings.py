@@ -148,7 +148,8 @@ class CompensationOptions:
     # 0 = every run averages all its cycles. The margin over 1 is what 8 cycles can
     # be off from the run's 20: on long warm runs of paper-vd-fast (102-107 settled
     # cycles) at most 0.06 tol_pa, and the voice rule settles with its blocks within
-    # 1e-3 of each other in RMS dQ/dt, 0.25 tol_pa
+    # 1e-3 of each other in RMS dQ/dt, 0.25 tol_pa. paper-vd-fast: 4 of 11 runs stopped
+    # (95 s in all); paper-vd-slow: 10 of 22 (171 s, against 214 s with 0)
     early_stop: float = 1.25
 
     def __post_init__(self):
