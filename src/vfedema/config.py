@@ -459,6 +459,20 @@ def config_differences(old: Config, new: Config) -> list[tuple[str, object, obje
     return out
 
 
+# (section, key, what a stored configuration without the key held): written before
+# the key existed, it ran as the values given
+_STORED_BEFORE = (
+    # plain Newton updates, and each refactorization a factorization
+    ("solver", "contact_step", {"contact_step": "newton", "keep_factors": 0}),
+    # Newton started from Newmark's acceleration predictor
+    ("solver", "predictor", {"predictor": "acceleration"}),
+    # the compensation's first slope was a difference
+    ("compensation", "first_slope", {"first_slope": "difference"}),
+    # every trial run of the compensation ran to its end
+    ("compensation", "early_stop", {"early_stop": 0.0}),
+)
+
+
 def config_from_toml(text: str, what: str = "stored configuration") -> Config:
     """A :class:`Config` from a TOML text written by :func:`to_toml`."""
     try:
@@ -474,24 +488,10 @@ def config_from_toml(text: str, what: str = "stored configuration") -> Config:
         # written before voicing.settle existed: its whole-period runs settled by the
         # repeat rule (its periods and settle_tol are stored with it)
         data["voicing"] = {**voicing, "settle": "repeat"}
-    solver = data.get("solver")
-    if isinstance(solver, dict) and "contact_step" not in solver:
-        # written before solver.contact_step and keep_factors existed: its Newton
-        # updates were plain, and each refactorization a factorization
-        data["solver"] = {**solver, "contact_step": "newton", "keep_factors": 0}
-    solver = data.get("solver")
-    if isinstance(solver, dict) and "predictor" not in solver:
-        # written before solver.predictor existed: Newton started from Newmark's
-        # acceleration predictor
-        data["solver"] = {**solver, "predictor": "acceleration"}
-    comp = data.get("compensation")
-    if isinstance(comp, dict) and "first_slope" not in comp:
-        # written before compensation.first_slope existed: its first slope was a difference
-        data["compensation"] = {**comp, "first_slope": "difference"}
-    comp = data.get("compensation")
-    if isinstance(comp, dict) and "early_stop" not in comp:
-        # written before compensation.early_stop existed: every trial run ran to its end
-        data["compensation"] = {**comp, "early_stop": 0.0}
+    for section, key, held in _STORED_BEFORE:
+        sec = data.get(section)
+        if isinstance(sec, dict) and key not in sec:
+            data[section] = {**sec, **held}
     return config_from_dict(data)
 
 
