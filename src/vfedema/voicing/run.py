@@ -117,19 +117,24 @@ def voice_status(Q: np.ndarray) -> dict:
     return {"voice": "oscillating"}
 
 
+def window_p_rms(Q: np.ndarray, dt: float, ap, whole_periods: bool) -> float:
+    """The radiated p_rms (dyn/cm^2, eqs. 9-10) of the total flow ``Q`` (cm^3/s, every
+    ``dt`` s) over an averaging window; a window of ``whole_periods`` is not cut to
+    whole periods again (``acoustics.window = "periods"``)."""
+    if whole_periods and ap.window == "periods":
+        ap = dataclasses.replace(ap, window="none")  # the record is whole periods already
+    return acoustics.rms(acoustics.radiated_pressure(Q, dt, ap))
+
+
 def voice_measures(res: VoicingResult, model: VoicingModel) -> dict:
     """Voice outputs over the run's averaging window (paper Sec. II A 2: the latter
     half; or whole settled periods)."""
     n = res.t.size
     i0, i1 = res.window if res.window is not None else (latter_half_start(n), n)
     Q = res.flow[i0:i1]
-    ap = model.settings.acoustics
-    if res.whole_periods and ap.window == "periods":
-        ap = dataclasses.replace(ap, window="none")  # the record is whole periods already
     out = {"psub_pa": res.psub / PA, "psub_dyn_cm2": res.psub}
     if Q.size >= 8:
-        p_rad = acoustics.radiated_pressure(Q, res.dt, ap)
-        p_rms = acoustics.rms(p_rad)
+        p_rms = window_p_rms(Q, res.dt, model.settings.acoustics, res.whole_periods)
         mid = model.planes.nearest(0.5 * (model.planes.z[0] + model.planes.z[-1]))
         out.update(
             f0_hz=acoustics.fundamental_frequency(Q, res.dt),
@@ -257,16 +262,15 @@ class _Recorder:
 
     def _check_band(self) -> None:
         """Stop (``stopped``) once the p_rms of the settled cycles so far, at least
-        :data:`STOP_MIN_CYCLES` of them, lies outside ``stop_band`` (dyn/cm^2): computed as
-        :func:`voice_measures` computes the run's p_rms, over those whole cycles."""
+        :data:`STOP_MIN_CYCLES` of them, lies outside ``stop_band`` (dyn/cm^2): by
+        :func:`window_p_rms`, as :func:`voice_measures` computes the run's, over those
+        whole cycles."""
         window = self.settling.window(self.integrals.cycles)
         if len(window) < STOP_MIN_CYCLES:
             return
         dt = self.model.settings.newmark.dt
         i0, i1 = int(round(window[0].t0 / dt)), int(round(window[-1].t1 / dt))
-        ap = dataclasses.replace(self.model.settings.acoustics, window="none")
-        Q = total_flow(self.q[i0:i1], self.model.planes.z)
-        p_rms = acoustics.rms(acoustics.radiated_pressure(Q, dt, ap))
+        p_rms = window_p_rms(total_flow(self.q[i0:i1], self.model.planes.z), dt, self.model.settings.acoustics, True)
         lo, hi = self.stop_band
         if not lo <= p_rms <= hi:
             self.stopped = (
