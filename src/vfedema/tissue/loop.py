@@ -296,6 +296,7 @@ def _tissue_step(
     slope = s.slope if s.slope is not None or sens is None else sens.dprms_dpsub
     comp, warm_note = _compensate_warm_or_rest(compensator, mu, target, guess, slope, s.correction, s.warm)
     out = comp.result
+    tried = _with_summary(comp.tried)
     K, H, dbar_ref = rates
     rate = swelling_rate(mu, out.damage(tp.measure) - dbar_ref, K, H)
     dt = euler_step_size(rate, tp, t)
@@ -304,9 +305,9 @@ def _tissue_step(
         "compensation_history_pa": comp.history,
         "compensation_guess_pa": guess,
         "compensation_guess_from": how,
-        "compensation_run_walls_s": [float(r.summary.get("wall_s", np.nan)) for r in _with_summary(comp.tried)],
+        "compensation_run_walls_s": [float(r.summary.get("wall_s", np.nan)) for r in tried],
         "compensation_runs_stopped_early": sum(
-            str(r.summary.get("status", "")).startswith("stopped early") for r in _with_summary(comp.tried)
+            str(r.summary.get("status", "")).startswith("stopped early") for r in tried
         ),
         **({"compensation_warm_start_failed": warm_note} if warm_note else {}),
         **({"compensation_secant_pa": secant} if secant is not None else {}),
