@@ -80,6 +80,7 @@ def test_modes_of_a_known_compensated_jacobian(region):
     sig = np.array([complex(*s) for s in report["sigma"]])
     np.testing.assert_allclose(sig, ref, rtol=1e-6)
     assert max(report["residuals"]) < 1e-6
+    assert max(report["additivity_defects"]) < 1e-6  # a linear fold: its matvec is additive
     res = arrays["result"]
     for i in range(3):
         v = res.vectors[:, i]

@@ -7,7 +7,14 @@ import numpy as np
 import pytest
 
 from vfedema.errors import ParameterError, UserError
-from vfedema.tissue.modes_core import ModeResult, ModesError, leading_modes, matvec_noise, rayleigh_quotient
+from vfedema.tissue.modes_core import (
+    ModeResult,
+    ModesError,
+    leading_modes,
+    matvec_noise,
+    rayleigh_quotient,
+    residual_split,
+)
 
 N = 60
 
@@ -166,3 +173,56 @@ def test_rayleigh_quotient():
     w = np.abs(w) + 0.1
     assert rayleigh_quotient(mv, v, w) == pytest.approx(v @ (w * (G @ v)) / (v @ (w * v)), rel=1e-12)
     assert mv.calls == 2
+
+
+def test_residual_split_of_a_combination():
+    rng = np.random.default_rng(2)
+    A = rng.standard_normal((N, N))
+    B = rng.standard_normal((N, 5))
+    w = rng.uniform(0.5, 2.0, N)
+    c = np.array([1.0, -2.0, 0.5, 0.0, 3.0]) + 1j * np.array([0.0, 1.0, 0.0, -1.0, 0.0])
+    x = B @ c
+    sigma = 0.7 - 0.2j
+    krylov, additivity = residual_split(x, A @ x, sigma, B, A @ B, w)
+    assert additivity < 1e-12  # a linear matvec: none
+    assert krylov == pytest.approx(np.sqrt(np.sum(w * np.abs(A @ x - sigma * x) ** 2 / np.sum(w * np.abs(A @ x) ** 2))))
+    bent = A @ x + 0.1 * np.linalg.norm(A @ x) / np.sqrt(N) * rng.standard_normal(N)
+    k2, a2 = residual_split(x, bent, sigma, B, A @ B, np.ones(N))
+    assert a2 == pytest.approx(np.linalg.norm(bent - A @ x) / np.linalg.norm(bent), rel=1e-9)
+    assert k2 == pytest.approx(np.linalg.norm(A @ x - sigma * x) / np.linalg.norm(bent), rel=1e-9)
+    outside = rng.standard_normal(N)
+    assert np.all(np.isnan(residual_split(outside, A @ outside, sigma, B, A @ B, w)))
+
+
+class Bent(Counter):
+    """G x plus a part that is homogeneous of degree 1 in x but not additive, of relative
+    size ``eps``: eps sqrt(n) |G x| (x / |x|)^3 elementwise."""
+
+    def __init__(self, G, eps):
+        super().__init__(G)
+        self.eps = eps
+
+    def __call__(self, x):
+        y = super().__call__(x)
+        u = x / np.linalg.norm(x)
+        return y + self.eps * np.sqrt(len(x)) * np.linalg.norm(y) * u**3
+
+
+def test_modes_report_the_additivity_floor_of_their_residuals():
+    S = basis()
+    lam = np.concatenate([[3.0, 2.0, 1.5], tail(N - 3)])
+    G = S @ np.diag(lam) @ np.linalg.inv(S)
+    r = leading_modes(Counter(G), N, 3, tol=1e-10)
+    assert r.additivity.shape == (3,) and np.all(r.additivity < 1e-9) and np.all(r.krylov < 1e-8)
+    bent = leading_modes(Bent(G, 0.05), N, 3, tol=1e-6)
+    # ARPACK's pairs are exact for the combinations of its matvecs (Krylov part ~ tol);
+    # the fresh matvec of the vector adds the additivity defect, which the residual then is
+    assert np.all(bent.krylov < 1e-4) and np.all(bent.additivity > 0.1)
+    np.testing.assert_allclose(bent.residuals, bent.additivity, rtol=1e-3)
+    # stopped early, ARPACK leaves a Krylov part that more iterations would remove
+    early = leading_modes(Bent(G, 0.05), N, 3, tol=0.3, ncv=8)
+    assert np.all(early.residuals <= early.krylov + early.additivity + 1e-12)
+    no_check = leading_modes(Counter(G), N, 3, tol=1e-10, check=False)
+    assert np.all(np.isnan(no_check.additivity)) and np.all(np.isnan(no_check.krylov))
+    d = json.loads(json.dumps(bent.as_dict(), allow_nan=False))
+    assert len(d["additivity_defects"]) == len(d["krylov_residuals"]) == 3

@@ -219,9 +219,12 @@ def _cmd_modes(args) -> int:
         announce=_announce,
     )
     unit = out["units"]["sigma"]
-    for i, ((re, im), r) in enumerate(zip(out["sigma"], out["residuals"])):
+    n = len(out["sigma"])
+    split = zip(out.get("krylov_residuals", [None] * n), out.get("additivity_defects", [None] * n))
+    for i, ((re, im), r, (kr, ad)) in enumerate(zip(out["sigma"], out["residuals"], split)):
         rs = f"{r:.1%}" if r is not None else "unchecked"
-        print(f"mode {i + 1}: sigma = {re:.4g}{im:+.3g}i {unit}  residual {rs}")
+        parts = f" (ARPACK left {kr:.1%}; the matvec's additivity defect {ad:.1%})" if kr is not None else ""
+        print(f"mode {i + 1}: sigma = {re:.4g}{im:+.3g}i {unit}  residual {rs}{parts}")
     a = out.get("apriori") or {}
     K_c = out.get("critical_K")
     print(

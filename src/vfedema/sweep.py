@@ -122,6 +122,7 @@ MODES_COLUMNS = {
     "sigma1_re": "measure unit (Re of the leading eigenvalue of G)",
     "sigma1_im": "measure unit (Im of the leading eigenvalue)",
     "residual1": "1 (fresh-matvec residual of mode 1)",
+    "additivity1": "1 (the part of residual1 the matvec adds by not being linear: its additivity defect)",
     "critical_K": "1/measure (K_c* = H / Re sigma_1; empty: no K makes a mode grow)",
     "paper_K_c": "1/measure (H / D along the a-priori dmu*, eq. 17)",
     "critical_K_over_paper_K_c": "1",
@@ -245,6 +246,7 @@ def _modes_summary(report: dict) -> dict:
     out = {"f0_hz": base.get("f0_hz"), "spl_db": base.get("spl_db")}
     out["sigma1_re"], out["sigma1_im"] = report["sigma"][0]
     out["residual1"] = report["residuals"][0]
+    out["additivity1"] = (report.get("additivity_defects") or [None])[0]
     out["critical_K"] = report.get("critical_K")
     out.update({k: a.get(k) for k in ("paper_K_c", "critical_K_over_paper_K_c", "cosine_mode1")})
     for speed in ("fast", "slow"):

@@ -393,6 +393,10 @@ def growth_modes(
             "step_spread": float(np.sqrt(np.sum(w * (a - b) ** 2)) / np.sqrt(np.sum(w * a * a))),
             "what": "relative W-norm difference of G d at the step and at half the step "
             "(the finite-difference error of a matvec, which bounds the residuals)",
+            "residual_split": "krylov_residuals: ||sum_i c_i G v_i - sigma x|| / ||G x|| for the mode x = "
+            "sum_i c_i v_i over the vectors ARPACK passed (what the eigensolver left); additivity_defects: "
+            "||G x - sum_i c_i G v_i|| / ||G x|| (what the matvec adds by not being linear in v, which no "
+            "more iterations remove); their sum bounds the residual",
             "step_dmu_weighted_norm": scale,
         }
     report["lambda_per_h"] = {

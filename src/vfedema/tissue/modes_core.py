@@ -14,7 +14,13 @@ The modes come from ARPACK (:func:`scipy.sparse.linalg.eigs`, ``which="LR"``) on
 matvec. ARPACK's own convergence test trusts the Arnoldi relation, which does not see the
 noise of the matvec; so each returned pair is checked with a fresh matvec of its
 eigenvector, ``||G v - sigma v|| / ||G v||``, which cannot be smaller than the matvec's
-relative noise (:func:`matvec_noise` measures that noise).
+relative noise (:func:`matvec_noise` measures that noise). Nor smaller than its
+additivity defect: an eigenvector is a combination sum_i c_i v_i of the vectors the
+Arnoldi process passed to the matvec, and ARPACK's pair is exact for the combination
+sum_i c_i G v_i of their matvecs; a finite-difference matvec that is not linear in v
+gives something else for the vector itself. :class:`ModeResult` reports that
+additivity defect ||G v - sum_i c_i G v_i|| / ||G v|| beside each residual, and the
+part ARPACK left, ||sum_i c_i G v_i - sigma v|| / ||G v||, from the same matvecs.
 """
 
 from __future__ import annotations
@@ -53,7 +59,9 @@ class ModeResult:
     entry real positive (a real sigma has a real vector); ``residuals`` are the fresh-matvec
     ||G v - sigma v|| / ||G v|| (NaN when not checked); ``matvecs`` counts every call of the
     matvec, the checks' included; ``weights`` are the cell volumes of the inner product
-    (None: unweighted)."""
+    (None: unweighted); ``krylov`` and ``additivity`` (k,) the two parts of each
+    checked residual (:func:`residual_split`: what the eigensolver left, and what the
+    matvec adds by not being linear; NaN when not checked; None: not measured)."""
 
     sigma: np.ndarray  # (k,) complex, the unit of G
     vectors: np.ndarray  # (n, k) complex
@@ -61,6 +69,8 @@ class ModeResult:
     converged: np.ndarray  # (k,) bool
     matvecs: int
     weights: np.ndarray | None = None
+    krylov: np.ndarray | None = None
+    additivity: np.ndarray | None = None
 
     def growth_rates(self, K, H: float) -> np.ndarray:
         """lambda_i = K sigma_i - H (1/h), (k,) complex, or (..., k) for an array of K: the
@@ -93,6 +103,9 @@ class ModeResult:
             "matvecs": int(self.matvecs),
             "weighted": self.weights is not None,
         }
+        for key, parts in (("krylov_residuals", self.krylov), ("additivity_defects", self.additivity)):
+            if parts is not None:
+                out[key] = [None if np.isnan(a) else float(a) for a in parts]
         if H is not None:
             K_c = self.critical_K(H)
             out |= {"H_per_h": float(H), "critical_K": None if np.isinf(K_c) else K_c}
@@ -103,10 +116,12 @@ class ModeResult:
 
 class _Counted:
     """The matvec, counted and checked, in physical (G) and similarity-transformed
-    (W^1/2 G W^-1/2, for ARPACK) form; refuses ARPACK calls beyond ``limit``."""
+    (W^1/2 G W^-1/2, for ARPACK) form; refuses ARPACK calls beyond ``limit``. Keeps
+    the vectors ARPACK passed and their matvecs (physical form, ``krylov``)."""
 
     def __init__(self, matvec: Matvec, n: int, sw: np.ndarray, limit: int):
         self.matvec, self.n, self.sw, self.limit, self.calls = matvec, n, sw, limit, 0
+        self.krylov: list[tuple[np.ndarray, np.ndarray]] = []
 
     def physical(self, x: np.ndarray) -> np.ndarray:
         self.calls += 1
@@ -120,7 +135,10 @@ class _Counted:
     def arnoldi(self, u: np.ndarray) -> np.ndarray:
         if self.calls >= self.limit:
             raise ModesError(f"ARPACK asked for more than max_matvecs={self.limit} matvecs")
-        return self.sw * self.physical(np.ravel(u) / self.sw)
+        x = np.ravel(u) / self.sw
+        y = self.physical(x)
+        self.krylov.append((x, y))
+        return self.sw * y
 
 
 def _check_args(n, k, tol, max_matvecs, weights, v0, ncv) -> tuple[np.ndarray, np.ndarray, int]:
@@ -145,11 +163,43 @@ def _check_args(n, k, tol, max_matvecs, weights, v0, ncv) -> tuple[np.ndarray, n
     return w, v, ncv
 
 
-def _residuals(op: _Counted, sigma: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """||G v_i - sigma_i v_i||_W / ||G v_i||_W with fresh matvecs: one for a real pair,
-    two (real and imaginary part) for a complex one, none for the conjugate of one done."""
+# a vector counts as lying in the span of the Arnoldi vectors if it does to this (relative)
+SPAN_TOL = 1e-8
+
+
+def residual_split(
+    x: np.ndarray, gx: np.ndarray, sigma: complex, basis: np.ndarray, g_basis: np.ndarray, w: np.ndarray
+) -> tuple[float, float]:
+    """The two parts of the residual ||G x - sigma x||_W / ||G x||_W of a pair (sigma,
+    x) found from the matvecs ``g_basis`` (n, m) of the columns of ``basis`` (n, m), with
+    ``gx`` the fresh matvec of x (n,; real or complex): (the Krylov residual
+    ||sum_i c_i G b_i - sigma x||_W, what the eigensolver left; the additivity defect
+    ||G x - sum_i c_i G b_i||_W, what the matvec adds by not being linear in v), both
+    over ||G x||_W, with c the W-least-squares coefficients of x in the b_i. Their sum
+    bounds the residual; for a linear matvec the defect is 0. (NaN, NaN) if x is not in
+    the span of the b_i (to :data:`SPAN_TOL`)."""
+    sw = np.sqrt(w)
+    c = np.linalg.lstsq(sw[:, None] * basis, sw * x, rcond=None)[0]
+    if _wnorm(basis @ c - x, w) > SPAN_TOL * _wnorm(x, w):
+        return float("nan"), float("nan")
+    g = _wnorm(gx, w)
+    lin = g_basis @ c
+    parts = _wnorm(lin - sigma * x, w), _wnorm(gx - lin, w)
+    if g == 0:
+        return tuple(0.0 if d == 0 else float("inf") for d in parts)
+    return float(parts[0] / g), float(parts[1] / g)
+
+
+def _residuals(op: _Counted, sigma: np.ndarray, v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(||G v_i - sigma_i v_i||_W / ||G v_i||_W with fresh matvecs: one for a real pair,
+    two (real and imaginary part) for a complex one, none for the conjugate of one done;
+    and (k, 2) each pair's :func:`residual_split` against the Arnoldi vectors' matvecs)."""
     gv: dict[int, np.ndarray] = {}
     out = np.empty(len(sigma))
+    split = np.full((len(sigma), 2), np.nan)
+    if op.krylov:
+        basis = np.array([x for x, _ in op.krylov]).T
+        g_basis = np.array([y for _, y in op.krylov]).T
     for j in range(len(sigma)):
         twin = next(
             (i for i in gv if np.isclose(sigma[i], sigma[j].conj()) and np.allclose(v[:, i], v[:, j].conj())), None
@@ -162,7 +212,9 @@ def _residuals(op: _Counted, sigma: np.ndarray, v: np.ndarray, w: np.ndarray) ->
             gv[j] = op.physical(v[:, j].real) + 1j * op.physical(v[:, j].imag)
         r, g = _wnorm(gv[j] - sigma[j] * v[:, j], w), _wnorm(gv[j], w)
         out[j] = r / g if g > 0 else (0.0 if r == 0 else np.inf)
-    return out
+        if op.krylov:
+            split[j] = residual_split(v[:, j], gv[j], sigma[j], basis, g_basis, w)
+    return out, split
 
 
 def _result(op, sigma, u, weights, w, converged: bool, check: bool) -> ModeResult:
@@ -174,8 +226,11 @@ def _result(op, sigma, u, weights, w, converged: bool, check: bool) -> ModeResul
     top = v[np.argmax(np.abs(v), axis=0), np.arange(v.shape[1])]
     v = v * (top.conj() / np.abs(top))
     v[:, sigma.imag == 0] = v[:, sigma.imag == 0].real
-    residuals = _residuals(op, sigma, v, w) if check else np.full(len(sigma), np.nan)
-    return ModeResult(sigma, v, residuals, np.full(len(sigma), converged), op.calls, weights)
+    if check:
+        residuals, split = _residuals(op, sigma, v, w)
+    else:
+        residuals, split = np.full(len(sigma), np.nan), np.full((len(sigma), 2), np.nan)
+    return ModeResult(sigma, v, residuals, np.full(len(sigma), converged), op.calls, weights, split[:, 0], split[:, 1])
 
 
 def leading_modes(
@@ -205,8 +260,10 @@ def leading_modes(
     1 + ncv + iterations (ncv - k) <= max_matvecs; ``ncv`` defaults to
     min(n, max(2k + 1, 20), (max_matvecs + k - 1) // 2)). With ``check`` every pair's
     residual is then measured with a fresh matvec of its eigenvector (at most k + 1 more
-    matvecs: a complex pair takes two, its conjugate none). For n not much above ncv, n
-    matvecs of the unit vectors and a dense ``numpy.linalg.eig`` are cheaper.
+    matvecs: a complex pair takes two, its conjugate none), and split by
+    :func:`residual_split` into what ARPACK left and what the matvec adds by not being
+    linear in v (which no more iterations remove). For n not much above ncv, n matvecs
+    of the unit vectors and a dense ``numpy.linalg.eig`` are cheaper.
 
     If ARPACK does not converge within the budget this raises :class:`ModesError`, whose
     ``result`` keeps the pairs ARPACK had (each flagged ``converged=False``, since the
