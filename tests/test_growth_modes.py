@@ -2,11 +2,12 @@
 known in closed form, then on the coarse M5 fold."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from vfedema.config import Config, config_from_dict
+from vfedema.config import Config, ConfigError, config_from_dict
 from vfedema.errors import ParameterError
 from vfedema.mesh import box_mesh
 from vfedema.tissue.evaluator import VoicingOutcome
@@ -265,6 +266,28 @@ def test_a_tissue_run_along_mode_1_grows_at_its_rate(tmp_path):
     np.testing.assert_allclose(b / b[0], euler, rtol=1e-3)
     measured = np.log(b[-1] / b[0]) / d["t_h"][-1]
     assert measured == pytest.approx(np.log(1 + lam * 0.02) / 0.02, rel=1e-3)
-    with pytest.raises(ParameterError, match="compensation.target"):
-        bad = config_from_dict({"tissue": {"forcing": "damage-change"}}, Config())
+    # killed after its fourth run and resumed: the same path, and the unswollen fold's
+    # damage, which the store keeps, is not run again
+    class Killed(AlongMode1):
+        def run(self, *args, **kw):
+            if self.runs == 4:
+                raise KeyboardInterrupt
+            return super().run(*args, **kw)
+
+    with pytest.raises(KeyboardInterrupt):
+        run_tissue(cfg, tmp_path / "cut", evaluator=Killed())
+    cut = ProgressStore(tmp_path / "cut" / "tissue.h5")
+    assert 1 <= cut.n_steps() < len(d["t_h"])
+    ev = AlongMode1()
+    np.testing.assert_array_equal(cut.reference_dbar(), ev.dbar(np.ones(ev.mesh.n_cells), 400.0))
+    n_left = len(d["t_h"]) - cut.n_steps()
+    run_tissue(cfg, tmp_path / "cut", resume=True, evaluator=ev)
+    again = cut.read_all()
+    np.testing.assert_array_equal(again["mu"], d["mu"])
+    np.testing.assert_array_equal(again["psub_pa"], d["psub_pa"])
+    assert ev.runs == again["runs"][-n_left:].sum()  # the steps' own runs, no reference run
+    with pytest.raises(ConfigError, match="compensation.target"):  # refused when read
+        config_from_dict({"tissue": {"forcing": "damage-change"}}, Config())
+    with pytest.raises(ParameterError, match="compensation.target"):  # and when built otherwise
+        bad = replace(Config(), tissue=replace(Config().tissue, forcing="damage-change"))
         run_tissue(bad, tmp_path / "bad", evaluator=LinearFold())

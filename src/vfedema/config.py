@@ -305,11 +305,22 @@ def config_from_dict(data: dict, base: Config | None = None) -> Config:
         except ValueError as exc:
             raise ConfigError(f"[{section}]: {exc}") from exc
     cfg = replace(base, **new)
+    _check_pairs(cfg)
+    return cfg
+
+
+def _check_pairs(cfg: Config) -> None:
+    """Keys of two sections that only work together, refused when the configuration is
+    read (ConfigError naming both)."""
     if cfg.damage.ser_form == "reference-code" and cfg.solid.law != "svk":
         raise ConfigError(
             f"damage.ser_form = 'reference-code' is defined for solid.law = 'svk' only (got {cfg.solid.law!r})"
         )
-    return cfg
+    if cfg.tissue.forcing == "damage-change" and cfg.compensation.target != "unswollen":
+        raise ConfigError(
+            "tissue.forcing = 'damage-change' needs compensation.target = 'unswollen' (got "
+            f"{cfg.compensation.target!r}): the perturbation dynamics about the unswollen fold hold its loudness"
+        )
 
 
 def preset_names() -> list[str]:

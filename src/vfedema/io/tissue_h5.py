@@ -104,13 +104,27 @@ class TissueStore:
         return self.path.exists()
 
     def create(
-        self, mesh, volumes: np.ndarray, config_toml: str, target_p_rms_pa: float, measure: str, K: float
+        self,
+        mesh,
+        volumes: np.ndarray,
+        config_toml: str,
+        target_p_rms_pa: float,
+        measure: str,
+        K: float,
+        dbar_reference: np.ndarray | None = None,
     ) -> None:
         """A new store: mesh, config, SPL target (Pa), damage measure and the K it runs
-        with (cm^3/erg; from the growth-rate analysis when ``tissue.K_from`` is set)."""
+        with (cm^3/erg; from the growth-rate analysis when ``tissue.K_from`` is set);
+        ``dbar_reference`` (n_cells,), if given: the damage per cell that eq. (12)
+        subtracts (``tissue.forcing = "damage-change"``: the unswollen fold's), in the
+        measure's unit, as ``/reference/dbar``, so that a resumed run need not run it
+        again."""
         with atomic_path(self.path) as tmp:
             with h5py.File(tmp, "w") as f:
                 write_mesh_group(f, mesh, volumes)
+                if dbar_reference is not None:
+                    f["reference/dbar"] = np.asarray(dbar_reference, dtype=float)
+                    f["reference/dbar"].attrs["measure"] = measure
                 f.attrs["config"] = config_toml
                 f.attrs["provenance"] = json.dumps(provenance())
                 f.attrs["target_p_rms_pa"] = target_p_rms_pa
@@ -145,6 +159,12 @@ class TissueStore:
     def attrs(self) -> dict:
         with open_h5(self.path, "tissue run store") as f:
             return {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+
+    def reference_dbar(self) -> np.ndarray | None:
+        """The stored ``dbar_reference`` of :meth:`create` (n_cells,), or None (none
+        stored, or a store written before it was kept)."""
+        with open_h5(self.path, "tissue run store") as f:
+            return f["reference/dbar"][()] if "reference/dbar" in f else None
 
     def n_steps(self) -> int:
         with open_h5(self.path, "tissue run store") as f:

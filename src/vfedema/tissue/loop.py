@@ -368,6 +368,16 @@ def _dbar_ref(cfg: Config, ref) -> np.ndarray | float:
     return ref.damage(cfg.tissue.measure) if cfg.tissue.forcing == "damage-change" else 0.0
 
 
+def _resumed_dbar_ref(cfg: Config, store, runs) -> np.ndarray | float:
+    """The damage a resumed run subtracts in eq. (12): 0, or (``tissue.forcing =
+    "damage-change"``) the unswollen fold's as its store keeps it (its target is stored
+    too); run again for a store written before it was kept."""
+    if cfg.tissue.forcing != "damage-change":
+        return 0.0
+    stored = store.reference_dbar()
+    return stored if stored is not None else _dbar_ref(cfg, _reference_run(cfg, runs))
+
+
 def _start(cfg: Config, out_dir: Path, ev, output: _Output, executor: Executor | None, compensator: Compensator, ref):
     """A new tissue run: its K, then step 0, the start state ([swelling]; unswollen
     unless a file is given) at the nominal p_sub, which sets the SPL target; or, with
@@ -386,8 +396,10 @@ def _start(cfg: Config, out_dir: Path, ev, output: _Output, executor: Executor |
         comp = compensator(mu0, ref.p_rms_pa, psub, None, None, warm)
         out, runs, slope, psub = comp.result, comp.runs + 1, comp.slope_pa_per_pa, comp.psub_pa
     target = ref.p_rms_pa if ref is not None else out.p_rms_pa
-    output.store.create(ev.mesh, ev.volumes, to_toml(cfg), target, tp.measure, K)
-    rate = swelling_rate(mu0, out.damage(tp.measure) - _dbar_ref(cfg, ref), *tp.cell_rates(K, ev.cover))
+    dbar_ref = _dbar_ref(cfg, ref)
+    stored_ref = dbar_ref if tp.forcing == "damage-change" else None
+    output.store.create(ev.mesh, ev.volumes, to_toml(cfg), target, tp.measure, K, stored_ref)
+    rate = swelling_rate(mu0, out.damage(tp.measure) - dbar_ref, *tp.cell_rates(K, ev.cover))
     dt = euler_step_size(rate, tp, 0.0)
     output.step_done(_record(0.0, out, runs, slope, rate, dt, mu0))
     sens = Sensitivity.from_report(report, tp.measure, out.damage(tp.measure), ev.cover, ev.volumes)
@@ -492,12 +504,12 @@ def run_tissue(
         if s.dt == 0.0:
             return store.path
         output.report(s.t)  # a resumed run goes on from where it stopped
-        # its target is stored; the damage subtracted in eq. (12) is run again
-        ref = _reference_run(cfg, runs) if tp.forcing == "damage-change" else None
+        dbar_ref = _resumed_dbar_ref(cfg, store, runs)
     else:
         ref = _reference_run(cfg, runs)
         K, target, s, sens = _start(cfg, out_dir, runs, output, executor, compensator, ref)
-    rates = (*tp.cell_rates(K, runs.cover), _dbar_ref(cfg, ref))
+        dbar_ref = _dbar_ref(cfg, ref)
+    rates = (*tp.cell_rates(K, runs.cover), dbar_ref)
     while not s.finished(tp.t_final_h):
         try:
             s, rec = _tissue_step(s, compensator, target, rates, tp, sens)
