@@ -2,9 +2,10 @@
 
     python benchmarks/mode1_growth.py MODES_DIR [--preset paper] [--peak 0.2]
                                       [--rate 2.0] [--t-final 0.2] [--out DIR]
+                                      [--set KEY=VALUE ...]
 
 MODES_DIR holds a finished ``vfedema modes`` analysis (``modes.json``, ``modes.h5``) of
-the preset. The tissue run starts at mu = 1 + v, v the real part of mode 1 scaled to the
+the preset (with the same ``--set`` overrides, which the tissue run takes too). The tissue run starts at mu = 1 + v, v the real part of mode 1 scaled to the
 peak ``--peak`` (the modes' matvecs cap a cell's change at growth.dmu_peak_max, 0.2),
 with the perturbation dynamics about the unswollen fold (``tissue.forcing =
 "damage-change"``, ``compensation.target = "unswollen"``) and K = (rate + H) / sigma_1,
@@ -34,6 +35,7 @@ def main() -> None:
     ap.add_argument("--t-final", type=float, default=0.2, help="h")
     ap.add_argument("--dt", type=float, default=0.02, help="tissue step (h)")
     ap.add_argument("--out", type=Path, default=Path("runs/bench-mode1"))
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override (repeatable)")
     a = ap.parse_args()
 
     from vfedema.api import tissue_case
@@ -50,6 +52,7 @@ def main() -> None:
     start = a.out / "mu_start.npy"
     np.save(start, 1.0 + v)
     sets = (
+        *a.set,
         f"swelling.file={start}",
         "tissue.forcing=damage-change",
         "compensation.target=unswollen",

@@ -172,6 +172,56 @@ def test_modes_of_the_coarse_fold(tmp_path):
         assert (tmp_path / "m" / name).stat().st_size > 5000
 
 
+# the coarse fold held off the contact plane (a wider prephonatory gap, and 600 Pa to
+# keep it oscillating): its damage then responds to swelling smoothly enough for modes
+OPEN_COARSE = ("fluid.half_gap=0.05", "voicing.psub_pa=600", "time.n_steps=8192")
+
+
+@pytest.mark.slow
+def test_a_coarse_fold_run_along_mode_1_grows_at_its_rate(tmp_path):
+    """On the coarse M5 fold without collision, mode 1 of the cover (11 matvecs) has a
+    residual below 10%, which is its matvec's additivity defect; a tissue run of the
+    perturbation dynamics started at 1 + v_1 (peak 0.05) grows along v_1 at the rate
+    K sigma_1 - H set to 2/h (forward Euler per 0.02 h step: 1.961/h): measured over
+    0.08 h, 1.70/h here (-13%; sigma_1 is uncertain by its 8% residual, and the rate
+    drifts as the part of mu - 1 off v_1 grows; the paper fold: 1.84/h, -6%). With the
+    collision, as in the coarse preset, the additivity defect is 16-49% and such a run
+    does not grow at the modes' rate."""
+    import h5py
+
+    from vfedema.api import tissue_case
+    from vfedema.io import TissueStore
+
+    sets = (*OPEN_COARSE, "output.field_every=0", "output.audio=false", "output.figures=never")
+    mode_sets = (*sets, "modes.count=1", "modes.max_matvecs=12", "modes.region=cover")
+    rep = modes_case("coarse", tmp_path / "m", overrides=mode_sets, workers=2)
+    assert rep["base_run"]["impact_stress_max_dyn_cm2"] == 0.0  # no collision
+    assert rep["residuals"][0] < 0.1
+    assert (
+        rep["additivity_defects"][0] <= rep["residuals"][0] <= rep["additivity_defects"][0] + rep["krylov_residuals"][0]
+    )
+    with h5py.File(tmp_path / "m" / "modes.h5") as f:
+        v = np.asarray(f["modes/real"][0], dtype=float)
+        w = np.asarray(f["mesh/volumes"][()], dtype=float)
+    sigma1, H, rate, dt = rep["sigma"][0][0], rep["H_per_h"], 2.0, 0.02
+    v = v * 0.05 / np.abs(v).max()
+    np.save(tmp_path / "start.npy", 1.0 + v)
+    run = (
+        f"swelling.file={tmp_path / 'start.npy'}",
+        "tissue.forcing=damage-change",
+        "compensation.target=unswollen",
+        f"tissue.K={(rate + H) / sigma1}",
+        "tissue.t_final_h=0.08",
+        f"tissue.dt_max_h={dt}",
+    )
+    s = TissueStore(tissue_case("coarse", tmp_path / "t", overrides=(*sets, *run), figures=False, workers=2)).read_all()
+    b = (s["mu"] - 1.0) @ (w * v) / np.sum(w * v * v)
+    t = np.asarray(s["t_h"])
+    assert t[-1] == pytest.approx(0.08) and t.size == 5
+    measured = np.log(b[-1] / b[0]) / t[-1]
+    assert measured == pytest.approx(np.log(1 + rate * dt) / dt, rel=0.2)
+
+
 def test_sweep_summary_and_stability_map(tmp_path):
     """A modes point's table row comes from its report; a two-key growth-rate sweep draws
     the stability map, marking per point whether Table II's K lie above K_c."""
@@ -266,6 +316,7 @@ def test_a_tissue_run_along_mode_1_grows_at_its_rate(tmp_path):
     np.testing.assert_allclose(b / b[0], euler, rtol=1e-3)
     measured = np.log(b[-1] / b[0]) / d["t_h"][-1]
     assert measured == pytest.approx(np.log(1 + lam * 0.02) / 0.02, rel=1e-3)
+
     # killed after its fourth run and resumed: the same path, and the unswollen fold's
     # damage, which the store keeps, is not run again
     class Killed(AlongMode1):
