@@ -5,8 +5,9 @@
                                       [--set KEY=VALUE ...]
 
 MODES_DIR holds a finished ``vfedema modes`` analysis (``modes.json``, ``modes.h5``) of
-the preset (with the same ``--set`` overrides, which the tissue run takes too). The tissue run starts at mu = 1 + v, v the real part of mode 1 scaled to the
-peak ``--peak`` (the modes' matvecs cap a cell's change at growth.dmu_peak_max, 0.2),
+the preset, with the same ``--set`` overrides (the tissue run takes them too). The
+tissue run starts at mu = 1 + v, v the real part of mode 1 scaled to the peak
+``--peak`` (the modes' matvecs cap a cell's change at growth.dmu_peak_max, 0.2),
 with the perturbation dynamics about the unswollen fold (``tissue.forcing =
 "damage-change"``, ``compensation.target = "unswollen"``) and K = (rate + H) / sigma_1,
 so that the predicted growth rate is lambda_1 = K sigma_1 - H = ``--rate`` (1/h). It

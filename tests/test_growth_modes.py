@@ -197,9 +197,8 @@ def test_a_coarse_fold_run_along_mode_1_grows_at_its_rate(tmp_path):
     rep = modes_case("coarse", tmp_path / "m", overrides=mode_sets, workers=2)
     assert rep["base_run"]["impact_stress_max_dyn_cm2"] == 0.0  # no collision
     assert rep["residuals"][0] < 0.1
-    assert (
-        rep["additivity_defects"][0] <= rep["residuals"][0] <= rep["additivity_defects"][0] + rep["krylov_residuals"][0]
-    )
+    # the triangle inequality: the residual is the defect to within what ARPACK left
+    assert abs(rep["residuals"][0] - rep["additivity_defects"][0]) <= rep["krylov_residuals"][0] + 1e-12
     with h5py.File(tmp_path / "m" / "modes.h5") as f:
         v = np.asarray(f["modes/real"][0], dtype=float)
         w = np.asarray(f["mesh/volumes"][()], dtype=float)

@@ -14,11 +14,11 @@ The modes come from ARPACK (:func:`scipy.sparse.linalg.eigs`, ``which="LR"``) on
 matvec. ARPACK's own convergence test trusts the Arnoldi relation, which does not see the
 noise of the matvec; so each returned pair is checked with a fresh matvec of its
 eigenvector, ``||G v - sigma v|| / ||G v||``, which cannot be smaller than the matvec's
-relative noise (:func:`matvec_noise` measures that noise). Nor smaller than its
-additivity defect: an eigenvector is a combination sum_i c_i v_i of the vectors the
-Arnoldi process passed to the matvec, and ARPACK's pair is exact for the combination
-sum_i c_i G v_i of their matvecs; a finite-difference matvec that is not linear in v
-gives something else for the vector itself. :class:`ModeResult` reports that
+relative noise (:func:`matvec_noise` measures that noise). Nor, once ARPACK has
+converged, smaller than its additivity defect: an eigenvector is a combination
+sum_i c_i v_i of the vectors the Arnoldi process passed to the matvec, and a converged
+pair is exact for the combination sum_i c_i G v_i of their matvecs; a finite-difference
+matvec that is not linear in v gives something else for the vector itself. :class:`ModeResult` reports that
 additivity defect ||G v - sum_i c_i G v_i|| / ||G v|| beside each residual, and the
 part ARPACK left, ||sum_i c_i G v_i - sigma v|| / ||G v||, from the same matvecs.
 """
