@@ -117,6 +117,7 @@ def test_modes_resume_from_their_stored_matvecs(tmp_path):
     assert b["sigma"] == a["sigma"]
     stored = json.loads((tmp_path / "m" / "modes.json").read_text())
     assert stored["sigma"] == a["sigma"]
+    assert {"vfedema_version", "git_commit"} <= set(stored["provenance"]) and "[modes]" in stored["config"]
     with h5py.File(tmp_path / "m" / "modes.h5") as f:
         re = f["modes/real"][()]
         region = f["region"][()].astype(bool)

@@ -422,7 +422,8 @@ def modes_case(
 ) -> dict:
     """The growth-mode analysis (``[modes]``; issue 16): writes ``out_dir/modes.json``
     (eigenvalues sigma in the unit of the damage measure, growth rates lambda in 1/h,
-    K_c* against the paper's K_c, residuals, cosines with dmu*, noise, cost),
+    K_c* against the paper's K_c, residuals and their split, cosines with dmu*, noise,
+    cost; and the configuration and provenance),
     ``modes.h5`` and ``modes.xdmf`` (the mode fields per cell); matvecs are kept in
     ``out_dir/matvecs/`` so that a killed analysis resumes. The runs go to ``executor``,
     else to one opened for them (``scheduler``, ``workers``, ``[execution]``), or to
@@ -443,7 +444,7 @@ def modes_case(
         report, arrays = growth_modes(cfg, out_dir, executor=executor)
     if out_dir is not None:
         out_dir = Path(out_dir)
-        write_json(out_dir / "modes.json", report)
+        write_json(out_dir / "modes.json", {**report, "config": to_toml(cfg), "provenance": provenance()})
         res, mesh = arrays["result"], arrays["mesh"]
         _modes_h5(out_dir / "modes.h5", mesh, arrays["volumes"], arrays["cells"], res, arrays["dmu_star"], to_toml(cfg))
         _modes_xdmf(out_dir / "modes.h5", out_dir / "modes.xdmf", res.vectors.shape[1], mesh.n_nodes, mesh.n_cells)
