@@ -11,8 +11,8 @@ run's compensation starts them; the root by their secant). It prints each root, 
 residuals of a quadratic fit in e, the compensation's tolerance in p_sub
 (``compensation.tol_pa`` over the slope), and what step k + 1's first guess was and how
 far it missed the root at e = 1. A smooth p_sub along the step (fit residuals far below
-the tolerance) means a first guess misses by what it does not know of the new step's
-direction, not by noise of the root.
+the tolerance) means a first guess misses by what the stored steps do not tell of the
+new one (how p_sub's curvature along the path changes), not by noise of the root.
 """
 
 from __future__ import annotations

@@ -19,7 +19,13 @@ from pathlib import Path
 from .errors import UserError
 from .execution.settings import ExecutionOptions
 from .solid.settings import MU_RANGE, NU_RANGE, SolidParameters
-from .tissue.settings import CompensationOptions, GrowthParameters, ModesOptions, TissueParameters
+from .tissue.settings import (
+    CompensationOptions,
+    GrowthParameters,
+    ModesOptions,
+    TissueParameters,
+    forcing_target_problem,
+)
 from .units import PA
 from .voicing.settings import (
     BETA_RANGE,
@@ -316,11 +322,9 @@ def _check_pairs(cfg: Config) -> None:
         raise ConfigError(
             f"damage.ser_form = 'reference-code' is defined for solid.law = 'svk' only (got {cfg.solid.law!r})"
         )
-    if cfg.tissue.forcing == "damage-change" and cfg.compensation.target != "unswollen":
-        raise ConfigError(
-            "tissue.forcing = 'damage-change' needs compensation.target = 'unswollen' (got "
-            f"{cfg.compensation.target!r}): the perturbation dynamics about the unswollen fold hold its loudness"
-        )
+    why = forcing_target_problem(cfg.tissue, cfg.compensation)
+    if why:
+        raise ConfigError(why)
 
 
 def preset_names() -> list[str]:

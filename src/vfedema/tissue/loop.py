@@ -20,6 +20,7 @@ from .compensation import CompensationError, CompensationResult, compensate, com
 from .evaluator import InProcessRuns, VoicingOutcome, VoicingRuns, _prms_and_result
 from .growth import growth_analysis_key, growth_rate_analysis, growth_rate_report, runs_side_by_side
 from .ode import K_FROM, euler_step_size, euler_update, swelling_rate
+from .settings import forcing_target_problem
 
 log = logging.getLogger(__name__)
 
@@ -352,11 +353,9 @@ class _Output:
 def _reference_run(cfg: Config, ev):
     """The unswollen fold's run at the nominal p_sub, where the configuration needs it
     (``compensation.target = "unswollen"``), else None."""
-    if cfg.tissue.forcing == "damage-change" and cfg.compensation.target != "unswollen":
-        raise ParameterError(
-            "tissue.forcing = 'damage-change' needs compensation.target = 'unswollen' "
-            "(the perturbation dynamics about the unswollen fold hold its loudness)"
-        )
+    why = forcing_target_problem(cfg.tissue, cfg.compensation)  # also refused on reading
+    if why:
+        raise ParameterError(why)
     if cfg.compensation.target != "unswollen":
         return None
     return ev.run(np.ones(ev.mesh.n_cells), cfg.voicing.psub_pa)

@@ -177,6 +177,18 @@ class CompensationOptions:
         return self.workers or (1 if warm else 2)
 
 
+def forcing_target_problem(tissue: TissueParameters, compensation: CompensationOptions) -> str | None:
+    """Why ``tissue.forcing`` and ``compensation.target`` do not go together, or None:
+    "damage-change" (the perturbation dynamics about the unswollen fold) needs the
+    unswollen fold's loudness as the target."""
+    if tissue.forcing == "damage-change" and compensation.target != "unswollen":
+        return (
+            "tissue.forcing = 'damage-change' needs compensation.target = 'unswollen' (got "
+            f"{compensation.target!r}): the perturbation dynamics about the unswollen fold hold its loudness"
+        )
+    return None
+
+
 @dataclass(frozen=True)
 class GrowthParameters:
     """cover_volume_increase (fraction), dpsub_pa (FD step, Pa), lambda_fast/slow (1/h),
