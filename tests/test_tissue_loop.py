@@ -49,6 +49,13 @@ def test_tissue_step_euler_then_compensation_at_the_new_swelling():
         "compensation_guess_from": "time extrapolation",
         "compensation_run_walls_s": [],  # the stand-in's compensation keeps no runs
         "compensation_runs_stopped_early": 0,
+        # Euler's local error h |f_n - f_(n+1)| / 2 (in mu; the same in every cell here)
+        "step_integrator": "euler",
+        "step_order": 1,
+        "step_error_estimate": pytest.approx(0.025 * (0.1 - (1e-5 * 1e3 - tp.H * 0.005))),
+        "step_error_norm": "rms",
+        "step_attempts": 1,
+        "step_rejected": [],
     }
     # the next step starts from where this step's run ended (its warm start)
     assert new.warm is rec.end and new.prev_mu is s.mu

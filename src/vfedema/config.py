@@ -192,6 +192,7 @@ RANGES: dict[str, tuple[float | None, float | None]] = {
     "tissue.dt_max_h": (1e-6, 100.0),
     "tissue.dmu_max": (1e-4, 0.5),
     "tissue.t_final_h": (0.0, 1000.0),
+    "tissue.tol": (1e-7, 0.5),
     "compensation.dp_fd_pa": (0.01, 500.0),
     "compensation.tol_pa": (1e-9, 1.0),
     "compensation.max_iter": (1, 100),

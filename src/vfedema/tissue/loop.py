@@ -19,7 +19,16 @@ from ..voicing.settings import WarmStart
 from .compensation import CompensationError, CompensationResult, compensate, compensate_parallel
 from .evaluator import InProcessRuns, VoicingOutcome, VoicingRuns, _prms_and_result
 from .growth import growth_analysis_key, growth_rate_analysis, growth_rate_report, runs_side_by_side
-from .ode import K_FROM, euler_step_size, euler_update, swelling_rate
+from .ode import (
+    K_FROM,
+    ab2_update,
+    controlled_step,
+    error_norm,
+    euler_step_size,
+    euler_update,
+    local_error,
+    swelling_rate,
+)
 from .settings import forcing_target_problem
 
 log = logging.getLogger(__name__)
@@ -216,6 +225,7 @@ class _Stand:
     prev_mu: np.ndarray | None = None
     warm: WarmStart | None = None
     secant_error: float | None = None  # the last step's p_sub minus its swelling secant (Pa)
+    prev_rate: np.ndarray | None = None  # the rate of the step before (1/h; AB2's f_(n-1))
 
     def finished(self, t_final_h: float) -> bool:
         return self.dt == 0.0 or self.t >= t_final_h * (1 - 1e-12)
@@ -283,26 +293,27 @@ def _compensate_warm_or_rest(compensator: Compensator, mu, target, guess, slope,
         return compensator(mu, target, guess, slope, correction, None), str(exc)
 
 
-def _tissue_step(
-    s: _Stand, compensator: Compensator, target: float, rates: tuple, tp, sens: Sensitivity | None = None
-) -> tuple[_Stand, object]:
-    """One tissue step from ``s``: forward Euler on mu, the compensated voicing run at
-    the new swelling (from the predicted p_sub, starting where the last run ended), the
-    new rate and step size; the new stand and the step's record (its summary with the
-    compensation's history and guess); ``rates``: (K, H) per cell of eq. (12) and the
-    damage subtracted from the run's (0, or the unswollen fold's: ``tissue.forcing``)."""
-    mu = euler_update(s.mu, s.rate, s.dt)
-    t = s.t + s.dt
+# the attempts an adaptive tissue step may take before the run stops (each one a
+# compensated voicing run; the controller shrinks the step at least 5x in 8 of them)
+MAX_ATTEMPTS = 8
+
+
+class StepRejectedError(TissueRunError):
+    """An adaptive tissue step whose error estimate stays above ``tissue.tol`` after
+    :data:`MAX_ATTEMPTS` ever smaller attempts."""
+
+
+def _voicing_at(s: _Stand, mu: np.ndarray, t: float, compensator: Compensator, target: float, sens):
+    """The compensated voicing run at swelling ``mu`` and tissue time ``t`` (h), from
+    the predicted p_sub and starting where the last accepted run ended: the
+    compensation and the step's summary entries (its history, first guess and how it
+    was made, the runs' wall times)."""
     guess, how, secant = _predict_psub(s, mu, t, sens)
     slope = s.slope if s.slope is not None or sens is None else sens.dprms_dpsub
     comp, warm_note = _compensate_warm_or_rest(compensator, mu, target, guess, slope, s.correction, s.warm)
-    out = comp.result
     tried = _with_summary(comp.tried)
-    K, H, dbar_ref = rates
-    rate = swelling_rate(mu, out.damage(tp.measure) - dbar_ref, K, H)
-    dt = euler_step_size(rate, tp, t)
     summary = {
-        **out.summary,
+        **comp.result.summary,
         "compensation_history_pa": comp.history,
         "compensation_guess_pa": guess,
         "compensation_guess_from": how,
@@ -313,10 +324,87 @@ def _tissue_step(
         **({"compensation_warm_start_failed": warm_note} if warm_note else {}),
         **({"compensation_secant_pa": secant} if secant is not None else {}),
     }
-    rec = _record(t, out, comp.runs, comp.slope_pa_per_pa, rate, dt, mu, summary)
+    return comp, guess, secant, summary
+
+
+def _next_step_size(tp, rate: np.ndarray, t: float, dt: float, err: float, order: int) -> float:
+    """The next tissue step (h): the paper's rule (``"euler"``), or the controller's
+    (:func:`~.ode.controlled_step`), capped by ``tissue.dt_max_h``; never past
+    ``tissue.t_final_h``."""
+    if tp.integrator == "euler":
+        return euler_step_size(rate, tp, t)
+    return max(min(controlled_step(dt, err, tp.tol, order), tp.dt_max_h, tp.t_final_h - t), 0.0)
+
+
+def _tissue_step(
+    s: _Stand,
+    compensator: Compensator,
+    target: float,
+    rates: tuple,
+    tp,
+    sens: Sensitivity | None = None,
+    volumes: np.ndarray | None = None,
+) -> tuple[_Stand, object]:
+    """One tissue step from ``s``: mu advanced by the integrator (``tissue.integrator``:
+    forward Euler, or AB2 with its error control), the compensated voicing run at the
+    new swelling (from the predicted p_sub, starting where the last run ended), the new
+    rate and step size; the new stand and the step's record (its summary with the
+    compensation's history and guess, and the step's local error estimate in mu,
+    :func:`~.ode.local_error` in the norm ``tissue.error_norm`` with the cell volumes
+    ``volumes``; for "adaptive" also its attempts, each rejected one with its size and
+    error); ``rates``: (K, H) per cell of eq. (12) and the damage subtracted from the
+    run's (0, or the unswollen fold's: ``tissue.forcing``)."""
+    K, H, dbar_ref = rates
+    adaptive = tp.integrator == "adaptive"
+    volumes = np.ones(s.mu.size) if volumes is None else volumes
+    h_prev = s.history[-1][0] - s.history[-2][0] if len(s.history) >= 2 else None
+    prev_rate = s.prev_rate if adaptive and h_prev else None
+    order = 2 if prev_rate is not None else 1
+    dt, rejected = s.dt, []
+    for _ in range(MAX_ATTEMPTS):
+        mu = ab2_update(s.mu, s.rate, prev_rate, dt, h_prev) if adaptive else euler_update(s.mu, s.rate, dt)
+        t = s.t + dt
+        comp, guess, secant, summary = _voicing_at(s, mu, t, compensator, target, sens)
+        rate = swelling_rate(mu, comp.result.damage(tp.measure) - dbar_ref, K, H)
+        est = local_error(s.mu, s.rate, rate, mu, dt, h_prev if order == 2 else None)
+        err = error_norm(est, volumes, tp.error_norm)
+        if not adaptive or err <= tp.tol:
+            break
+        rejected.append({"dt_h": dt, "error": err, "runs": comp.runs})
+        log.info("tissue step of %.4g h rejected: error %.3g > tol %.3g", dt, err, tp.tol)
+        dt = controlled_step(dt, err, tp.tol, order, fac_max=0.9)
+    else:
+        raise StepRejectedError(
+            f"the tissue step from t = {s.t:.6g} h was rejected {MAX_ATTEMPTS} times (last: {dt:.4g} h, error "
+            f"{err:.3g} > tissue.tol = {tp.tol:.3g}): the swelling rate is not smooth enough for this tolerance"
+        )
+    out = comp.result
+    summary.update(
+        step_integrator=tp.integrator,
+        step_order=order,
+        step_error_estimate=err,
+        step_error_norm=tp.error_norm,
+        step_attempts=len(rejected) + 1,
+        step_rejected=rejected,
+    )
+    new_dt = _next_step_size(tp, rate, t, dt, err, order)
+    runs = comp.runs + sum(r["runs"] for r in rejected)
+    rec = _record(t, out, runs, comp.slope_pa_per_pa, rate, new_dt, mu, summary)
     history = [s.history[-1], (t, comp.psub_pa)]
     secant_error = comp.psub_pa - secant if secant is not None else None
-    new = _Stand(t, mu, rate, dt, comp.slope_pa_per_pa, history, comp.psub_pa - guess, s.mu, out.end, secant_error)
+    new = _Stand(
+        t,
+        mu,
+        rate,
+        new_dt,
+        comp.slope_pa_per_pa,
+        history,
+        comp.psub_pa - guess,
+        s.mu,
+        out.end,
+        secant_error,
+        prev_rate=s.rate,
+    )
     return new, rec
 
 
@@ -446,6 +534,7 @@ def _resume(cfg: Config, store, n_cells: int, out_dir: Path, ev):
         prev.mu if prev is not None else None,
         last.end,
         last.psub_pa - secant_last if secant_last is not None else None,
+        prev_rate=prev.rate if prev is not None else None,
     )
     return K, target, stand, sens
 
@@ -511,8 +600,8 @@ def run_tissue(
     rates = (*tp.cell_rates(K, runs.cover), dbar_ref)
     while not s.finished(tp.t_final_h):
         try:
-            s, rec = _tissue_step(s, compensator, target, rates, tp, sens)
-        except CompensationError as exc:
+            s, rec = _tissue_step(s, compensator, target, rates, tp, sens, runs.volumes)
+        except (CompensationError, StepRejectedError) as exc:
             # the steps so far stay in the store; the reason is recorded with them
             store.set_status(f"stopped at t = {s.t + s.dt:.6g} h: {exc}")
             raise

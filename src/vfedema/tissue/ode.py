@@ -5,8 +5,17 @@
 ``dbar`` is the voicing-period mean of the chosen damage measure (erg cm^-3 s^-1), K
 the damage sensitivity with the paper's unit "cm^3/erg" (Table II; K dbar is read as a
 rate per hour, the unit conversion and the voicing duty cycle are absorbed in K), H the
-healing rate (1/h, default ln 2 / 5 h: half-life 5 h). Forward Euler with
-dt = min(dt_max, dmu_max / max|d mu/dt|).
+healing rate (1/h, default ln 2 / 5 h: half-life 5 h).
+
+Two integrators (``tissue.integrator``):
+
+- "euler": the paper's forward Euler with dt = min(dt_max, dmu_max / max|d mu/dt|);
+- "adaptive": variable-step second-order Adams-Bashforth (AB2), one rate evaluation
+  (one compensated voicing run) per accepted step, with Milne's a-posteriori estimate
+  of its local error from the trapezoidal rule through the new rate, and a step-size
+  controller on that error against ``tissue.tol`` (absolute, in mu) in the norm
+  ``tissue.error_norm``; a step whose error exceeds the tolerance is retried smaller.
+  The first step, with no earlier rate, is forward Euler under the same control.
 """
 
 from __future__ import annotations
@@ -21,9 +30,13 @@ __all__ = [
     "K_FROM",
     "MEASURES",
     "TissueParameters",
+    "ab2_update",
     "constant_damage_solution",
+    "controlled_step",
+    "error_norm",
     "euler_step_size",
     "euler_update",
+    "local_error",
     "swelling_rate",
 ]
 
@@ -55,3 +68,51 @@ def constant_damage_solution(mu0, dbar, K: float, H: float, t_h):
         return mu0 + K * np.asarray(dbar) * t_h
     eq = K * np.asarray(dbar) / H
     return 1.0 + eq + (mu0 - 1.0 - eq) * np.exp(-H * t_h)
+
+
+def ab2_update(mu, rate, prev_rate, dt_h: float, prev_dt_h: float | None):
+    """mu(t + h) by variable-step Adams-Bashforth 2 from the rates at t (``rate``) and
+    at t - h_prev (``prev_rate``): mu + h [(1 + w/2) f_n - (w/2) f_(n-1)], w = h / h_prev;
+    forward Euler where there is no earlier rate (``prev_rate`` None)."""
+    mu, rate = np.asarray(mu), np.asarray(rate)
+    if prev_rate is None or not prev_dt_h:
+        return mu + dt_h * rate
+    w = dt_h / prev_dt_h
+    return mu + dt_h * ((1.0 + 0.5 * w) * rate - 0.5 * w * np.asarray(prev_rate))
+
+
+def local_error(mu, rate, new_rate, mu_new, dt_h: float, prev_dt_h: float | None) -> np.ndarray:
+    """The local error (in mu, per cell) of the step from ``mu`` to ``mu_new`` made with
+    :func:`ab2_update`, by Milne's device: against the trapezoidal rule through the rate
+    at the new point, mu_C = mu + h (f_n + f_(n+1)) / 2. With w = h / h_prev the local
+    errors are -h^3 y3 (1/6 + 1/(4 w)) for AB2 and +h^3 y3 / 12 for the trapezoid (y3
+    the third derivative), so AB2's is (mu_new - mu_C) (2 w + 3) / (3 w + 3) (5/6 at
+    w = 1); for the Euler step (no ``prev_dt_h``) it is mu_new - mu_C =
+    h (f_n - f_(n+1)) / 2, Euler's h^2 y'' / 2."""
+    trap = np.asarray(mu) + 0.5 * dt_h * (np.asarray(rate) + np.asarray(new_rate))
+    diff = np.asarray(mu_new) - trap
+    if not prev_dt_h:
+        return diff
+    w = dt_h / prev_dt_h
+    return diff * (2.0 * w + 3.0) / (3.0 * w + 3.0)
+
+
+def error_norm(err: np.ndarray, volumes: np.ndarray, kind: str = "rms") -> float:
+    """The size of a per-cell error in mu: "rms", the volume-weighted root mean square
+    sqrt(sum V e^2 / sum V) (the few small cells the collision reaches, whose damage
+    scatters from run to run, weigh by their volume), or "max", the largest |e|."""
+    err = np.asarray(err, dtype=float)
+    if kind == "max":
+        return float(np.max(np.abs(err))) if err.size else 0.0
+    v = np.asarray(volumes, dtype=float)
+    return float(np.sqrt(np.sum(v * err * err) / np.sum(v)))
+
+
+def controlled_step(
+    dt_h: float, err: float, tol: float, order: int, *, fac_min: float = 0.2, fac_max: float = 4.0, safety: float = 0.9
+) -> float:
+    """The next step size (h): h * safety * (tol / err)^(1/(order+1)) (the local error
+    of a method of order p goes as h^(p+1)), the factor kept within [fac_min, fac_max]."""
+    if not err > 0:
+        return dt_h * fac_max
+    return dt_h * min(fac_max, max(fac_min, safety * (tol / err) ** (1.0 / (order + 1))))

@@ -27,12 +27,14 @@ K_FROM = {"": None, "fast": "K_fast", "slow": "K_slow", "critical": "K_c"}
 
 
 FORCINGS = ("damage", "damage-change")
+INTEGRATORS = ("euler", "adaptive")
+ERROR_NORMS = ("rms", "max")
 
 
 @dataclass(frozen=True)
 class TissueParameters:
     """K (cm^3/erg, Table II; for the impact stress cm^2/dyn), H (1/h), measure, Euler
-    step limits, final time (h).
+    step limits, final time (h), the integrator and its tolerance.
 
     ``K_from``: "" (use ``K``), or "fast", "slow", "critical": take K from the
     growth-rate analysis of this very configuration (eq. 17; K_fast gives
@@ -67,8 +69,20 @@ class TissueParameters:
     H_cover: float | None = None
     H_body: float | None = None
     forcing: str = "damage"
+    # the tissue-time integrator of eq. (12): "euler" (the paper's rule, dmu_max per
+    # step) or "adaptive" (AB2 with an error estimate per step: tol in mu, in the norm
+    # error_norm, "rms" by volume or "max" over cells; see tissue.ode)
+    integrator: str = "euler"
+    tol: float = 2e-3
+    error_norm: str = "rms"
 
     def __post_init__(self):
+        if self.integrator not in INTEGRATORS:
+            raise ParameterError(f"tissue.integrator = {self.integrator!r} must be one of {list(INTEGRATORS)}")
+        if self.error_norm not in ERROR_NORMS:
+            raise ParameterError(f"tissue.error_norm = {self.error_norm!r} must be one of {list(ERROR_NORMS)}")
+        if not self.tol > 0:
+            raise ParameterError(f"tissue.tol = {self.tol} must be > 0 (an absolute error in mu)")
         if self.forcing not in FORCINGS:
             raise ParameterError(f"tissue.forcing = {self.forcing!r} must be one of {list(FORCINGS)}")
         if self.K_from not in K_FROM:

@@ -1,0 +1,171 @@
+"""The tissue-time integrators (``tissue.integrator``) on eq. (12) with stand-in damage
+fields whose solutions are known in closed form, run through the whole tissue loop
+(compensation, store, resume)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from vfedema.config import Config, ConfigError, config_from_dict
+from vfedema.io import TissueStore
+from vfedema.mesh import box_mesh
+from vfedema.tissue.evaluator import VoicingOutcome
+from vfedema.tissue.loop import run_tissue
+from vfedema.tissue.ode import ab2_update, constant_damage_solution, controlled_step, error_norm, local_error
+
+H = math.log(2) / 5
+
+
+class LinearDamage:
+    """A stand-in fold whose damage does not depend on p_sub and is linear in the swelling,
+    dbar = s (a + b (mu - 1)) per cell (erg cm^-3 s^-1), and whose p_rms depends on p_sub
+    only, so that compensation holds p_sub and eq. (12) is linear per cell:
+    x = mu - 1, x' = K s a + (K s b - H) x."""
+
+    def __init__(self, a=1.0, b=0.0, fail_after=None):
+        self.mesh = box_mesh(1.0, 0.5, 1.0, 2, 2, 2)
+        self.volumes = self.mesh.cell_volumes()
+        self.cover = self.mesh.region_mask("cover")
+        x = self.mesh.points[self.mesh.tets].mean(axis=1)
+        self.shape = 1e4 * (1 + x[:, 1])
+        self.a, self.b, self.fail_after, self.runs = a, b, fail_after, 0
+
+    def unswollen_mu(self):
+        return np.ones(self.mesh.n_cells)
+
+    def run(self, mu, psub_pa, start=None, stop_band_pa=None):
+        self.runs += 1
+        if self.fail_after is not None and self.runs > self.fail_after:
+            raise KeyboardInterrupt("killed")
+        dbar = self.shape * (self.a + self.b * (mu - 1))
+        prms = 0.024 * (psub_pa / 400.0) ** 1.5
+        n = self.mesh.n_nodes
+        return VoicingOutcome(psub_pa, prms, dbar, dbar, {"p_rms_pa": prms}, np.zeros((n, 3)), np.zeros(4), np.zeros(4))
+
+    def exact(self, K, t):
+        c, lam = K * self.shape * self.a, K * self.shape * self.b - H
+        return 1.0 + c / lam * np.expm1(lam * t)
+
+
+def _cfg(**tissue):
+    return config_from_dict(
+        {"tissue": {"K": 2e-5, "t_final_h": 0.5, "H": H, **tissue}, "compensation": {"tol_pa": 1e-8}}, Config()
+    )
+
+
+def _run(tmp_path, name, ev, **tissue):
+    return TissueStore(run_tissue(_cfg(**tissue), tmp_path / name, evaluator=ev)).read_all()
+
+
+def test_ab2_and_its_error_estimate_on_a_cubic():
+    """On y' = 3 t^2 (y = t^3, y''' = 6) AB2 from exact rates misses by h^3 (1/6 + 1/(4 w))
+    * 6, and Milne's estimate from the trapezoid recovers that error exactly."""
+    for h, hp in ((0.1, 0.1), (0.1, 0.05), (0.05, 0.2)):
+        t = 1.0
+        y, f, fp = np.array([t**3]), np.array([3 * t**2]), np.array([3 * (t - hp) ** 2])
+        y1 = ab2_update(y, f, fp, h, hp)
+        true_err = (t + h) ** 3 - y1
+        w = h / hp
+        assert true_err == pytest.approx(6 * h**3 * (1 / 6 + 1 / (4 * w)), rel=1e-9)
+        est = local_error(y, f, np.array([3 * (t + h) ** 2]), y1, h, hp)
+        assert -est == pytest.approx(true_err, rel=1e-9)
+    # without an earlier rate: Euler, and its error h^2 y'' / 2 (y = t^2: exact)
+    y1 = ab2_update(np.array([1.0]), np.array([2.0]), None, 0.1, None)
+    assert y1 == pytest.approx(1.2)
+    assert -local_error(np.array([1.0]), np.array([2.0]), np.array([2.2]), y1, 0.1, None) == pytest.approx(
+        1.1**2 - 1.2
+    )
+
+
+def test_error_norm_and_controller():
+    vol = np.array([1.0, 1.0, 2.0])
+    e = np.array([0.0, 3e-3, -1e-3])
+    assert error_norm(e, vol, "max") == pytest.approx(3e-3)
+    assert error_norm(e, vol, "rms") == pytest.approx(math.sqrt((9e-6 + 2e-6) / 4))
+    assert controlled_step(0.1, 1e-3, 1e-3, 2, safety=1.0) == pytest.approx(0.1)
+    assert controlled_step(0.1, 8e-3, 1e-3, 2, safety=1.0) == pytest.approx(0.05)
+    assert controlled_step(0.1, 1e-9, 1e-3, 2) == pytest.approx(0.4)  # at most 4x
+    assert controlled_step(0.1, 1.0, 1e-3, 2) == pytest.approx(0.02)  # at least 1/5
+    assert controlled_step(0.1, 0.0, 1e-3, 2) == pytest.approx(0.4)
+
+
+def test_constant_damage_follows_the_closed_form(tmp_path):
+    """Constant damage: the adaptive run ends within tol (in mu, every cell) of the
+    closed form, and Euler at the paper's rule does not do better with its 5% steps."""
+    ev = LinearDamage()
+    K, tol = 2e-5, 1e-4
+    d = _run(tmp_path, "adaptive", ev, integrator="adaptive", tol=tol, error_norm="max")
+    exact = constant_damage_solution(1.0, ev.shape, K, H, d["t_h"][-1])
+    assert d["t_h"][-1] == pytest.approx(0.5)
+    assert np.max(np.abs(d["mu"][-1] - exact)) < tol
+    # every step records its estimate, below tol, and its attempts
+    steps = d["summary"][1:]
+    assert all(s["step_integrator"] == "adaptive" and s["step_error_estimate"] <= tol for s in steps)
+    assert [s["step_order"] for s in steps][:2] == [1, 2]
+    e = _run(tmp_path, "euler", LinearDamage(), dmu_max=0.05)
+    assert all(s["step_integrator"] == "euler" and s["step_attempts"] == 1 for s in e["summary"][1:])
+    assert np.max(np.abs(e["mu"][-1] - exact)) > np.max(np.abs(d["mu"][-1] - exact))
+
+
+def test_linear_damage_shows_second_order(tmp_path):
+    """Damage linear in mu (exponential solution): refining tol, the error of the
+    adaptive run falls as (number of steps)^-2 and Euler's as (steps)^-1."""
+    K = 2e-5
+    errs = {}
+    for method, levels in (("adaptive", (4e-4, 2.5e-5)), ("euler", (0.04, 0.01))):
+        for lv in levels:
+            ev = LinearDamage(a=1.0, b=20.0)
+            key = {"tol": lv} if method == "adaptive" else {"dmu_max": lv}
+            d = _run(tmp_path, f"{method}-{lv}", ev, integrator=method, error_norm="max", **key)
+            err = float(np.max(np.abs(d["mu"][-1] - ev.exact(K, d["t_h"][-1]))))
+            errs.setdefault(method, []).append((len(d["t_h"]) - 1, err))
+    for method, want in (("adaptive", 2.0), ("euler", 1.0)):
+        (n1, e1), (n2, e2) = errs[method]
+        assert n2 > 1.5 * n1
+        assert math.log(e1 / e2) / math.log(n2 / n1) == pytest.approx(want, abs=0.35), errs
+
+
+def test_a_step_too_large_is_rejected_and_retried(tmp_path):
+    """A first step far too large for tol is rejected (its runs counted in the step's
+    runs) and retried smaller; the accepted step meets tol."""
+    ev = LinearDamage(a=1.0, b=20.0)
+    d = _run(tmp_path, "r", ev, integrator="adaptive", tol=1e-5, error_norm="max", dmu_max=0.5, dt_max_h=1.0)
+    first = d["summary"][1]
+    assert first["step_attempts"] > 1 and len(first["step_rejected"]) == first["step_attempts"] - 1
+    assert all(r["error"] > 1e-5 for r in first["step_rejected"])
+    assert first["step_error_estimate"] <= 1e-5
+    rejected_runs = sum(r["runs"] for r in first["step_rejected"])
+    assert first["step_attempts"] <= rejected_runs < d["runs"][1]  # the step's runs count every attempt's
+    assert d["t_h"][1] < first["step_rejected"][0]["dt_h"]
+    assert int(np.sum(d["runs"])) == ev.runs
+
+
+def test_killed_mid_step_resumes_to_the_uninterrupted_store(tmp_path):
+    """Killed in the middle of a step that is being retried, the adaptive run resumes
+    from its last completed step and ends with the same store."""
+    tissue = dict(integrator="adaptive", tol=1e-5, error_norm="max", dmu_max=0.5)
+    ref = _run(tmp_path, "full", LinearDamage(a=1.0, b=20.0), **tissue)
+    assert ref["summary"][1]["step_attempts"] >= 2
+    cfg = _cfg(**tissue)
+    with pytest.raises(KeyboardInterrupt):
+        run_tissue(cfg, tmp_path / "cut", evaluator=LinearDamage(a=1.0, b=20.0, fail_after=2))
+    with pytest.raises(KeyboardInterrupt):  # and again later, mid-run
+        run_tissue(cfg, tmp_path / "cut", resume=True, evaluator=LinearDamage(a=1.0, b=20.0, fail_after=4))
+    run_tissue(cfg, tmp_path / "cut", resume=True, evaluator=LinearDamage(a=1.0, b=20.0))
+    res = TissueStore(tmp_path / "cut" / "tissue.h5").read_all()
+    for key in ("t_h", "mu", "psub_pa", "dt_h", "runs"):
+        np.testing.assert_array_equal(res[key], ref[key])
+    assert [s["step_error_estimate"] for s in res["summary"][1:]] == [
+        s["step_error_estimate"] for s in ref["summary"][1:]
+    ]
+
+
+def test_integrator_settings_are_checked():
+    for bad, match in (
+        ({"integrator": "rk4"}, "tissue.integrator"),
+        ({"error_norm": "l1"}, "tissue.error_norm"),
+        ({"tol": 0.0}, "tissue.tol"),
+    ):
+        with pytest.raises(ConfigError, match=match):
+            _cfg(**bad)
