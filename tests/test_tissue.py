@@ -631,3 +631,33 @@ def test_growth_rate_analysis_from_warm_starts_opens_one_worker_per_two_cores(mo
         assert local_width(vd) == width
     rest = config_from_dict({"voicing": {"start": "rest"}}, vd)
     assert local_width(rest) == runs_side_by_side(rest) == 2
+
+
+def test_top_volume_peak_of_a_known_field():
+    """The most swollen 1% of the volume: with 200 equal cells, the top two; the
+    boundary cell counts with the part of its volume inside."""
+    from vfedema.tissue.statistics import top_volume_peak
+
+    dmu = np.linspace(0.0, 0.199, 200)[::-1].copy()
+    q, mean, w = top_volume_peak(dmu, np.ones(200))
+    assert q == pytest.approx(0.198) and mean == pytest.approx((0.199 + 0.198) / 2)
+    assert w.sum() == pytest.approx(1.0) and np.count_nonzero(w) == 2
+    vol = np.ones(200)
+    vol[0] = 3.0  # the most swollen cell now holds 3/202 of the volume: more than 1%
+    q, mean, w = top_volume_peak(dmu, vol)
+    assert q == pytest.approx(0.199) and mean == pytest.approx(0.199) and w[0] == pytest.approx(1.0)
+
+
+def test_block_standard_error_of_whole_cycles():
+    """The standard error of a window mean from its blocks of whole cycles: equal
+    cycles give 0; blocks alternating between two values give their spread / sqrt(n)."""
+    from vfedema.voicing.cycles import Cycle
+    from vfedema.voicing.run import block_standard_error
+
+    same = [Cycle(k * 0.01, (k + 1) * 0.01, np.array([2.0, 3.0]) * 0.01, 0.0) for k in range(10)]
+    np.testing.assert_allclose(block_standard_error(same), 0.0, atol=1e-15)
+    vals = [1.0, 1.0, 3.0, 3.0, 1.0, 1.0, 3.0, 3.0, 1.0, 1.0]  # 5 blocks of 2: 1, 3, 1, 3, 1
+    cyc = [Cycle(k * 0.01, (k + 1) * 0.01, np.array([v]) * 0.01, 0.0) for k, v in enumerate(vals)]
+    means = np.array([1.0, 3.0, 1.0, 3.0, 1.0])
+    assert block_standard_error(cyc)[0] == pytest.approx(means.std(ddof=1) / np.sqrt(5))
+    assert block_standard_error(cyc[:1]) is None

@@ -73,9 +73,7 @@ def test_ab2_and_its_error_estimate_on_a_cubic():
     # without an earlier rate: Euler, and its error h^2 y'' / 2 (y = t^2: exact)
     y1 = ab2_update(np.array([1.0]), np.array([2.0]), None, 0.1, None)
     assert y1 == pytest.approx(1.2)
-    assert -local_error(np.array([1.0]), np.array([2.0]), np.array([2.2]), y1, 0.1, None) == pytest.approx(
-        1.1**2 - 1.2
-    )
+    assert -local_error(np.array([1.0]), np.array([2.0]), np.array([2.2]), y1, 0.1, None) == pytest.approx(1.1**2 - 1.2)
 
 
 def test_error_norm_and_controller():

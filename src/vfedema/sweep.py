@@ -106,6 +106,10 @@ PROGRESS_COLUMNS = {
     "psub_pa": "Pa (compensated p_sub at the last step)",
     "psub_increase_pct": "% over the unswollen p_sub",
     "peak_dmu_pct": "% (largest cell swelling)",
+    "peak_dmu_sem_pct": "% (standard error of peak_dmu_pct from the damage means' scatter)",
+    "top1_dmu_pct": "% (swelling exceeded by the most swollen 1% of the volume)",
+    "top1_mean_dmu_pct": "% (volume mean over the most swollen 1%)",
+    "top1_mean_dmu_sem_pct": "% (standard error of top1_mean_dmu_pct)",
     "mean_dmu_pct": "% (volume mean)",
     "mean_dmu_cover_pct": "% (cover volume mean)",
     "mean_dmu_body_pct": "% (body volume mean)",
@@ -264,7 +268,7 @@ def _tissue_summary(path: Path) -> dict:
     t = float(d["t_h"][-1])
     out = {"t_reached_h": t, "tissue_steps": len(d["t_h"]) - 1, "voicing_runs": int(sum(d["runs"]))}
     out["K"] = float(store.attrs().get("K", float("nan")))
-    out.update({k: v for k, v in statistics_at(d, t).items() if k != "t_h"})
+    out.update({k: v for k, v in statistics_at(d, t).items() if k not in ("t_h", "peak_region")})
     return out
 
 

@@ -3,7 +3,8 @@
 Layout:
   /mesh/{points, tets, cell_region, surface_nodes, plane_z, volumes}
   /steps/NNNNN/{mu, rate, dbar_viscous_dissipation, dbar_strain_energy_rate,
-                [dbar_impact_stress,] u_static, q_mid_latter, flow_latter}   attrs: t_h, dt_h, psub_pa, p_rms_pa, slope,
+                [dbar_impact_stress, sem_viscous_dissipation, sem_strain_energy_rate,]
+                u_static, q_mid_latter, flow_latter}   attrs: t_h, dt_h, psub_pa, p_rms_pa, slope,
                 runs, summary (JSON)
   /steps/NNNNN/{end_w, end_v, end_a[, end_a_prev]}   attr: end_period_s   where the
                 step's voicing run ended (free dofs; the next step's warm start), if recorded
@@ -42,7 +43,8 @@ STEP_ARRAYS = (
 )
 STEP_SCALARS = ("t_h", "dt_h", "psub_pa", "p_rms_pa", "slope", "runs")
 # arrays a step holds when its run gave them (stores written before the impact stress lack it)
-OPTIONAL_ARRAYS = ("dbar_impact_stress",)
+# (and the standard errors of the damage means, of runs over whole periods)
+OPTIONAL_ARRAYS = ("dbar_impact_stress", "sem_viscous_dissipation", "sem_strain_energy_rate")
 
 
 @dataclass
@@ -65,6 +67,10 @@ class StepRecord:
     summary: dict
     end: WarmStart | None = None  # where the step's voicing run ended
     dbar_impact_stress: np.ndarray | None = None  # dyn/cm^2 per cell
+    # the standard error of each damage mean per cell (erg cm^-3 s^-1), from the spread
+    # of whole-period blocks of the run's window; None for latter-half runs
+    sem_viscous_dissipation: np.ndarray | None = None
+    sem_strain_energy_rate: np.ndarray | None = None
 
 
 def _write_step(f, k: int, rec: StepRecord) -> None:

@@ -43,6 +43,7 @@ class VoicingOutcome:
     end: WarmStart | None = None  # where the run ended, for a warm start of the next
     impact_stress: np.ndarray | None = None  # time-averaged contact pressure per cell (dyn/cm^2)
     contact_cells: np.ndarray | None = None  # bool per cell: reached by the collision (contact_cells)
+    damage_sem: dict | None = None  # measure -> standard error of its mean per cell (VoicingResult.damage_sem)
 
     def damage(self, measure: str) -> np.ndarray:
         """The run's field of damage measure ``measure`` per cell (:data:`MEASURES`)."""
@@ -115,6 +116,7 @@ class VoicingEvaluator:
             end=res.end,
             impact_stress=res.impact_stress,
             contact_cells=contact_cells(self.mesh.tets, res.contact_nodes, res.contact_pressure_mean),
+            damage_sem=res.damage_sem,
         )
 
 

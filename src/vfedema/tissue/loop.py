@@ -144,6 +144,7 @@ def _record(t_h, out: VoicingOutcome, comp_runs, slope, rate, dt_h, mu, summary=
         flow_latter=out.flow_latter,
         summary=out.summary if summary is None else summary,
         end=out.end,
+        **{f"sem_{m}": v for m, v in (getattr(out, "damage_sem", None) or {}).items()},
     )
 
 

@@ -77,18 +77,17 @@ class TissueParameters:
     error_norm: str = "rms"
 
     def __post_init__(self):
-        if self.integrator not in INTEGRATORS:
-            raise ParameterError(f"tissue.integrator = {self.integrator!r} must be one of {list(INTEGRATORS)}")
-        if self.error_norm not in ERROR_NORMS:
-            raise ParameterError(f"tissue.error_norm = {self.error_norm!r} must be one of {list(ERROR_NORMS)}")
+        for name, allowed in (
+            ("integrator", INTEGRATORS),
+            ("error_norm", ERROR_NORMS),
+            ("forcing", FORCINGS),
+            ("K_from", K_FROM),
+            ("measure", MEASURES),
+        ):
+            if getattr(self, name) not in allowed:
+                raise ParameterError(f"tissue.{name} = {getattr(self, name)!r} must be one of {list(allowed)}")
         if not self.tol > 0:
             raise ParameterError(f"tissue.tol = {self.tol} must be > 0 (an absolute error in mu)")
-        if self.forcing not in FORCINGS:
-            raise ParameterError(f"tissue.forcing = {self.forcing!r} must be one of {list(FORCINGS)}")
-        if self.K_from not in K_FROM:
-            raise ParameterError(f"tissue.K_from = {self.K_from!r} must be one of {list(K_FROM)}")
-        if self.measure not in MEASURES:
-            raise ParameterError(f"tissue.measure = {self.measure!r} must be one of {list(MEASURES)}")
         if not self.K >= 0:
             raise ParameterError(f"tissue.K = {self.K} must be >= 0 (cm^3/erg)")
         if not self.H >= 0:

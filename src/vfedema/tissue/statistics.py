@@ -36,16 +36,66 @@ def swelling_statistics(d) -> dict:
     return stats
 
 
+TOP_FRACTION = 0.01  # the most swollen fraction of the fold's volume the field's peak is taken over
+
+
+def top_volume_peak(
+    dmu: np.ndarray, vol: np.ndarray, fraction: float = TOP_FRACTION
+) -> tuple[float, float, np.ndarray]:
+    """A peak of the swelling field that is a property of the field, not of one cell:
+    (the swelling exceeded by the most swollen ``fraction`` of the volume, the
+    volume-weighted mean swelling over that volume, the weight of each cell in that
+    mean), for one step's ``dmu`` (n_cells,) and the cell volumes ``vol`` (cm^3). The
+    cell on the fraction's boundary counts with the part of its volume inside."""
+    order = np.argsort(-dmu, kind="stable")
+    v = vol[order]
+    target = fraction * float(vol.sum())
+    before = np.cumsum(v) - v  # the volume of the cells more swollen than each
+    inside = np.clip(target - before, 0.0, v)  # the part of each cell's volume in the top fraction
+    k = int(np.searchsorted(np.cumsum(v), target))
+    w = np.zeros_like(vol, dtype=float)
+    w[order] = inside / target
+    return float(dmu[order[min(k, dmu.size - 1)]]), float(w @ dmu), w
+
+
+def damage_noise(d, measure: str | None = None) -> np.ndarray | None:
+    """The standard error (in mu, per step and cell) that the scatter of each step's
+    damage means puts into the swelling by the end of that step's successor: dt_k K_i
+    sem_(k,i) (the run at step k sets the rate of the step after it), from the stored
+    block standard errors of the damage means (``sem_<measure>``) and the K per cell
+    of the stored configuration; rows from step 0; None where the store has no
+    standard errors (latter-half runs)."""
+    from ..config import config_from_toml
+
+    measure = measure or str(d.get("measure", "viscous_dissipation"))
+    sem = d.get(f"sem_{measure}")
+    if sem is None or isinstance(sem, list):
+        return None
+    cfg = config_from_toml(d["config"], "the tissue run's configuration")
+    names = list(json.loads(d["region_names"]))
+    cover = d["cell_region"] == names.index("cover")
+    K, _ = cfg.tissue.cell_rates(float(d.get("K", cfg.tissue.K)), cover)
+    return np.asarray(d["dt_h"])[:, None] * K[None, :] * sem
+
+
 def statistics_at(d, t_h: float) -> dict | None:
     """The issue's result measures at tissue time ``t_h`` (h), linear in time between
     the two steps around it; None if the run did not get there. Percentages: p_sub
-    increase over step 0, peak local dmu, volume-mean dmu total/cover/body, volume
-    fraction with dmu above 5 / 10 %."""
+    increase over step 0, peak local dmu (and the region of its cell), the swelling
+    exceeded by the most swollen 1% of the volume and the mean over that 1%
+    (:func:`top_volume_peak`), volume-mean dmu total/cover/body, volume fraction with
+    dmu above 5 / 10 %. ``*_sem_pct``: the standard error of the peak cell's swelling
+    and of the top-1% mean that the scatter of the damage means (their whole-period
+    blocks) puts in them (:func:`damage_noise`; cells taken independent, steps too);
+    NaN for runs averaged over the latter half."""
     t = np.asarray(d["t_h"])
     if len(t) == 0 or t[-1] < t_h:
         return None
     s = swelling_statistics(d)
-    peak = d["mu"].max(axis=1) - 1
+    dmu_all = d["mu"] - 1
+    peak = dmu_all.max(axis=1)
+    vol = d["volumes"]
+    tops = [top_volume_peak(row, vol) for row in dmu_all]
     psub = np.asarray(d["psub_pa"])
     i = max(int(np.searchsorted(t, t_h)), 1) if len(t) > 1 else 0
     w = 0.0 if len(t) == 1 else (t_h - t[i - 1]) / (t[i] - t[i - 1])
@@ -54,11 +104,27 @@ def statistics_at(d, t_h: float) -> dict | None:
         a = np.asarray(a)
         return float(a[0]) if len(t) == 1 else float((1 - w) * a[i - 1] + w * a[i])
 
+    # the peak cell and its region at the step nearest t_h; the error bars of the peak
+    # and of the top-volume mean from the damage scatter of the steps before t_h
+    k = int(np.argmin(np.abs(t - t_h)))
+    names = list(json.loads(d["region_names"]))
+    cell = int(np.argmax(dmu_all[k]))
+    noise = damage_noise(d)
+    sem_peak = sem_top = float("nan")
+    if noise is not None:
+        before = noise[:k]  # the runs whose rates reached the state at step k
+        sem_peak = float(np.sqrt(np.sum(before[:, cell] ** 2)))
+        sem_top = float(np.sqrt(np.sum((before * tops[k][2][None, :]) ** 2)))
     return {
         "t_h": float(t_h),
         "psub_pa": at(psub),
         "psub_increase_pct": 100 * (at(psub) / float(psub[0]) - 1),
         "peak_dmu_pct": 100 * at(peak),
+        "peak_dmu_sem_pct": 100 * sem_peak,
+        "peak_region": names[int(d["cell_region"][cell])],
+        "top1_dmu_pct": 100 * at([tp[0] for tp in tops]),
+        "top1_mean_dmu_pct": 100 * at([tp[1] for tp in tops]),
+        "top1_mean_dmu_sem_pct": 100 * sem_top,
         "mean_dmu_pct": 100 * at(s["total"]),
         "mean_dmu_cover_pct": 100 * at(s["cover"]),
         "mean_dmu_body_pct": 100 * at(s["body"]),

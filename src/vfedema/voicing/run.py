@@ -91,6 +91,28 @@ class VoicingResult:
     window: tuple[int, int] | None = None
     whole_periods: bool = False
     end: WarmStart | None = None
+    # the standard error of each damage mean per cell (erg cm^-3 s^-1), from the spread
+    # of the means of whole-period blocks of the window (:func:`block_standard_error`):
+    # {"viscous_dissipation": (n_cells,), "strain_energy_rate": (n_cells,)}; None for a
+    # latter-half window (no whole cycles to block)
+    damage_sem: dict | None = None
+
+
+SEM_BLOCKS = 5  # blocks of whole cycles a window's damage means are split into for their standard error
+
+
+def block_standard_error(cycles: list, n_blocks: int = SEM_BLOCKS) -> np.ndarray | None:
+    """The standard error of the window mean of the stacked per-sample values over
+    whole ``cycles`` (:class:`~.cycles.Cycle`): the window split into ``n_blocks``
+    consecutive blocks of whole cycles (as equal as the count allows; at most one block
+    per cycle), each block's time mean, and std(block means, ddof = 1) / sqrt(blocks).
+    None with fewer than 2 cycles."""
+    nb = min(n_blocks, len(cycles))
+    if nb < 2:
+        return None
+    edges = np.linspace(0, len(cycles), nb + 1).round().astype(int)
+    means = np.stack([cycle_average(cycles[a:b])[0] for a, b in zip(edges[:-1], edges[1:])])
+    return means.std(axis=0, ddof=1) / np.sqrt(nb)
 
 
 def latter_half_start(n_samples: int) -> int:
@@ -294,12 +316,16 @@ class _Recorder:
             mean, _, t0, t1 = cycle_average(cycles)
             nc = self.vd_sum.size
             dt = self.model.settings.newmark.dt
+            sem = block_standard_error(cycles)
             return dict(
                 viscous_dissipation=mean[:nc],
                 strain_energy_rate=mean[nc : 2 * nc],
                 contact_pressure_mean=mean[2 * nc : -1],
                 window=(int(round(t0 / dt)), min(int(round(t1 / dt)), keep)),
                 whole_periods=True,
+                damage_sem=None
+                if sem is None
+                else {"viscous_dissipation": sem[:nc], "strain_energy_rate": sem[nc : 2 * nc]},
             )
         nav = max(self.n_avg, 1)
         return dict(
