@@ -625,12 +625,15 @@ def test_growth_rate_analysis_from_warm_starts_opens_one_worker_per_two_cores(mo
 
     from vfedema.tissue.growth import local_width, runs_side_by_side
 
-    vd = _cfg()
-    for cores, width in ((1, 1), (2, 1), (4, 2), (8, 3)):
+    vd = config_from_dict({"growth": {"error_bars": False}}, _cfg())
+    bars = _cfg()  # with error bars: 8 swollen runs after the base run
+    for cores, width, width_bars in ((1, 1, 1), (2, 1, 1), (4, 2, 2), (8, 3, 4)):
         monkeypatch.setattr(os, "cpu_count", lambda cores=cores: cores)
-        assert local_width(vd) == width
+        assert local_width(vd) == width and local_width(bars) == width_bars
     rest = config_from_dict({"voicing": {"start": "rest"}}, vd)
     assert local_width(rest) == runs_side_by_side(rest) == 2
+    rest = config_from_dict({"voicing": {"start": "rest"}}, bars)
+    assert local_width(rest) == runs_side_by_side(rest) == 8
 
 
 def test_top_volume_peak_of_a_known_field():
@@ -661,3 +664,61 @@ def test_block_standard_error_of_whole_cycles():
     means = np.array([1.0, 3.0, 1.0, 3.0, 1.0])
     assert block_standard_error(cyc)[0] == pytest.approx(means.std(ddof=1) / np.sqrt(5))
     assert block_standard_error(cyc[:1]) is None
+
+
+def test_growth_rate_uncertainty_on_a_cubic_response():
+    """A stand-in fold whose damage and p_rms respond to the swelling s v as cubics in s:
+    the forward and central estimates at dmu* and dmu*/2 are the closed-form secants,
+    the extrapolated D (Richardson on the central pair) is the exact derivative, and
+    the spread and uncertainty are those of the four secants about it."""
+    from vfedema.tissue.growth import fd_uncertainty
+
+    cover, vol, d0, v = _synthetic_damage(2, 40, 25)
+    rng = np.random.default_rng(3)
+    g1, g2, g3 = (rng.uniform(0.5, 1.5, 40) * 3e3 * (v > 0) for _ in range(3))
+    c1, c2, c3 = -0.04, 0.3, 2.0
+
+    def dbar(s):
+        return d0 + s * g1 + s**2 * g2 + s**3 * g3
+
+    def prms(s):
+        return 0.024 + s * c1 + s**2 * c2 + s**3 * c3
+
+    plus = (d0 * 1.02, 0.0246)
+
+    def est(size, central):
+        return growth_rate_terms(
+            "viscous_dissipation", H, size * v, d0, plus[0], dbar(size), 0.024, plus[1], prms(size), 10.0,
+            dbar_minus=dbar(-size) if central else None, prms_minus=prms(-size) if central else None,
+        )  # fmt: skip
+
+    e = {
+        "forward": est(1, False),
+        "forward_half": est(0.5, False),
+        "central": est(1, True),
+        "central_half": est(0.5, True),
+    }
+    u = fd_uncertainty(e, "forward")
+    nv = np.linalg.norm(v)
+    d = v / nv
+    dp = (d @ ((plus[0] - d0) / 10.0)) * -(c1 / nv) / ((plus[1] - 0.024) / 10.0)
+    exact = d @ g1 / nv + dp
+    assert u["D"]["extrapolated"] == pytest.approx(exact, rel=1e-9)
+    assert u["D"]["value"] == e["forward"].D
+    secants = [e[k].D for k in e]
+    assert u["D"]["spread"] == pytest.approx((max(secants) - min(secants)) / abs(exact), rel=1e-9)
+    assert u["D"]["uncertainty"] == pytest.approx(max(abs(x - exact) for x in secants), rel=1e-9)
+    assert u["D"]["extrapolated_forward"] == pytest.approx(2 * e["forward_half"].D - e["forward"].D)
+    assert u["K_c"]["uncertainty"] == pytest.approx(abs(e["forward"].K_c) * u["D"]["uncertainty"] / abs(e["forward"].D))
+    assert u["K_fast"]["extrapolated"] == pytest.approx((1.0 + H) / exact, rel=1e-9)
+    assert ("spread" in u["warning"]) == (u["D"]["spread"] > 0.1)
+    # a response linear in s: every estimate agrees, no spread and no warning
+    g2[:], g3[:], c2, c3 = 0.0, 0.0, 0.0, 0.0
+    e = {
+        "forward": est(1, False),
+        "forward_half": est(0.5, False),
+        "central": est(1, True),
+        "central_half": est(0.5, True),
+    }
+    u = fd_uncertainty(e, "central")
+    assert u["D"]["spread"] < 1e-12 and u["D"]["uncertainty"] < 1e-9 * abs(exact) and u["warning"] == ""

@@ -15,8 +15,8 @@ import warnings
 from pathlib import Path
 
 from . import enable_x64
-from .config import Config, load_config
-from .convergence import SERIES, parse_levels, run_convergence
+from .config import Config, ConfigError, load_config
+from .convergence import SERIES, parse_levels, run_convergence, run_tissue_time_convergence
 from .io.checked import prepare_out_dir
 from .mesh.from_config import generate_mesh, load_mesh, medial_node, mesh_from_config, swelling_from_config
 from .progress import Progress
@@ -161,8 +161,10 @@ def convergence_case(
     config="paper",
     out_dir="runs/convergence",
     *,
-    levels=SERIES,
+    levels=None,
     analysis="voicing",
+    study="mesh",
+    times=None,
     overrides=(),
     workers=None,
     scheduler=None,
@@ -173,9 +175,27 @@ def convergence_case(
     pairs or ``"11:1.0,15:0.75,..."``; default the shared series, 11 to 30 layers): the
     voicing measures (``analysis="voicing"``) or the growth-rate terms
     (``"growth-rate"``) per level, their observed order and h -> 0 estimate; see
-    :mod:`vfedema.convergence`. Returns the content of ``out_dir/convergence.json``."""
+    :mod:`vfedema.convergence`. With ``study="tissue-time"``: the tissue run's headline
+    measures at ``times`` (h) over levels of its step control (``levels``: "V1,V2,..."
+    of ``tissue.dmu_max``, or of ``tissue.tol`` for the adaptive integrator;
+    :func:`~vfedema.convergence.run_tissue_time_convergence`). Returns the content of
+    ``out_dir/convergence.json``."""
     enable_x64()
-    levels = parse_levels(levels) if isinstance(levels, str) else tuple(levels)
+    if study == "tissue-time":
+        return run_tissue_time_convergence(
+            config,
+            prepare_out_dir(out_dir),
+            levels=levels,
+            times=tuple(times) if times else None,
+            overrides=tuple(overrides),
+            workers=workers,
+            scheduler=scheduler,
+            announce=announce,
+            progress=progress,
+        )
+    if study != "mesh":
+        raise ConfigError(f"convergence study {study!r}: expected 'mesh' or 'tissue-time'")
+    levels = SERIES if levels is None else parse_levels(levels) if isinstance(levels, str) else tuple(levels)
     return run_convergence(
         config,
         prepare_out_dir(out_dir),

@@ -54,6 +54,19 @@ def _out_dir(text: str) -> Path:
     return Path(text)
 
 
+def _float_list(text: str) -> tuple[float, ...]:
+    """T1,T2,...: finite numbers, at least one (an empty list is refused, never "all")."""
+    import math
+
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected numbers separated by commas") from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r}: every value must be a finite number")
+    return values
+
+
 def _print_json(obj) -> None:
     print(json.dumps(obj, indent=2))
 
@@ -193,13 +206,27 @@ def _cmd_growth_rate(args) -> int:
         scheduler=args.scheduler,
         announce=_announce,
     )
-    from .tissue.settings import K_UNITS
+    from .tissue.settings import K_UNITS, MEASURE_UNITS
 
     for measure, g in out["measures"].items():
+        u = g.get("uncertainty")
+
+        def pm(key, fmt, g=g, u=u):
+            return f"{g[key]:{fmt}}" + (f" ± {u[key]['uncertainty']:.2g}" if u else "")
+
         print(
-            f"{measure}: D = {g['D']:.4g}  K_c = {g['K_c']:.3g}  K_fast = {g['K_fast']:.3g}  "
-            f"K_slow = {g['K_slow']:.3g} {K_UNITS[measure]}"
+            f"{measure}: D = {pm('D', '.4g')}  K_c = {pm('K_c', '.3g')}  K_fast = {pm('K_fast', '.3g')}  "
+            f"K_slow = {pm('K_slow', '.3g')} {K_UNITS[measure]}"
         )
+        if u:
+            e = u["D"]
+            print(
+                "  D by finite difference: "
+                + ", ".join(f"{k} {v:.4g}" for k, v in e["estimates"].items())
+                + f"; extrapolated {e['extrapolated']:.4g}, spread {e['spread']:.1%} ({MEASURE_UNITS[measure]})"
+            )
+            if u["warning"]:
+                print(f"  warning: {u['warning']}")
     print(f"wrote {args.out}/growth_rate.json ({out['wall_s']:.0f} s)")
     return 0
 
@@ -274,24 +301,37 @@ def _cmd_convergence(args) -> int:
             args.out,
             **({"levels": args.levels} if args.levels else {}),
             analysis=args.analysis,
+            study=args.study,
+            times=args.times,
             overrides=tuple(args.set or ()),
             workers=args.workers,
             scheduler=args.scheduler,
             announce=_announce,
             progress=progress,
         )
-    for lv in sorted(out["levels"], key=lambda lv: -lv["h_cm"]):
-        mark = "  (paper mesh)" if lv["paper_mesh"] else ""
-        print(
-            f"NZ{lv['nz']} size {lv['size_factor']:g}: {lv['tets']} tets, h {lv['h_cm']:.4f} cm, {lv['status']}{mark}"
-        )
+    if out["analysis"] == "tissue-time":
+        for lv in sorted(out["levels"], key=lambda lv: -lv["level"]):
+            s = lv["summary"]
+            regions = ", ".join(f"{t} h: {r}" for t, r in lv["peak_region"].items())
+            print(
+                f"{out['level_key']} = {lv['level']:g}: {lv['status']}, {s.get('tissue_steps')} steps, "
+                f"{s.get('voicing_runs')} voicing runs, {s.get('wall_s') or 0:.0f} s; peak cell in the {regions}"
+            )
+    else:
+        for lv in sorted(out["levels"], key=lambda lv: -lv["h_cm"]):
+            mark = "  (paper mesh)" if lv["paper_mesh"] else ""
+            print(
+                f"NZ{lv['nz']} size {lv['size_factor']:g}: {lv['tets']} tets, h {lv['h_cm']:.4f} cm, "
+                f"{lv['status']}{mark}"
+            )
+    limit = "level -> 0" if out["analysis"] == "tissue-time" else "h -> 0"
     for m, rec in out["measures"].items():
         if rec["order"] is None:
             print(f"{m}: no observed order ({rec['note']})")
         else:
             print(
                 f"{m}: order {rec['order']:.2f} from {rec['levels_used']} levels, "
-                f"h -> 0 estimate {rec['h0_estimate']:.6g} ({out['units'][m]})"
+                f"{limit} estimate {rec['h0_estimate']:.6g} ({out['units'][m]})"
             )
             if rec["note"]:
                 print(f"  {rec['note']}")
@@ -512,19 +552,44 @@ def build_parser() -> argparse.ArgumentParser:
     w.set_defaults(func=_cmd_sweep)
 
     cv = sub.add_parser(
-        "convergence", help="mesh convergence: voicing measures or growth-rate terms over M5 refinement levels"
+        "convergence",
+        help="convergence: voicing measures or growth-rate terms over M5 refinement levels (--in mesh), "
+        "or a tissue run's headline measures over its step control (--in tissue-time)",
     )
-    cv.add_argument("config", help="a TOML config or a preset name (its mesh is replaced by each level's M5 mesh)")
+    cv.add_argument(
+        "config", help="a TOML config or a preset name (--in mesh: its mesh is replaced by each level's M5 mesh)"
+    )
     cv.add_argument(
         "--out", required=True, type=_out_dir, help="output directory; a re-run there runs only missing levels"
     )
     cv.add_argument(
         "--levels",
         default=None,
-        metavar="NZ:SIZE,...",
-        help="layers:size factor of each level (default: the shared refinement series, 11 to 30 layers)",
+        metavar="NZ:SIZE,... | V,...",
+        help="--in mesh: layers:size factor of each level (default: the shared refinement series, 11 to 30 "
+        "layers); --in tissue-time: values of tissue.dmu_max (Euler; default 0.05,0.025,0.0125) or of "
+        "tissue.tol (tissue.integrator = 'adaptive'; default 2, 1, 1/2 times its tol)",
     )
-    cv.add_argument("--analysis", choices=["voicing", "growth-rate"], default="voicing")
+    cv.add_argument(
+        "--in",
+        dest="study",
+        choices=["mesh", "tissue-time"],
+        default="mesh",
+        help="what is refined: the mesh (default), or the tissue run's time step",
+    )
+    cv.add_argument(
+        "--times",
+        type=_float_list,
+        default=None,
+        metavar="T,...",
+        help="--in tissue-time: the tissue times (h) the measures are taken at (default: tissue.t_final_h)",
+    )
+    cv.add_argument(
+        "--analysis",
+        choices=["voicing", "growth-rate"],
+        default="voicing",
+        help="--in mesh: what runs on each level (a voicing run, or the growth-rate analysis)",
+    )
     cv.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key for every level")
     _execution_args(cv)
     cv.add_argument("--no-progress", action="store_true")

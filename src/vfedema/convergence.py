@@ -46,10 +46,12 @@ MEASURES = {
         "vd_K_c",
         "vd_K_fast",
         "vd_D_interior",
+        "vd_D_uncertainty",
         "ser_D",
         "ser_K_c",
         "ser_K_fast",
         "ser_D_interior",
+        "ser_D_uncertainty",
     ),
 }
 UNITS = {"voicing": VOICING_COLUMNS, "growth-rate": GROWTH_COLUMNS}
@@ -133,15 +135,16 @@ def fit_power_law(h, f) -> tuple[float, float, float] | None:
     return p, float(f0), rms
 
 
-def convergence_rows(levels: list[dict], measures: tuple[str, ...]) -> dict:
+def convergence_rows(levels: list[dict], measures: tuple[str, ...], size_key: str = "h_cm") -> dict:
     """Per measure: the observed order and the h -> 0 estimate (:func:`fit_power_law`)
     from the longest run of finest levels that is monotone (at least three), and each
-    level's relative difference from the estimate (``levels``: dicts with ``h_cm``,
+    level's relative difference from the estimate (``levels``: dicts with the level's
+    size under ``size_key`` (the mesh size ``h_cm``, or a tissue-time level),
     ``status`` and ``summary``, any order)."""
-    ok = sorted((lv for lv in levels if lv["status"] == "complete"), key=lambda lv: -lv["h_cm"])
+    ok = sorted((lv for lv in levels if lv["status"] == "complete"), key=lambda lv: -lv[size_key])
     out = {}
     for m in measures:
-        pts = [(lv["h_cm"], lv["summary"].get(m)) for lv in ok]
+        pts = [(lv[size_key], lv["summary"].get(m)) for lv in ok]
         pts = [(h, v) for h, v in pts if isinstance(v, (int, float)) and math.isfinite(v)]
         rec = {"order": None, "h0_estimate": None, "fit_rms": None, "levels_used": 0, "relative_error": {}, "note": ""}
         n = 2
@@ -261,3 +264,163 @@ def _write_csv(path: Path, rows: list[dict], measures: tuple[str, ...], units: d
                         r["message"],
                     ]
                 )
+
+
+# the tissue-time study: the headline measures of a tissue run (tissue.statistics), per time
+TISSUE_TIME_MEASURES = {
+    "psub_increase_pct": "% over the unswollen p_sub",
+    "peak_dmu_pct": "% (largest cell swelling)",
+    "top1_dmu_pct": "% (swelling exceeded by the most swollen 1% of the volume)",
+    "top1_mean_dmu_pct": "% (volume mean over the most swollen 1%)",
+    "mean_dmu_pct": "% (volume mean)",
+    "mean_dmu_cover_pct": "% (cover volume mean)",
+    "mean_dmu_body_pct": "% (body volume mean)",
+    "volume_above_5_pct": "% of the volume with dmu > 5%",
+}
+# the paper's own tissue step (tissue.dmu_max = 0.05), ringed in the figure
+PAPER_DMU_MAX = 0.05
+
+
+def tissue_time_levels(cfg, text: str | None) -> tuple[str, tuple[float, ...]]:
+    """(the key the levels set, their values): ``tissue.dmu_max`` for the Euler
+    integrator (default 0.05, 0.025, 0.0125), ``tissue.tol`` for the adaptive one
+    (default 2, 1 and 1/2 times the configured tol); ``text``: "V1,V2,..." (any order)."""
+    key = "tissue.tol" if cfg.tissue.integrator == "adaptive" else "tissue.dmu_max"
+    if text is None:
+        base = cfg.tissue.tol if key == "tissue.tol" else PAPER_DMU_MAX
+        return key, (2 * base, base, base / 2) if key == "tissue.tol" else (base, base / 2, base / 4)
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise ConfigError(f"--levels {text!r}: expected values of {key}, e.g. 0.05,0.025,0.0125") from None
+    if not all(math.isfinite(v) and v > 0 for v in values):
+        raise ConfigError(f"--levels {text!r}: every level of {key} must be a finite number > 0")
+    if len(set(values)) != len(values):
+        raise ConfigError(f"--levels {text!r}: a level is repeated")
+    return key, values
+
+
+def _statistics_by_time(store_path: Path, times: tuple[float, ...]) -> tuple[dict, dict]:
+    """The headline measures of a stored tissue run at each of ``times`` (h), flattened
+    as ``measure@t`` (None where the run did not get there), and the peak cell's region
+    at each time."""
+    from .io import TissueStore
+    from .tissue.statistics import statistics_at
+
+    d = TissueStore(store_path).read_all()
+    flat, regions = {}, {}
+    for t in times:
+        st = statistics_at(d, t)
+        for m in TISSUE_TIME_MEASURES:
+            flat[f"{m}@{t:g}h"] = None if st is None else st[m]
+        for m in ("peak_dmu_sem_pct", "top1_mean_dmu_sem_pct"):
+            flat[f"{m}@{t:g}h"] = None if st is None else st[m]
+        regions[f"{t:g}"] = None if st is None else st["peak_region"]
+    flat["tissue_steps"] = len(d["t_h"]) - 1
+    flat["voicing_runs"] = int(np.sum(d["runs"]))
+    return flat, regions
+
+
+def run_tissue_time_convergence(
+    config,
+    out_dir: str | Path,
+    *,
+    levels: str | None = None,
+    times: tuple[float, ...] | None = None,
+    overrides: tuple[str, ...] = (),
+    workers: int | None = None,
+    scheduler: str | None = None,
+    announce=None,
+    progress: Progress | None = None,
+) -> dict:
+    """Tissue-time convergence: the configuration's tissue run at each level of its
+    step control (``tissue.dmu_max`` for Euler, ``tissue.tol`` for the adaptive
+    integrator: :func:`tissue_time_levels`), as a paired sweep in ``DIR/levels/``
+    (resumable, a run that stops kept with its steps), and per measure of
+    :data:`TISSUE_TIME_MEASURES` at each of ``times`` (h; default ``tissue.t_final_h``)
+    its observed order in the level and the level -> 0 estimate (as the mesh study:
+    :func:`convergence_rows`), with the region of the peak cell per level. Written to
+    ``DIR/convergence.csv``, ``DIR/convergence.json``; returns the latter's content."""
+    from .config import load_config
+    from .io import tissue_file
+
+    cfg = config if not isinstance(config, (str, Path)) else load_config(config, overrides)
+    key, values = tissue_time_levels(cfg, levels)
+    if len(values) < 3:
+        raise ConfigError(f"a convergence study needs at least 3 levels (got {len(values)})")
+    times = tuple(times) if times else (cfg.tissue.t_final_h,)
+    if not all(math.isfinite(t) and 0 < t <= cfg.tissue.t_final_h for t in times):
+        raise ConfigError(f"--times {times}: each time must be in (0, tissue.t_final_h = {cfg.tissue.t_final_h}] h")
+    out_dir = Path(out_dir)
+    sweep = run_sweep(
+        config,
+        [Axis(key, values)],
+        out_dir / "levels",
+        overrides=tuple(overrides),
+        analysis="tissue",
+        workers=workers,
+        scheduler=scheduler,
+        announce=announce,
+        progress=progress,
+        paired=True,
+    )
+    rows = []
+    for rec in sweep["points"]:
+        store = tissue_file(out_dir / "levels" / "points" / f"{rec['index']:04d}")
+        summary, regions = _statistics_by_time(store, times) if store.exists() else ({}, {})
+        summary["wall_s"] = rec.get("wall_s")
+        rows.append(
+            {
+                "level": float(rec["values"][key]),
+                "status": rec["status"] if summary else "failed",
+                "summary": summary,
+                "peak_region": regions,
+                "message": rec["message"],
+                "paper_mesh": key == "tissue.dmu_max" and float(rec["values"][key]) == PAPER_DMU_MAX,
+            }
+        )
+    measures = tuple(f"{m}@{t:g}h" for t in times for m in TISSUE_TIME_MEASURES)
+    units = {f"{m}@{t:g}h": f"{u} at {t:g} h" for t in times for m, u in TISSUE_TIME_MEASURES.items()}
+    result = {
+        "analysis": "tissue-time",
+        "level_key": key,
+        "size_key": "level",
+        "size_label": f"{key} ({'in mu' if key == 'tissue.tol' else 'largest swelling per step'})",
+        "times_h": list(times),
+        "levels": rows,
+        "measures": convergence_rows(rows, measures, size_key="level"),
+        "units": {"level": key, **units},
+        "provenance": provenance(),
+    }
+    write_json(out_dir / "convergence.json", result)
+    with atomic_path(out_dir / "convergence.csv") as tmp:
+        with open(tmp, "w", newline="") as fh:
+            w = csv.writer(fh)
+            extra = [f"peak_region@{t:g}h" for t in times]
+            w.writerow(
+                [
+                    key,
+                    "status",
+                    "tissue_steps",
+                    "voicing_runs",
+                    "wall_s",
+                    *(f"{m} ({units[m]})" for m in measures),
+                    *extra,
+                    "message",
+                ]
+            )
+            for r in sorted(rows, key=lambda r: -r["level"]):
+                s_ = r["summary"]
+                w.writerow(
+                    [
+                        r["level"],
+                        r["status"],
+                        s_.get("tissue_steps", ""),
+                        s_.get("voicing_runs", ""),
+                        s_.get("wall_s", ""),
+                        *(s_.get(m, "") for m in measures),
+                        *(r["peak_region"].get(f"{t:g}", "") for t in times),
+                        r["message"],
+                    ]
+                )
+    return result

@@ -82,6 +82,11 @@ _GROWTH_TERMS = {  # the unit of each term: {d} the measure's, {K} that of its K
     "dpsub_dmu_d_pa": "Pa (compensation: dp_sub/dmu . d)",
     "D_interior": "{d} (D less the cells in contact)",
     "K_c_interior": "{K} (H / D_interior)",
+    "D_uncertainty": "{d} (largest distance of a finite-difference estimate of D from D_extrapolated)",
+    "D_extrapolated": "{d} (D extrapolated to a zero swelling step)",
+    "D_spread": "1 ((max - min) / |D_extrapolated| over the finite-difference estimates of D)",
+    "K_c_uncertainty": "{K}",
+    "K_fast_uncertainty": "{K}",
 }
 # the impact stress's terms (is_*) are filled where the analysis computed them
 # (tissue.measure = "impact_stress")

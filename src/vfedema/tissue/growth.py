@@ -16,6 +16,7 @@ with a fourth run at mu = 1 - dmu*.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -86,6 +87,10 @@ class GrowthRate:
     D_contact: float = float("nan")
     D_interior: float = float("nan")
     K_c_interior: float = float("nan")
+    # the finite-difference estimates of the terms and their uncertainty
+    # (:func:`fd_uncertainty`), where the analysis ran with ``growth.error_bars``
+    estimates: dict | None = None
+    uncertainty: dict | None = None
 
     def growth_rate(self, K: float) -> float:
         """lambda(K) = K D - H (1/h), eq. (16)."""
@@ -112,7 +117,16 @@ class GrowthRate:
             "D_contact": self.D_contact,
             "D_interior": self.D_interior,
             "K_c_interior": self.K_c_interior,
+            **({"estimates": self.estimates} if self.estimates is not None else {}),
+            **(self._uncertainty_columns() if self.uncertainty is not None else {}),
         }
+
+    def _uncertainty_columns(self) -> dict:
+        """The uncertainty (:func:`fd_uncertainty`) whole, and flat for tables."""
+        u = self.uncertainty
+        flat = {f"{k}_uncertainty": u[k]["uncertainty"] for k in ("D", "K_c", "K_fast", "K_slow")}
+        flat.update(D_extrapolated=u["D"]["extrapolated"], D_spread=u["D"]["spread"])
+        return {"uncertainty": u, **flat}
 
 
 def growth_rate_terms(
@@ -188,6 +202,61 @@ def growth_rate_terms(
     )
 
 
+# the terms an uncertainty is given for: D (eq. 17), its swelling and compensation
+# terms, and dp_sub/dmu . d (Pa) that the second one carries
+FD_TERMS = {
+    "D": "D",
+    "d_ddbar_dmu_d": "d_dbar_dmu",
+    "d_ddbar_dpsub_dpsub_dmu": "d_dbar_dpsub_term",
+    "dpsub_dmu_d_pa": "dpsub_dmu",
+}
+SPREAD_WARNING = 0.10  # a relative spread of the estimates above which the report warns
+
+
+def fd_uncertainty(est: dict[str, GrowthRate], primary: str) -> dict:
+    """The uncertainty of the growth-rate terms from their finite-difference estimates
+    ``est``: "forward", "forward_half", "central", "central_half" (forward and central
+    differences at dmu* and dmu*/2); ``primary``, the one reported. Per term of
+    :data:`FD_TERMS`: the estimates, the value extrapolated to a zero step (Richardson
+    on the central pair, whose error is O(s^2): c_half + (c_half - c) / 3; the forward
+    pair, O(s), gives 2 f_half - f), the spread (max - min over |extrapolated|), and
+    the uncertainty of the reported value: the largest distance of any estimate from the
+    extrapolated value (so it covers the primary's own step error). K_c, K_fast, K_slow
+    get the same relative uncertainty as D (first order in K = (lambda + H) / D)."""
+    out: dict = {}
+    for key, attr in FD_TERMS.items():
+        vals = {name: float(getattr(g, attr)) for name, g in est.items()}
+        ext = vals["central_half"] + (vals["central_half"] - vals["central"]) / 3.0
+        ext_fwd = 2.0 * vals["forward_half"] - vals["forward"]
+        spread = (max(vals.values()) - min(vals.values())) / abs(ext) if ext else float("inf")
+        u = max(abs(v - ext) for v in vals.values())
+        out[key] = {
+            "estimates": vals,
+            "value": vals[primary],
+            "extrapolated": ext,
+            "extrapolated_forward": ext_fwd,
+            "spread": spread,
+            "uncertainty": u,
+        }
+    g = est[primary]
+    rel = out["D"]["uncertainty"] / abs(g.D) if g.D else float("inf")
+    ext_D = out["D"]["extrapolated"]
+    for k, lam in (("K_c", 0.0), ("K_fast", g.lambda_fast), ("K_slow", g.lambda_slow)):
+        value = float(getattr(g, k))
+        out[k] = {
+            "value": value,
+            "extrapolated": (lam + g.H) / ext_D if ext_D else float("inf"),
+            "uncertainty": abs(value) * rel,
+        }
+    out["warning"] = (
+        f"the finite-difference estimates of D spread by {out['D']['spread']:.0%} (> {SPREAD_WARNING:.0%}): "
+        "D depends on the size of dmu* (a curved or noisy response)"
+        if out["D"]["spread"] > SPREAD_WARNING
+        else ""
+    )
+    return out
+
+
 def growth_measures(cfg: Config) -> tuple[str, ...]:
     """The damage measures an analysis computes its terms for: the paper's two, and the
     impact stress too when it is ``tissue.measure`` (one more swollen run)."""
@@ -201,7 +270,8 @@ def runs_side_by_side(cfg: Config) -> int:
     from warm starts (``voicing.start = "warm"``) the base run comes first and the
     others, which start from its end, follow side by side (3, or 5; 4, or 7, with the
     impact stress)."""
-    swollen = len(growth_measures(cfg)) * (2 if cfg.growth.difference == "central" else 1)
+    per_measure = 4 if cfg.growth.error_bars else 2 if cfg.growth.difference == "central" else 1
+    swollen = len(growth_measures(cfg)) * per_measure
     return 1 + swollen if cfg.voicing.start == "warm" else max(2, swollen)
 
 
@@ -225,7 +295,8 @@ def growth_rate_analysis(
     ``tissue.measure``: :func:`growth_measures`) from four voicing runs (five with the
     impact stress): the base run and the p_sub + dp run side by side, then the runs with
     each measure's a-priori swelling
-    (and, with ``growth.difference = "central"``, with the opposite swelling). With
+    (and, with ``growth.difference = "central"``, with the opposite swelling; with
+    ``growth.error_bars``, at +-dmu* and +-dmu*/2 for :func:`fd_uncertainty`: ten runs). With
     ``voicing.start = "warm"`` the base run (from rest) comes first and every other run
     starts from its end, so that the differences are those of p_sub and swelling, not
     of the transient. The runs go to ``executor``; without one, to an executor opened
@@ -248,39 +319,58 @@ def growth_rate_analysis(
     measures = growth_measures(cfg)
     central = cfg.growth.difference == "central"
     dmus = {m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, *cfg.growth.apriori_size()) for m in measures}
-    jobs = [(mu1 + dmus[m], p0, start) for m in measures]
-    jobs += [(mu1 - dmus[m], p0, start) for m in measures] if central else []
+    # the swollen runs: (name, measure, sign, size) -> mu = 1 + sign size dmu*
+    kinds = [("swollen", 1.0, 1.0)]
+    kinds += [("shrunk", -1.0, 1.0)] if central or cfg.growth.error_bars else []
+    kinds += [("swollen_half", 1.0, 0.5), ("shrunk_half", -1.0, 0.5)] if cfg.growth.error_bars else []
+    keys = [(kind, m, sign * size) for kind, sign, size in kinds for m in measures]
+    jobs = [(mu1 + f * dmus[m], p0, start) for _, m, f in keys]
     if warm:
         plus, *done = ev.run_all([(mu1, p0 + dp, start), *jobs])
     else:
         done = ev.run_all(jobs)
+    swollen = {(kind, m): out for (kind, m, _), out in zip(keys, done)}
     out: dict[str, GrowthRate] = {}
     runs = {"base": base.summary, "psub_plus": plus.summary}
     outcomes = {"base": (mu1, base), "psub_plus": (mu1, plus)}
-    for k, measure in enumerate(measures):
-        sw = done[k]
-        lo = done[len(measures) + k] if central else None
-        out[measure] = growth_rate_terms(
+    for (kind, m, f), o in zip(keys, done):
+        runs[f"{kind}_{m}"] = o.summary
+        outcomes[f"{kind}_{m}"] = (mu1 + f * dmus[m], o)
+
+    def terms(measure, size, hi, lo):
+        return growth_rate_terms(
             measure,
             cfg.tissue.H_swelling,
-            dmus[measure],
+            size * dmus[measure],
             base.damage(measure),
             plus.damage(measure),
-            sw.damage(measure),
+            hi.damage(measure),
             base.p_rms_pa,
             plus.p_rms_pa,
-            sw.p_rms_pa,
+            hi.p_rms_pa,
             dp,
             cfg.growth,
             dbar_minus=lo.damage(measure) if lo is not None else None,
             prms_minus=lo.p_rms_pa if lo is not None else None,
             contact=base.contact_cells,
         )
-        runs[f"swollen_{measure}"] = sw.summary
-        outcomes[f"swollen_{measure}"] = (mu1 + dmus[measure], sw)
-        if lo is not None:
-            runs[f"shrunk_{measure}"] = lo.summary
-            outcomes[f"shrunk_{measure}"] = (mu1 - dmus[measure], lo)
+
+    for measure in measures:
+        sw, lo = swollen[("swollen", measure)], swollen.get(("shrunk", measure))
+        g = terms(measure, 1.0, sw, lo if central else None)
+        if cfg.growth.error_bars:
+            half, lo_half = swollen[("swollen_half", measure)], swollen[("shrunk_half", measure)]
+            est = {
+                "forward": terms(measure, 1.0, sw, None),
+                "forward_half": terms(measure, 0.5, half, None),
+                "central": terms(measure, 1.0, sw, lo),
+                "central_half": terms(measure, 0.5, half, lo_half),
+            }
+            estimates = {name: {k: float(getattr(e, a)) for k, a in FD_TERMS.items()} for name, e in est.items()}
+            g = dataclasses.replace(
+                g, estimates=estimates, uncertainty=fd_uncertainty(est, "central" if central else "forward")
+            )
+        out[measure] = g
     meta = {"wall_s": time.perf_counter() - t0, "runs": runs, "psub_pa": p0, "dpsub_pa": dp, "outcomes": outcomes}
     return out, meta
 
@@ -295,7 +385,6 @@ def growth_analysis_key(cfg: Config) -> str:
     tissue run's own keys (but for the cover's healing rate, ``tissue.H_swelling``), the output options
     and the compensation search. Two configurations with the same key have the same
     analysis (e.g. ``paper`` and ``paper-ser-fast``), so one's result serves the other."""
-    import dataclasses
     import hashlib
 
     from ..voicing.settings import OutputOptions
@@ -324,6 +413,9 @@ def growth_rate_report(cfg: Config, rates: dict[str, GrowthRate], meta: dict) ->
         "measures": {m: g.as_dict() for m, g in rates.items()},
         "table_ii_K": {f"{m}_{s}": v for (m, s), v in TABLE_II.items()},
         **{k: v for k, v in meta.items() if k != "outcomes"},
+        "warnings": [
+            f"{m}: {g.uncertainty['warning']}" for m, g in rates.items() if g.uncertainty and g.uncertainty["warning"]
+        ],
         "D": chosen.D,
         "K_c": chosen.K_c,
         "K_fast": chosen.K_fast,

@@ -206,6 +206,7 @@ def forcing_target_problem(tissue: TissueParameters, compensation: CompensationO
 class GrowthParameters:
     """cover_volume_increase (fraction), dpsub_pa (FD step, Pa), lambda_fast/slow (1/h),
     difference: "forward" (the paper's) or "central" for the derivatives in swelling;
+    error_bars: the terms' uncertainty from two sizes of dmu* and both differences;
     dmu_peak_max: the largest a-priori swelling of a cell (a volume-ratio increase):
     a dmu* whose peak is above it is scaled down to it (the impact stress, which lives
     in a few cells; the paper's measures peak at ~0.1 and are not affected)."""
@@ -216,6 +217,12 @@ class GrowthParameters:
     lambda_slow: float = -0.1
     difference: str = "forward"
     dmu_peak_max: float = 0.2
+    # error bars of the terms from the analysis's own runs: the swollen runs at +-dmu*
+    # and +-dmu*/2 (four per measure), their four finite differences (forward and
+    # central at both sizes), their spread and the extrapolation to a zero step
+    # (tissue.growth.fd_uncertainty); the reported terms stay those of ``difference``
+    # at dmu*
+    error_bars: bool = True
 
     def apriori_size(self) -> tuple[float, float]:
         """(cover volume increase, peak cap) of the a-priori swelling dmu*."""
