@@ -71,3 +71,53 @@ def test_convergence_command_on_tiny_levels(tmp_path, capsys):
     assert main(args) == 0
     assert json.loads((out / "levels" / "sweep.json").read_text())["ran_now"] == 0
     assert json.loads((out / "convergence.json").read_text())["levels"] == again["levels"]
+
+
+def test_tissue_time_levels_default_and_checked():
+    from vfedema.config import load_config
+    from vfedema.convergence import tissue_time_levels
+
+    assert tissue_time_levels(load_config("coarse"), None) == ("tissue.dmu_max", (0.05, 0.025, 0.0125))
+    adaptive = load_config("coarse", ["tissue.integrator=adaptive", "tissue.tol=1e-3"])
+    assert tissue_time_levels(adaptive, None) == ("tissue.tol", (2e-3, 1e-3, 5e-4))
+    assert tissue_time_levels(adaptive, "4e-3,1e-3,2e-3") == ("tissue.tol", (4e-3, 1e-3, 2e-3))
+    for bad, match in (
+        ("a,b", "expected values"),
+        ("0.05,0,0.01", "> 0"),
+        ("0.05,nan,0.01", "finite"),
+        ("1,1,2", "repeated"),
+    ):
+        with pytest.raises(ConfigError, match=match):
+            tissue_time_levels(load_config("coarse"), bad)
+
+
+@pytest.mark.slow
+def test_tissue_time_convergence_on_the_coarse_fold(tmp_path, capsys):
+    """Three levels of dmu_max of a short coarse tissue run: one row per level with its
+    steps growing as dmu_max shrinks, the headline measures at two times, the peak's
+    region, the table, the figure; a re-run runs nothing again."""
+    from vfedema.cli import main
+
+    out = tmp_path / "tt"
+    args = ["convergence", "coarse", "--in", "tissue-time", "--out", str(out), "--levels", "0.01,0.005,0.0025"]
+    args += ["--times", "0.05,0.1", "--workers", "1", "--no-progress"]
+    for s in ("time.n_steps=1200", "output.field_every=0", "solid.nu=0.4", "tissue.K=2e-5", "tissue.t_final_h=0.1"):
+        args += ["--set", s]
+    assert main(args) == 0
+    c = json.loads((out / "convergence.json").read_text())
+    assert c["analysis"] == "tissue-time" and c["level_key"] == "tissue.dmu_max"
+    lv = sorted(c["levels"], key=lambda r: -r["level"])
+    assert [r["level"] for r in lv] == [0.01, 0.005, 0.0025]
+    assert all(r["status"] == "complete" for r in lv), [r["message"] for r in lv]
+    steps = [r["summary"]["tissue_steps"] for r in lv]
+    assert steps[0] < steps[1] < steps[2]
+    assert all(r["peak_region"]["0.1"] in ("cover", "body") for r in lv)
+    assert {"mean_dmu_pct@0.05h", "top1_mean_dmu_pct@0.1h", "psub_increase_pct@0.1h"} <= set(c["measures"])
+    assert all(isinstance(r["summary"]["mean_dmu_pct@0.1h"], float) for r in lv)
+    rows = list(csv.reader((out / "convergence.csv").open()))
+    assert rows[0][:2] == ["tissue.dmu_max", "status"] and len(rows) == 4
+    assert (out / "convergence.png").stat().st_size > 0
+    printed = capsys.readouterr().out
+    assert "tissue.dmu_max = 0.01: complete" in printed and "level -> 0" in printed or "no observed order" in printed
+    assert main(args) == 0
+    assert json.loads((out / "levels" / "sweep.json").read_text())["ran_now"] == 0

@@ -132,14 +132,19 @@ def test_report_from_coarse_runs(tmp_path):
         "dt_max_h = 0.08\nt_final_h = 0.16\n[compensation]\nworkers = 1\n"
     )
     by_name = {c.name: c for c in rp.CASES}
-    cases = (
-        dataclasses.replace(by_name["table2-paper"], preset=str(base)),
-        dataclasses.replace(by_name["paper-vd-fast"], preset=str(tissue), growth_from="table2-paper"),
+    cases = rp.with_error_bars(
+        (
+            dataclasses.replace(by_name["table2-paper"], preset=str(base)),
+            dataclasses.replace(by_name["paper-vd-fast"], preset=str(tissue), growth_from="table2-paper"),
+        )
     )
     out = tmp_path / "rep"
     started = []
     recs = rp.run_cases(out, cases=cases, workers=1, on_start=started.append)
-    assert [c.name for c in started] == ["table2-paper", "paper-vd-fast"]
+    assert [c.name for c in started] == ["table2-paper", "paper-vd-fast", "paper-vd-fast~half-step"]
+    assert recs["paper-vd-fast~half-step"]["status"] == "complete"
+    half = json.loads((out / "paper-vd-fast~half-step" / "growth_rate.json").read_text())
+    assert half == json.loads((out / "paper-vd-fast" / "growth_rate.json").read_text())  # K reused
     assert recs["table2-paper"]["status"] == "complete"
     assert recs["paper-vd-fast"]["status"] == "complete", recs["paper-vd-fast"]["message"]
     g = json.loads((out / "table2-paper" / "growth_rate.json").read_text())
@@ -151,12 +156,17 @@ def test_report_from_coarse_runs(tmp_path):
     K = g["measures"]["viscous_dissipation"]["K_fast"]
     row = next(line for line in text.splitlines() if line.startswith("| Table II | viscous_dissipation.K_fast"))
     assert f"| {rp._fmt(K)} |" in row and f"{100 * (K / 1.2e-5 - 1):+.1f}%" in row
+    band = g["measures"]["viscous_dissipation"]["uncertainty"]["K_fast"]["uncertainty"]
+    assert f"± {rp._fmt(band)} (finite-difference step)" in row
     row = next(line for line in text.splitlines() if line.startswith("| Fig. 4 | psub_increase_pct"))
     from vfedema.io import TissueStore
     from vfedema.tissue.statistics import statistics_at
 
     s = statistics_at(TissueStore(out / "paper-vd-fast" / "tissue.h5").read_all(), 0.15)
     assert f"| {rp._fmt(s['psub_increase_pct'])} |" in row
+    sh = statistics_at(TissueStore(out / "paper-vd-fast~half-step" / "tissue.h5").read_all(), 0.15)
+    band = rp.tissue_step_band(s["psub_increase_pct"], sh["psub_increase_pct"])
+    assert f"± {rp._fmt(band)} (tissue step)" in row
     for fname, _ in by_name["paper-vd-fast"].figures:
         assert f"paper-vd-fast/{fname}" in text and (out / "paper-vd-fast" / fname).exists()
     assert "<img src='paper-vd-fast/fig4_psub.png'" in page.read_text()
@@ -165,3 +175,29 @@ def test_report_from_coarse_runs(tmp_path):
     again = rp.run_cases(out, cases=cases, workers=1)
     assert again == recs
     assert json.loads((out / "paper-vd-fast" / "wall.json").read_text())["wall_s"] == wall
+
+
+def test_half_step_cases_and_numerical_bands():
+    """Each tissue case gets a rerun at half its step that reuses its K; the bands: the
+    finite-difference uncertainty for Table II's terms, 2 |v - v_half| for a tissue
+    value; the paper's value is inside where within band + its precision."""
+    by_name = {c.name: c for c in rp.CASES}
+    cases = rp.with_error_bars(rp.CASES)
+    halves = [c for c in cases if c.checks]
+    assert [c.checks for c in halves] == [c.name for c in rp.CASES if c.analysis == "tissue"]
+    h = next(c for c in halves if c.checks == "paper-vd-fast")
+    assert h.name == "paper-vd-fast~half-step" and h.growth_from == "paper-vd-fast"
+    assert h.overrides == ("tissue.dmu_max=0.025",) and load_config(h.preset, h.overrides).tissue.dmu_max == 0.025
+    assert by_name["paper-vd-fast"].overrides == ()
+    assert [c.name for c in rp.select_cases(["paper-vd-fast"], cases)] == ["paper-vd-fast", "paper-vd-fast~half-step"]
+    with pytest.raises(ConfigError, match="unknown case"):
+        rp.select_cases(["paper-vd-fast~half-step"], cases)
+    assert rp.tissue_step_band(30.0, 30.5) == pytest.approx(1.0)
+    assert rp.verdict(30.0, 31.0, 0.5, 0.6) == "inside" and rp.verdict(30.0, 32.0, 0.5, 0.6) == "outside: the model's"
+    assert rp.verdict(None, 32.0, 0.5, 0.6) == "—" and rp.verdict(30.0, 32.0, 0.5, None) == "—"
+    growth = {"measures": {"viscous_dissipation": {"K_fast": 1e-5, "uncertainty": {"K_fast": {"uncertainty": 2e-6}}}}}
+    e = {"measure": "viscous_dissipation.K_fast", "value": 1.2e-5, "precision": 5e-8}
+    assert rp.numerical_band(e, {"growth": growth}, None) == (2e-6, "finite-difference step")
+    assert rp.numerical_band(e, {"growth": {"measures": {"viscous_dissipation": {}}}}, None) == (None, "")
+    cell, band, delta, inside = rp._here_and_delta(e, {"growth": growth})
+    assert (cell, band, inside) == ("1e-05", "± 2e-06 (finite-difference step)", "inside")

@@ -247,20 +247,23 @@ def reproduce(
     scheduler: str | None = None,
     log=None,
     announce=None,
+    error_bars: bool = True,
 ) -> tuple[Path, Path]:
     """The paper's analyses (Table II, Figs. 3-9; :mod:`vfedema.reproduce`) in
     ``out_dir``, their figures, and ``out_dir/report.md`` / ``report.html``, rebuilt after
-    every case. Resumes whatever an earlier call left. The cases' voicing runs go to one
+    every case; with ``error_bars`` each tissue case also rerun at half its step
+    (:func:`~vfedema.reproduce.with_error_bars`) for the report's numerical bands. Resumes whatever an earlier call left. The cases' voicing runs go to one
     executor (:func:`vfedema.execution.open_executor`: ``scheduler``, else a local
     cluster of ``workers`` processes), which ``announce(text)`` hears of. ``log(line)``,
     if given, hears of each case's start and end. Returns the two report files."""
     from .execution import open_executor
     from .io import provenance
     from .plot import plot_run
-    from .reproduce import build_report, run_cases, select_cases
+    from .reproduce import CASES, build_report, run_cases, select_cases, with_error_bars
 
     enable_x64()
-    select_cases(only)  # an unknown case name is an input error, found before any run
+    cases = with_error_bars(CASES) if error_bars else CASES
+    select_cases(only, cases)  # an unknown case name is an input error, found before any run
     out_dir = prepare_out_dir(out_dir)
     prov = provenance()
     t0 = time.perf_counter()
@@ -273,14 +276,14 @@ def reproduce(
         run = out_dir / case.name
         if case.analysis == "tissue" and any((run / n).exists() for n in ("tissue.h5", "progress.h5")):
             plot_run(run)
-        build_report(out_dir, prov)
+        build_report(out_dir, prov, cases)
         if log:
             msg = f": {rec['message'][:200]}" if rec.get("message") else ""
             log(f"reproduce: {case.name} {rec['status']}{msg} ({time.perf_counter() - t0:.0f} s so far)")
 
     try:
         with open_executor(scheduler=scheduler, workers=workers, needed=2, announce=announce) as ex:
-            run_cases(out_dir, only, executor=ex, on_start=on_start, on_case=on_case)
+            run_cases(out_dir, only, executor=ex, on_start=on_start, on_case=on_case, cases=cases)
     finally:
-        files = build_report(out_dir, prov)
+        files = build_report(out_dir, prov, cases)
     return files

@@ -405,7 +405,13 @@ def _cmd_reproduce(args) -> int:
     only = tuple(x for item in (args.only or ()) for x in item.split(","))
     log = None if args.no_progress else (lambda line: print(line, file=sys.stderr, flush=True))
     md, page = reproduce(
-        args.out, only=only, workers=args.workers, scheduler=args.scheduler, log=log, announce=_announce
+        args.out,
+        only=only,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        log=log,
+        announce=_announce,
+        error_bars=not args.no_error_bars,
     )
     print(f"wrote {md} and {page}")
     return 0
@@ -606,6 +612,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="CASE,...",
         help="run only these cases (table2-paper, table2-reference, paper-vd-fast, reference-vd-fast, paper-ser-fast, "
         "reference-ser-fast, paper-vd-slow, reference-vd-slow, paper-ser-slow, reference-ser-slow)",
+    )
+    rp.add_argument(
+        "--no-error-bars",
+        action="store_true",
+        help="skip the half-step reruns of the tissue cases that give the tissue-step error bars "
+        "(about half the reproduction's time)",
     )
     _execution_args(rp)
     rp.add_argument("--no-progress", action="store_true")

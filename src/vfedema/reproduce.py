@@ -43,13 +43,18 @@ class Case:
     """One analysis of the reproduction: a preset run as ``analysis`` ("growth-rate" or
     "tissue"), and the figures it gives with the paper figure each corresponds to
     (``(file, paper figure)``). ``growth_from``: the growth-rate case whose analysis
-    gives this tissue run's K (``tissue.K_from``), reused when it is the same analysis."""
+    gives this tissue run's K (``tissue.K_from``), reused when it is the same analysis.
+    ``overrides``: keys set over the preset; ``checks``: the case whose numerical error
+    this one measures (:func:`half_step_case`)."""
 
     name: str
     preset: str
     analysis: str
     figures: tuple[tuple[str, str], ...] = ()
     growth_from: str = ""
+    # --set overrides of the preset, and the case this one gives an error bar of
+    overrides: tuple[str, ...] = ()
+    checks: str = ""
 
 
 _FAST_FIGS = (
@@ -88,6 +93,26 @@ CASES: tuple[Case, ...] = (
 )
 
 
+HALF_STEP = "~half-step"  # the suffix of a tissue case rerun at half its tissue step
+
+
+def half_step_case(case: Case) -> Case:
+    """The tissue case ``case`` rerun at half its tissue step (``tissue.dmu_max`` / 2 for
+    the Euler rule, ``tissue.tol`` / 8 for the adaptive integrator, whose step goes as
+    tol^(1/3)), with the same K (its growth-rate analysis reused): the difference of the
+    two gives the tissue-step error of each value (:func:`tissue_step_band`)."""
+    tp = load_config(case.preset, case.overrides).tissue
+    step = f"tissue.tol={tp.tol / 8:.6g}" if tp.integrator == "adaptive" else f"tissue.dmu_max={tp.dmu_max / 2:.6g}"
+    return Case(
+        f"{case.name}{HALF_STEP}", case.preset, "tissue", (), case.name, (*case.overrides, step), checks=case.name
+    )
+
+
+def with_error_bars(cases: tuple[Case, ...]) -> tuple[Case, ...]:
+    """``cases`` followed by the half-step rerun of each of their tissue cases."""
+    return (*cases, *(half_step_case(c) for c in cases if c.analysis == "tissue" and not c.checks))
+
+
 def case_names() -> list[str]:
     return [c.name for c in CASES]
 
@@ -95,11 +120,11 @@ def case_names() -> list[str]:
 def select_cases(only: tuple[str, ...] | list[str] = (), cases: tuple[Case, ...] = CASES) -> list[Case]:
     """The cases named in ``only`` (all if empty), in the order of ``cases``."""
     only = [o.strip() for o in only if o.strip()]
-    names = [c.name for c in cases]
+    names = [c.name for c in cases if not c.checks]
     bad = [o for o in only if o not in names]
     if bad:
         raise ConfigError(f"reproduce --only: unknown case(s) {bad}; the cases are {names}")
-    return [c for c in cases if not only or c.name in only]
+    return [c for c in cases if not only or (c.checks or c.name) in only]
 
 
 # ------------------------------------------------------------------ paper values
@@ -165,14 +190,15 @@ def run_case(case: Case, out_dir: Path, index: int, *, executor: Executor) -> di
     from .sweep import _done, run_point
 
     d = out_dir / case.name
-    cfg = load_config(case.preset)
+    cfg = load_config(case.preset, case.overrides)
     toml = to_toml(cfg)
     analysis = "growth-rate" if case.analysis == "growth-rate" else "tissue"
     rec = _done(d, toml, analysis)
     if rec is not None:
         return rec
     d.mkdir(parents=True, exist_ok=True)
-    (d / "config.toml").write_text(f"# resolved configuration of preset {case.preset!r}\n{toml}")
+    sets = f" with {', '.join(case.overrides)}" if case.overrides else ""
+    (d / "config.toml").write_text(f"# resolved configuration of preset {case.preset!r}{sets}\n{toml}")
     if case.growth_from:  # the same growth-rate analysis as a case run before: use its result
         src = out_dir / case.growth_from / "growth_rate.json"
         dst = d / "growth_rate.json"
@@ -416,34 +442,78 @@ def _cases_table(cases, ctxs) -> tuple:
     return ("table", ["case", "preset", "analysis", "status", "tissue time reached", "wall (min)"], rows)
 
 
-def _here_and_delta(e: dict, ctx: dict) -> list[str]:
-    """Our value of paper value ``e`` from one case, and its relative difference (or
-    whether the claim holds)."""
+def tissue_step_band(v: float, v_half: float) -> float:
+    """The tissue-step error of a value ``v`` of an Euler tissue run, from the same value
+    ``v_half`` of the run at half the step: first order, v(h) = v0 + C h, so
+    v - v0 = 2 (v - v_half)."""
+    return 2.0 * abs(v - v_half)
+
+
+def numerical_band(e: dict, ctx: dict, half: dict | None) -> tuple[float | None, str]:
+    """The numerical uncertainty of our value of paper value ``e`` from one case, and
+    what it is made of: for a growth-rate term, the finite-difference band of the
+    analysis (``growth.error_bars``: :func:`~vfedema.tissue.growth.fd_uncertainty`);
+    for a tissue-run value, the tissue-step band (:func:`tissue_step_band`, from the
+    case's half-step rerun ``half``); None where neither was computed."""
+    if "value" not in e:
+        return None, ""
+    m = e["measure"]
+    if "." in m:
+        measure, field = m.split(".", 1)
+        u = ctx.get("growth", {}).get("measures", {}).get(measure, {}).get("uncertainty", {})
+        band = u.get(field, {}).get("uncertainty")
+        return (float(band), "finite-difference step") if band is not None else (None, "")
+    if half is None or "d" not in half or "d" not in ctx:
+        return None, ""
+    v, vh = measure_value(e, ctx), measure_value(e, half)
+    if not (isinstance(v, (int, float)) and isinstance(vh, (int, float))):
+        return None, ""
+    return tissue_step_band(v, vh), "tissue step"
+
+
+def verdict(v, paper: float, precision: float, band: float | None) -> str:
+    """Whether the paper's value (read to ``precision``) lies inside our value's
+    numerical band, and if not, that the difference is the model's."""
+    if not isinstance(v, (int, float)) or band is None:
+        return "—"
+    if abs(v - paper) <= band + precision:
+        return "inside"
+    return "outside: the model's"
+
+
+def _here_and_delta(e: dict, ctx: dict, half: dict | None = None) -> list[str]:
+    """Our value of paper value ``e`` from one case, its numerical band (``half``: the
+    context of the case's half-step rerun), its relative difference (or whether the
+    claim holds) and whether the paper's value lies inside the band."""
     has = _has_data(ctx, e)
     v = measure_value(e, ctx) if has else None
     cell = "not reached" if (v is None and has) else _fmt(v)
+    band, what = numerical_band(e, ctx, half) if has else (None, "")
+    band_cell = f"± {_fmt(band)} ({what})" if band is not None else "—"
     if "value" in e and isinstance(v, (int, float)) and e["value"]:
         delta = f"{100 * (v / e['value'] - 1):+.1f}%"
     elif "claim" in e:
         delta = {True: "holds", False: "does not hold", None: "see text"}[claim_holds(e["claim"], v)]
     else:
         delta = "—"
-    return [cell, delta]
+    inside = verdict(v, e["value"], e["precision"], band) if "value" in e else "—"
+    return [cell, band_cell, delta, inside]
 
 
 def _values_table(entries: list[dict], ctxs: dict) -> tuple:
     n_cols = max(len(e["cases"]) for e in entries)
     head = ["paper figure", "quantity", "t (h)", "paper"]
     for k in range(n_cols):
-        head += [f"here: {entries[0]['cases'][k] if k < len(entries[0]['cases']) else k}", "Δ"]
+        name = entries[0]["cases"][k] if k < len(entries[0]["cases"]) else k
+        head += [f"here: {name}", "numerical", "Δ", "paper in band"]
     rows = []
     for e in entries:
         t = "" if e.get("t_h") is None else f"{e['t_h']:g}"
         paper = f"{_fmt(e['value'])} ± {_fmt(e['precision'])}" if "value" in e else e["claim"]
         row = [e["figure"], f"{e['measure']} ({e['unit'] or '-'})", t, paper]
         for name in e["cases"]:
-            row += _here_and_delta(e, ctxs.get(name, {}))
-        row += ["", ""] * (n_cols - len(e["cases"]))
+            row += _here_and_delta(e, ctxs.get(name, {}), ctxs.get(f"{name}{HALF_STEP}"))
+        row += ["", "", "", ""] * (n_cols - len(e["cases"]))
         rows.append([*row, f"{e['source']}. {e['note']}"])
     return ("table", [*head, "source"], rows)
 
@@ -469,7 +539,14 @@ def report_blocks(out_dir: str | Path, provenance: dict | None = None, cases: tu
             "p",
             f"Cases run in `{out_dir}`; total wall time {total / 60:.1f} min over the cases run so far "
             "(summed over the invocations that worked on each). Paper values: `vfedema/paper_values.toml` "
-            "(each with its source and the precision it can be read to). Δ is (here − paper)/paper.",
+            "(each with its source and the precision it can be read to). Δ is (here − paper)/paper. "
+            "'numerical' is our value's numerical uncertainty: for Table II the finite-difference band of "
+            "the growth-rate analysis (four estimates at two sizes of Δμ*, forward and central, about their "
+            "extrapolation to a zero step), for the tissue runs the tissue-step band 2 |v − v(half step)| "
+            "of the forward Euler rule (each case rerun at half its step, `<case>~half-step`); the mesh's "
+            "share is not in it (see the mesh convergence study). 'paper in band': whether the paper's "
+            "value, read to its precision, lies within that band of ours; where it does not, the "
+            "difference is the model's, not the numerics'.",
         ),
         ("h2", "Cases"),
         _cases_table(cases, ctxs),
