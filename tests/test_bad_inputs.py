@@ -340,6 +340,51 @@ CASES = [
         ["tissue", "coarse", "--out", "{d}/o", "--resume"],
         r"tissue\.h5.*HDF5",
     ),
+    # --- the tissue-time integrator and its convergence study
+    (
+        "integrator-unknown",
+        {},
+        ["tissue", "coarse", "--out", "{d}/o", "--set", "tissue.integrator=rk4"],
+        r"tissue\.integrator",
+    ),
+    ("tissue-tol-zero", {}, ["tissue", "coarse", "--out", "{d}/o", "--set", "tissue.tol=0"], r"tissue\.tol"),
+    (
+        "error-norm-unknown",
+        {},
+        ["tissue", "coarse", "--out", "{d}/o", "--set", "tissue.error_norm=l2"],
+        r"tissue\.error_norm",
+    ),
+    ("convergence-levels-empty", {}, ["convergence", "coarse", "--out", "{d}/o", "--levels", ""], r"--levels"),
+    (
+        "tissue-time-levels-empty",
+        {},
+        ["convergence", "coarse", "--in", "tissue-time", "--out", "{d}/o", "--levels", ""],
+        r"--levels.*tissue\.dmu_max",
+    ),
+    (
+        "tissue-time-level-negative",
+        {},
+        ["convergence", "coarse", "--in", "tissue-time", "--out", "{d}/o", "--levels", "0.05,-0.01,0.02"],
+        r"--levels.*> 0",
+    ),
+    (
+        "tissue-time-times-past-the-end",
+        {},
+        ["convergence", "coarse", "--in", "tissue-time", "--out", "{d}/o", "--times", "0.5"],
+        r"--times.*t_final_h",
+    ),
+    (
+        "tissue-time-times-nan",
+        {},
+        ["convergence", "coarse", "--in", "tissue-time", "--out", "{d}/o", "--times", "nan"],
+        r"finite",
+    ),
+    (
+        "growth-error-bars-not-bool",
+        {},
+        ["growth-rate", "coarse", "--out", "{d}/o", "--set", "growth.error_bars=maybe"],
+        r"growth\.error_bars",
+    ),
 ]
 
 

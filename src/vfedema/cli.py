@@ -299,7 +299,7 @@ def _cmd_convergence(args) -> int:
         out = convergence_case(
             args.config,
             args.out,
-            **({"levels": args.levels} if args.levels else {}),
+            **({"levels": args.levels} if args.levels is not None else {}),
             analysis=args.analysis,
             study=args.study,
             times=args.times,
