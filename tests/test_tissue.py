@@ -564,6 +564,10 @@ def test_apriori_swelling_peak_is_capped():
     assert capped.max() == pytest.approx(0.2)
     np.testing.assert_allclose(capped / np.linalg.norm(capped), big / np.linalg.norm(big))
     np.testing.assert_array_equal(apriori_swelling(d0, cover, vol, 0.01, 0.2), dmu)  # below the cap: unchanged
+    # the cap is the impact stress's: the paper's two measures keep the paper's dmu*
+    gp = Config().growth
+    assert gp.apriori_size("impact_stress") == (0.01, 0.2)
+    assert gp.apriori_size("viscous_dissipation") == gp.apriori_size("strain_energy_rate") == (0.01, None)
 
 
 def test_K_from_refuses_unknown_names():

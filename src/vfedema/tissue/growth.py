@@ -49,9 +49,10 @@ def apriori_swelling(
     kept, and D is a directional derivative: only the finite-difference step shrinks).
 
     Measured on the paper's fold at 1% of the cover volume: peaks 0.103 (viscous
-    dissipation) and 0.089 (strain energy rate), spread over the cover; 9.24 for the
-    impact stress, which lives in the 56 cells under the contact strip (0.3% of the
-    cover volume), where the cap (``growth.dmu_peak_max``, 0.2) applies."""
+    dissipation) and 0.089 (strain energy rate, eq. 8), spread over the cover; 9.24 for
+    the impact stress, which lives in the 56 cells under the contact strip (0.3% of the
+    cover volume), where the cap (``growth.dmu_peak_max``, 0.2) applies: only there
+    (:meth:`~.settings.GrowthParameters.apriori_size`)."""
     w = np.where(cover, np.maximum(dbar0, 0.0), 0.0)
     total = float(np.sum(w * vol))
     if total <= 0:
@@ -318,7 +319,7 @@ def growth_rate_analysis(
     start = base.end if warm else None
     measures = growth_measures(cfg)
     central = cfg.growth.difference == "central"
-    dmus = {m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, *cfg.growth.apriori_size()) for m in measures}
+    dmus = {m: apriori_swelling(base.damage(m), ev.cover, ev.volumes, *cfg.growth.apriori_size(m)) for m in measures}
     # the swollen runs: (name, measure, sign, size) -> mu = 1 + sign size dmu*
     kinds = [("swollen", 1.0, 1.0)]
     kinds += [("shrunk", -1.0, 1.0)] if central or cfg.growth.error_bars else []

@@ -301,7 +301,7 @@ def growth_modes(
     if not dprms_dp > 0:
         raise ParameterError(f"growth modes: dp_rms/dp_sub = {dprms_dp:.3g} <= 0, the compensation is undefined")
     vol = np.asarray(runs.volumes)
-    dmu_star = apriori_swelling(base.damage(measure), runs.cover, vol, *cfg.growth.apriori_size())
+    dmu_star = apriori_swelling(base.damage(measure), runs.cover, vol, *cfg.growth.apriori_size(measure))
     star_norm = float(np.sqrt(np.sum(vol * dmu_star**2)))  # volume-weighted |dmu*|
     scale = mo.step * star_norm
     store = MatvecStore(Path(out_dir) / "matvecs" if out_dir is not None else None, modes_key(cfg))

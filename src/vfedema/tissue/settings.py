@@ -207,9 +207,9 @@ class GrowthParameters:
     """cover_volume_increase (fraction), dpsub_pa (FD step, Pa), lambda_fast/slow (1/h),
     difference: "forward" (the paper's) or "central" for the derivatives in swelling;
     error_bars: the terms' uncertainty from two sizes of dmu* and both differences;
-    dmu_peak_max: the largest a-priori swelling of a cell (a volume-ratio increase):
-    a dmu* whose peak is above it is scaled down to it (the impact stress, which lives
-    in a few cells; the paper's measures peak at ~0.1 and are not affected)."""
+    dmu_peak_max: the largest a-priori swelling of a cell (a volume-ratio increase) for
+    the impact stress, which lives in a few cells: its dmu* is scaled down to it (the
+    paper's measures keep the paper's dmu*: :meth:`apriori_size`)."""
 
     cover_volume_increase: float = 0.01
     dpsub_pa: float = 10.0
@@ -224,9 +224,14 @@ class GrowthParameters:
     # at dmu*
     error_bars: bool = True
 
-    def apriori_size(self) -> tuple[float, float]:
-        """(cover volume increase, peak cap) of the a-priori swelling dmu*."""
-        return self.cover_volume_increase, self.dmu_peak_max
+    def apriori_size(self, measure: str = "impact_stress") -> tuple[float, float | None]:
+        """(cover volume increase, peak cap or None) of the a-priori swelling dmu* of
+        ``measure``: the paper's two measures take the paper's dmu* as it defines it
+        (+``cover_volume_increase`` of the cover volume, whatever its peak: the
+        research code's strain energy rate peaks above 0.2, and capping it shrank its
+        finite-difference step and moved its D by 22% on the paper fold); the impact
+        stress, which lives in a few cells, is capped at ``dmu_peak_max``."""
+        return self.cover_volume_increase, (None if measure in PAPER_MEASURES else self.dmu_peak_max)
 
     def __post_init__(self):
         if self.difference not in ("forward", "central"):
