@@ -44,3 +44,24 @@ def test_reference_code_unswollen_case(paper_mesh_path):
     vd = res.viscous_dissipation[idx]
     assert np.linalg.norm(vd - R["vd"]) <= 5e-3 * np.linalg.norm(R["vd"])
     assert vd.max() == pytest.approx(R["vd"].max(), rel=5e-3)
+
+
+@pytest.mark.slow
+def test_reference_family_strain_energy_rate_D_is_pinned():
+    """The growth-rate analysis of the reference family on the coarse fold (from rest,
+    0.15 s, latter half; the research code's strain energy rate): D of both measures
+    as measured at 1a5d9af with the paper's dmu* (+1% of the cover volume, uncapped),
+    which is also 30014c0's. The research code's form's dmu* peaks at 0.72 here; capping
+    it at growth.dmu_peak_max (485a877, a regression) moved its D 20x (to 7.18e5). D
+    is a small difference of two large terms here, so it catches such a change at once
+    (rel 1e-3: the runs are otherwise bit-identical from run to run)."""
+    from vfedema.config import load_config
+    from vfedema.tissue.growth import growth_rate_analysis
+
+    cfg = load_config(
+        "reference", ["mesh.size_factor=1.5", "mesh.nz=8", "time.n_steps=3000", "growth.error_bars=false"]
+    )
+    rates, _ = growth_rate_analysis(cfg, workers=1)
+    assert rates["strain_energy_rate"].D == pytest.approx(1.49389e7, rel=1e-3)
+    assert rates["strain_energy_rate"].norm_dmu == pytest.approx(1.08536, rel=1e-4)
+    assert rates["viscous_dissipation"].D == pytest.approx(15216.0, rel=1e-3)
