@@ -58,7 +58,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("runs/bench-integrators"))
     ap.add_argument("--t", default="0.16", help="tissue times (h), comma separated")
     ap.add_argument("--euler", default="0.05,0.025,0.0125")
-    ap.add_argument("--adaptive", default="2e-3,1e-4")
+    ap.add_argument("--adaptive", default="1e-4,3e-5")
     ap.add_argument("--set", action="append", default=[])
     a = ap.parse_args()
     sys.path.insert(0, str(Path(__file__).parent))

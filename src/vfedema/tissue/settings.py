@@ -71,9 +71,11 @@ class TissueParameters:
     forcing: str = "damage"
     # the tissue-time integrator of eq. (12): "euler" (the paper's rule, dmu_max per
     # step) or "adaptive" (AB2 with an error estimate per step: tol in mu, in the norm
-    # error_norm, "rms" by volume or "max" over cells; see tissue.ode)
+    # error_norm, "rms" by volume or "max" over cells; see tissue.ode). The default tol
+    # lies below the local errors of the paper's rule (dmu_max 0.05) on paper-vd-fast,
+    # 1.0e-4 to 4.4e-4 in the rms norm, whose p_sub increase at 0.16 h is 1.6 points off
     integrator: str = "euler"
-    tol: float = 2e-3
+    tol: float = 1e-4
     error_norm: str = "rms"
 
     def __post_init__(self):
