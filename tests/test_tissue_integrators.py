@@ -2,6 +2,7 @@
 fields whose solutions are known in closed form, run through the whole tissue loop
 (compensation, store, resume)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -167,3 +168,28 @@ def test_integrator_settings_are_checked():
     ):
         with pytest.raises(ConfigError, match=match):
             _cfg(**bad)
+
+
+def test_damage_scatter_gives_the_peak_its_error_bar(tmp_path):
+    """A stand-in whose runs report a standard error sigma for every cell's damage mean:
+    the store keeps it per step, and the peak's error bar at the end is
+    sqrt(sum_k (dt_k K sigma)^2) over the steps whose rates made it (percent)."""
+    from vfedema.tissue.statistics import statistics_at
+
+    class Noisy(LinearDamage):
+        def run(self, mu, psub_pa, start=None, stop_band_pa=None):
+            out = super().run(mu, psub_pa, start, stop_band_pa)
+            sem = np.full(mu.size, 50.0)
+            return dataclasses.replace(out, damage_sem={"viscous_dissipation": sem, "strain_energy_rate": 2 * sem})
+
+    K = 2e-5
+    d = _run(tmp_path, "n", Noisy(), dmu_max=0.05)
+    assert d["sem_viscous_dissipation"].shape == d["mu"].shape
+    s = statistics_at(d, float(d["t_h"][-1]))
+    want = 100 * np.sqrt(np.sum((d["dt_h"][:-1] * K * 50.0) ** 2))
+    assert s["peak_dmu_sem_pct"] == pytest.approx(want, rel=1e-9)
+    assert s["top1_mean_dmu_sem_pct"] <= s["peak_dmu_sem_pct"] * (1 + 1e-12)  # a mean over independent cells
+    assert s["top1_dmu_pct"] <= s["top1_mean_dmu_pct"] <= s["peak_dmu_pct"]
+    assert s["peak_region"] in ("cover", "body")
+    plain = statistics_at(_run(tmp_path, "p", LinearDamage(), dmu_max=0.05), 0.5)
+    assert np.isnan(plain["peak_dmu_sem_pct"])  # no standard errors stored: no error bar

@@ -1,6 +1,7 @@
 """The tissue run (paper Fig. 1): at each tissue step a compensated voicing run gives
-dbar, then forward Euler on eq. (12) updates mu, until ``tissue.t_final_h``; its K from
-``tissue.K`` or the growth-rate analysis (``tissue.K_from``)."""
+dbar, then the integrator of eq. (12) (``tissue.integrator``: the paper's forward Euler,
+or AB2 with error control, :mod:`.ode`) updates mu, until ``tissue.t_final_h``; its K
+from ``tissue.K`` or the growth-rate analysis (``tissue.K_from``)."""
 
 from __future__ import annotations
 
@@ -376,8 +377,9 @@ def _tissue_step(
         dt = controlled_step(dt, err, tp.tol, order, fac_max=0.9)
     else:
         raise StepRejectedError(
-            f"the tissue step from t = {s.t:.6g} h was rejected {MAX_ATTEMPTS} times (last: {dt:.4g} h, error "
-            f"{err:.3g} > tissue.tol = {tp.tol:.3g}): the swelling rate is not smooth enough for this tolerance"
+            f"the tissue step from t = {s.t:.6g} h was rejected {MAX_ATTEMPTS} times (last: "
+            f"{rejected[-1]['dt_h']:.4g} h, error {err:.3g} > tissue.tol = {tp.tol:.3g}): the swelling rate is not "
+            "smooth enough for this tolerance (raise tissue.tol, or use tissue.error_norm = 'rms')"
         )
     out = comp.result
     summary.update(

@@ -71,7 +71,10 @@ def damage_noise(d, measure: str | None = None) -> np.ndarray | None:
     sem = d.get(f"sem_{measure}")
     if sem is None or isinstance(sem, list):
         return None
-    cfg = config_from_toml(d["config"], "the tissue run's configuration")
+    try:
+        cfg = config_from_toml(d["config"], "the tissue run's configuration")
+    except (KeyError, ValueError):  # a store without a configuration this version reads
+        return None
     names = list(json.loads(d["region_names"]))
     cover = d["cell_region"] == names.index("cover")
     K, _ = cfg.tissue.cell_rates(float(d.get("K", cfg.tissue.K)), cover)
