@@ -98,9 +98,14 @@ class TissueRunError(ResumeError):
 ProgressError = TissueRunError  # the name before the tissue loop became the tissue run
 
 
+ADAPTIVE_KEYS = ("tissue.tol", "tissue.error_norm")  # read by the adaptive integrator only
+
+
 def _check_resume(store, attrs: dict, cfg: Config) -> None:
     """A stored tissue run resumes only with its own configuration, but for the keys
-    :data:`~vfedema.config.RESUME_SAFE_KEYS`; those changes are recorded in the store."""
+    :data:`~vfedema.config.RESUME_SAFE_KEYS` (and, for a run with the Euler rule, those
+    only the adaptive integrator reads: :data:`ADAPTIVE_KEYS`); those changes are
+    recorded in the store."""
     from ..config import RESUME_SAFE_KEYS, config_differences, config_from_toml
 
     if "config" not in attrs:
@@ -112,6 +117,8 @@ def _check_resume(store, attrs: dict, cfg: Config) -> None:
             f"{store.path} holds a configuration this version cannot read ({exc}); use a new --out"
         ) from exc
     diffs = config_differences(stored, cfg)
+    if stored.tissue.integrator == cfg.tissue.integrator == "euler":  # keys only the adaptive integrator reads
+        diffs = [d for d in diffs if d[0] not in ADAPTIVE_KEYS]
     bad = [d for d in diffs if d[0] not in RESUME_SAFE_KEYS]
     if bad:
         lines = "; ".join(f"{k}: stored {old!r}, now {new!r}" for k, old, new in bad)
