@@ -314,7 +314,8 @@ def _statistics_by_time(store_path: Path, times: tuple[float, ...]) -> tuple[dic
         for m in TISSUE_TIME_MEASURES:
             flat[f"{m}@{t:g}h"] = None if st is None else st[m]
         for m in ("peak_dmu_sem_pct", "top1_mean_dmu_sem_pct"):
-            flat[f"{m}@{t:g}h"] = None if st is None else st[m]
+            v = None if st is None else st[m]
+            flat[f"{m}@{t:g}h"] = None if v is None or v != v else v  # NaN: not computed
         regions[f"{t:g}"] = None if st is None else st["peak_region"]
     flat["tissue_steps"] = len(d["t_h"]) - 1
     flat["voicing_runs"] = int(np.sum(d["runs"]))

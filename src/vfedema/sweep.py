@@ -273,7 +273,9 @@ def _tissue_summary(path: Path) -> dict:
     t = float(d["t_h"][-1])
     out = {"t_reached_h": t, "tissue_steps": len(d["t_h"]) - 1, "voicing_runs": int(sum(d["runs"]))}
     out["K"] = float(store.attrs().get("K", float("nan")))
-    out.update({k: v for k, v in statistics_at(d, t).items() if k not in ("t_h", "peak_region")})
+    stats = statistics_at(d, t).items()
+    # NaN (an error bar that was not computed) as None: a JSON table reads back equal
+    out.update({k: None if v != v else v for k, v in stats if k not in ("t_h", "peak_region")})
     return out
 
 
