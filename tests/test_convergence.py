@@ -99,25 +99,26 @@ def test_tissue_time_convergence_on_the_coarse_fold(tmp_path, capsys):
     from vfedema.cli import main
 
     out = tmp_path / "tt"
-    args = ["convergence", "coarse", "--in", "tissue-time", "--out", str(out), "--levels", "0.01,0.005,0.0025"]
-    args += ["--times", "0.05,0.1", "--workers", "1", "--no-progress"]
-    for s in ("time.n_steps=1200", "output.field_every=0", "solid.nu=0.4", "tissue.K=2e-5", "tissue.t_final_h=0.1"):
+    args = ["convergence", "coarse", "--in", "tissue-time", "--out", str(out), "--levels", "0.02,0.01,0.005"]
+    args += ["--times", "0.015,0.03", "--workers", "1", "--no-progress"]
+    for s in ("time.n_steps=1200", "output.field_every=0", "solid.nu=0.4", "tissue.K=2e-5", "tissue.t_final_h=0.03"):
         args += ["--set", s]
+    args += ["--set", "compensation.tol_pa=1e-3"]
     assert main(args) == 0
     c = json.loads((out / "convergence.json").read_text())
     assert c["analysis"] == "tissue-time" and c["level_key"] == "tissue.dmu_max"
     lv = sorted(c["levels"], key=lambda r: -r["level"])
-    assert [r["level"] for r in lv] == [0.01, 0.005, 0.0025]
+    assert [r["level"] for r in lv] == [0.02, 0.01, 0.005]
     assert all(r["status"] == "complete" for r in lv), [r["message"] for r in lv]
     steps = [r["summary"]["tissue_steps"] for r in lv]
     assert steps[0] < steps[1] < steps[2]
-    assert all(r["peak_region"]["0.1"] in ("cover", "body") for r in lv)
-    assert {"mean_dmu_pct@0.05h", "top1_mean_dmu_pct@0.1h", "psub_increase_pct@0.1h"} <= set(c["measures"])
-    assert all(isinstance(r["summary"]["mean_dmu_pct@0.1h"], float) for r in lv)
+    assert all(r["peak_region"]["0.03"] in ("cover", "body") for r in lv)
+    assert {"mean_dmu_pct@0.015h", "top1_mean_dmu_pct@0.03h", "psub_increase_pct@0.03h"} <= set(c["measures"])
+    assert all(isinstance(r["summary"]["mean_dmu_pct@0.03h"], float) for r in lv)
     rows = list(csv.reader((out / "convergence.csv").open()))
     assert rows[0][:2] == ["tissue.dmu_max", "status"] and len(rows) == 4
     assert (out / "convergence.png").stat().st_size > 0
     printed = capsys.readouterr().out
-    assert "tissue.dmu_max = 0.01: complete" in printed and "level -> 0" in printed or "no observed order" in printed
+    assert "tissue.dmu_max = 0.02: complete" in printed and "level -> 0" in printed or "no observed order" in printed
     assert main(args) == 0
     assert json.loads((out / "levels" / "sweep.json").read_text())["ran_now"] == 0

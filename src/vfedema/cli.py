@@ -312,10 +312,10 @@ def _cmd_convergence(args) -> int:
     if out["analysis"] == "tissue-time":
         for lv in sorted(out["levels"], key=lambda lv: -lv["level"]):
             s = lv["summary"]
-            regions = ", ".join(f"{t} h: {r}" for t, r in lv["peak_region"].items())
+            regions = ", ".join(f"in the {r} at {t} h" for t, r in lv["peak_region"].items())
             print(
                 f"{out['level_key']} = {lv['level']:g}: {lv['status']}, {s.get('tissue_steps')} steps, "
-                f"{s.get('voicing_runs')} voicing runs, {s.get('wall_s') or 0:.0f} s; peak cell in the {regions}"
+                f"{s.get('voicing_runs')} voicing runs, {s.get('wall_s') or 0:.0f} s; peak cell {regions}"
             )
     else:
         for lv in sorted(out["levels"], key=lambda lv: -lv["h_cm"]):
