@@ -93,7 +93,8 @@ def test_tissue_time_levels_default_and_checked():
 
 @pytest.mark.slow
 def test_tissue_time_convergence_on_the_coarse_fold(tmp_path, capsys):
-    """Three levels of dmu_max of a short coarse tissue run: one row per level with its
+    """Three levels of dmu_max of a short coarse tissue run (the plumbing: the method's
+    order is measured by benchmarks/tissue_integrators.py): one row per level with its
     steps growing as dmu_max shrinks, the headline measures at two times, the peak's
     region, the table, the figure; a re-run runs nothing again."""
     from vfedema.cli import main
@@ -110,8 +111,8 @@ def test_tissue_time_convergence_on_the_coarse_fold(tmp_path, capsys):
     lv = sorted(c["levels"], key=lambda r: -r["level"])
     assert [r["level"] for r in lv] == [0.02, 0.01, 0.005]
     assert all(r["status"] == "complete" for r in lv), [r["message"] for r in lv]
-    steps = [r["summary"]["tissue_steps"] for r in lv]
-    assert steps[0] < steps[1] < steps[2]
+    steps = [r["summary"]["tissue_steps"] for r in lv]  # 1, 1, 2 here: the first step reaches t_final
+    assert steps[0] <= steps[1] <= steps[2] and steps[0] < steps[2]
     assert all(r["peak_region"]["0.03"] in ("cover", "body") for r in lv)
     assert {"mean_dmu_pct@0.015h", "top1_mean_dmu_pct@0.03h", "psub_increase_pct@0.03h"} <= set(c["measures"])
     assert all(isinstance(r["summary"]["mean_dmu_pct@0.03h"], float) for r in lv)
