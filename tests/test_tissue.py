@@ -542,12 +542,16 @@ def test_impact_stress_is_a_damage_measure_of_the_tissue_run(tmp_path):
     assert growth_measures(cfg) == ("viscous_dissipation", "strain_energy_rate", "impact_stress")
     vd = _cfg()
     assert growth_measures(vd) == ("viscous_dissipation", "strain_energy_rate")
-    assert runs_side_by_side(cfg) == 4 and runs_side_by_side(vd) == 3  # warm: the base run first
+    plain = {"growth": {"error_bars": False}}  # one swollen run per measure (two central)
+    cfg1, vd1 = config_from_dict(plain, cfg), config_from_dict(plain, vd)
+    assert runs_side_by_side(cfg1) == 4 and runs_side_by_side(vd1) == 3  # warm: the base run first
     rest = {"voicing": {"start": "rest"}}
-    assert runs_side_by_side(config_from_dict(rest, cfg)) == 3 and runs_side_by_side(config_from_dict(rest, vd)) == 2
-    central = _cfg(measure="impact_stress")
-    central = config_from_dict({"growth": {"difference": "central"}, "voicing": {"start": "warm"}}, central)
+    assert runs_side_by_side(config_from_dict(rest, cfg1)) == 3 and runs_side_by_side(config_from_dict(rest, vd1)) == 2
+    central = config_from_dict({"growth": {"difference": "central"}, "voicing": {"start": "warm"}}, cfg1)
     assert runs_side_by_side(central) == 7
+    # with error bars, four swollen runs per measure (+-dmu*, +-dmu*/2), central or not
+    assert runs_side_by_side(cfg) == 13 and runs_side_by_side(vd) == 9
+    assert runs_side_by_side(config_from_dict(rest, cfg)) == 12
     # the paper measures share one analysis; the impact stress's is another
     assert growth_analysis_key(vd) == growth_analysis_key(_cfg(measure="strain_energy_rate"))
     assert growth_analysis_key(vd) != growth_analysis_key(cfg)
