@@ -245,25 +245,29 @@ def run_convergence(
 
 
 def _write_csv(path: Path, rows: list[dict], measures: tuple[str, ...], units: dict) -> None:
+    """The mesh study's table: per level (coarsest first) its layers, size factor,
+    tets, h, status, the measures and the message."""
+    lead = (
+        ("nz", lambda r: r["nz"]),
+        ("size_factor", lambda r: r["size_factor"]),
+        ("tets", lambda r: r["tets"]),
+        ("h (cm)", lambda r: f"{r['h_cm']:.6g}"),
+        ("status", lambda r: r["status"]),
+    )
+    _write_table(path, sorted(rows, key=lambda r: -r["h_cm"]), lead, measures, units)
+
+
+def _write_table(path: Path, rows: list[dict], lead, measures: tuple[str, ...], units: dict, tail=()) -> None:
+    """A study's CSV table: one row per level in the order given, the columns
+    ``lead`` ((header, value of a row) pairs), each measure of the level's summary
+    with its unit in the header, the columns ``tail``, and the level's message."""
     with atomic_path(path) as tmp:
         with open(tmp, "w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(
-                ["nz", "size_factor", "tets", "h (cm)", "status", *(f"{m} ({units[m]})" for m in measures), "message"]
-            )
-            for r in sorted(rows, key=lambda r: -r["h_cm"]):
-                s = r["summary"]
-                w.writerow(
-                    [
-                        r["nz"],
-                        r["size_factor"],
-                        r["tets"],
-                        f"{r['h_cm']:.6g}",
-                        r["status"],
-                        *(s.get(m, "") for m in measures),
-                        r["message"],
-                    ]
-                )
+            cols = (*lead, *((f"{m} ({units[m]})", lambda r, m=m: r["summary"].get(m, "")) for m in measures), *tail)
+            w.writerow([h for h, _ in cols] + ["message"])
+            for r in rows:
+                w.writerow([get(r) for _, get in cols] + [r["message"]])
 
 
 # the tissue-time study: the headline measures of a tissue run (tissue.statistics), per time
@@ -285,10 +289,11 @@ def tissue_time_levels(cfg, text: str | None) -> tuple[str, tuple[float, ...]]:
     """(the key the levels set, their values): ``tissue.dmu_max`` for the Euler
     integrator (default 0.05, 0.025, 0.0125), ``tissue.tol`` for the adaptive one
     (default 2, 1 and 1/2 times the configured tol); ``text``: "V1,V2,..." (any order)."""
-    key = "tissue.tol" if cfg.tissue.integrator == "adaptive" else "tissue.dmu_max"
+    adaptive = cfg.tissue.integrator == "adaptive"
+    key = "tissue.tol" if adaptive else "tissue.dmu_max"
     if text is None:
-        base = cfg.tissue.tol if key == "tissue.tol" else PAPER_DMU_MAX
-        return key, (2 * base, base, base / 2) if key == "tissue.tol" else (base, base / 2, base / 4)
+        tol = cfg.tissue.tol
+        return key, (2 * tol, tol, tol / 2) if adaptive else (PAPER_DMU_MAX, PAPER_DMU_MAX / 2, PAPER_DMU_MAX / 4)
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
@@ -373,7 +378,7 @@ def run_tissue_time_convergence(
         rows.append(
             {
                 "level": float(rec["values"][key]),
-                "status": rec["status"] if summary else "failed",
+                "status": rec["status"],
                 "summary": summary,
                 "peak_region": regions,
                 "message": rec["message"],
@@ -394,34 +399,11 @@ def run_tissue_time_convergence(
         "provenance": provenance(),
     }
     write_json(out_dir / "convergence.json", result)
-    with atomic_path(out_dir / "convergence.csv") as tmp:
-        with open(tmp, "w", newline="") as fh:
-            w = csv.writer(fh)
-            extra = [f"peak_region@{t:g}h" for t in times]
-            w.writerow(
-                [
-                    key,
-                    "status",
-                    "tissue_steps",
-                    "voicing_runs",
-                    "wall_s",
-                    *(f"{m} ({units[m]})" for m in measures),
-                    *extra,
-                    "message",
-                ]
-            )
-            for r in sorted(rows, key=lambda r: -r["level"]):
-                s_ = r["summary"]
-                w.writerow(
-                    [
-                        r["level"],
-                        r["status"],
-                        s_.get("tissue_steps", ""),
-                        s_.get("voicing_runs", ""),
-                        s_.get("wall_s", ""),
-                        *(s_.get(m, "") for m in measures),
-                        *(r["peak_region"].get(f"{t:g}", "") for t in times),
-                        r["message"],
-                    ]
-                )
+    lead = (
+        (key, lambda r: r["level"]),
+        ("status", lambda r: r["status"]),
+        *((k, lambda r, k=k: r["summary"].get(k, "")) for k in ("tissue_steps", "voicing_runs", "wall_s")),
+    )
+    tail = tuple((f"peak_region@{t:g}h", lambda r, t=t: r["peak_region"].get(f"{t:g}", "")) for t in times)
+    _write_table(out_dir / "convergence.csv", sorted(rows, key=lambda r: -r["level"]), lead, measures, units, tail)
     return result

@@ -14,8 +14,9 @@ from .common import finish as _finish
 
 def plot_convergence(out_dir: str | Path) -> Path:
     """One panel per measure: its value at each level against h (cm, log axis; or the
-    tissue-time level, ``size_key``), the paper mesh (or the paper's step) ringed, the Richardson h -> 0 estimate dashed with the observed order in
-    the title; failed levels marked on the x axis."""
+    tissue-time level, ``size_key``), the paper mesh (or the paper's step) ringed, the
+    Richardson estimate of the zero limit dashed with the observed order in the title;
+    failed levels marked on the x axis."""
     out_dir = Path(out_dir)
     c = read_json(out_dir / "convergence.json", "convergence table")
     measures = list(c["measures"])
