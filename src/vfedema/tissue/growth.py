@@ -356,22 +356,22 @@ def growth_rate_analysis(
             contact=base.contact_cells,
         )
 
+    primary = "central" if central else "forward"
     for measure in measures:
         sw, lo = swollen[("swollen", measure)], swollen.get(("shrunk", measure))
-        g = terms(measure, 1.0, sw, lo if central else None)
-        if cfg.growth.error_bars:
-            half, lo_half = swollen[("swollen_half", measure)], swollen[("shrunk_half", measure)]
-            est = {
-                "forward": terms(measure, 1.0, sw, None),
-                "forward_half": terms(measure, 0.5, half, None),
-                "central": terms(measure, 1.0, sw, lo),
-                "central_half": terms(measure, 0.5, half, lo_half),
-            }
-            estimates = {name: {k: float(getattr(e, a)) for k, a in FD_TERMS.items()} for name, e in est.items()}
-            g = dataclasses.replace(
-                g, estimates=estimates, uncertainty=fd_uncertainty(est, "central" if central else "forward")
-            )
-        out[measure] = g
+        if not cfg.growth.error_bars:
+            out[measure] = terms(measure, 1.0, sw, lo if central else None)
+            continue
+        half, lo_half = swollen[("swollen_half", measure)], swollen[("shrunk_half", measure)]
+        est = {
+            "forward": terms(measure, 1.0, sw, None),
+            "forward_half": terms(measure, 0.5, half, None),
+            "central": terms(measure, 1.0, sw, lo),
+            "central_half": terms(measure, 0.5, half, lo_half),
+        }
+        estimates = {name: {k: float(getattr(e, a)) for k, a in FD_TERMS.items()} for name, e in est.items()}
+        # the reported terms are the configured difference's at dmu*, one of the four
+        out[measure] = dataclasses.replace(est[primary], estimates=estimates, uncertainty=fd_uncertainty(est, primary))
     meta = {"wall_s": time.perf_counter() - t0, "runs": runs, "psub_pa": p0, "dpsub_pa": dp, "outcomes": outcomes}
     return out, meta
 
