@@ -97,19 +97,19 @@ def statistics_at(d, t_h: float) -> dict | None:
     s = swelling_statistics(d)
     dmu_all = d["mu"] - 1
     peak = dmu_all.max(axis=1)
-    vol = d["volumes"]
-    tops = [top_volume_peak(row, vol) for row in dmu_all]
     psub = np.asarray(d["psub_pa"])
     i = max(int(np.searchsorted(t, t_h)), 1) if len(t) > 1 else 0
     w = 0.0 if len(t) == 1 else (t_h - t[i - 1]) / (t[i] - t[i - 1])
 
-    def at(a):
-        a = np.asarray(a)
+    def at(a):  # a: one value per step (indexable by step)
         return float(a[0]) if len(t) == 1 else float((1 - w) * a[i - 1] + w * a[i])
 
     # the peak cell and its region at the step nearest t_h; the error bars of the peak
     # and of the top-volume mean from the damage scatter of the steps before t_h
     k = int(np.argmin(np.abs(t - t_h)))
+    # the top-1% measures of the steps used only: those around t_h and the nearest
+    steps = ({0} if len(t) == 1 else {i - 1, i}) | {k}
+    tops = {j: top_volume_peak(dmu_all[j], d["volumes"]) for j in steps}
     names = list(json.loads(d["region_names"]))
     cell = int(np.argmax(dmu_all[k]))
     noise = damage_noise(d)
@@ -125,8 +125,8 @@ def statistics_at(d, t_h: float) -> dict | None:
         "peak_dmu_pct": 100 * at(peak),
         "peak_dmu_sem_pct": 100 * sem_peak,
         "peak_region": names[int(d["cell_region"][cell])],
-        "top1_dmu_pct": 100 * at([tp[0] for tp in tops]),
-        "top1_mean_dmu_pct": 100 * at([tp[1] for tp in tops]),
+        "top1_dmu_pct": 100 * at({j: tp[0] for j, tp in tops.items()}),
+        "top1_mean_dmu_pct": 100 * at({j: tp[1] for j, tp in tops.items()}),
         "top1_mean_dmu_sem_pct": 100 * sem_top,
         "mean_dmu_pct": 100 * at(s["total"]),
         "mean_dmu_cover_pct": 100 * at(s["cover"]),
