@@ -700,12 +700,15 @@ def test_growth_rate_uncertainty_on_a_cubic_response():
             dbar_minus=dbar(-size) if central else None, prms_minus=prms(-size) if central else None,
         )  # fmt: skip
 
-    e = {
-        "forward": est(1, False),
-        "forward_half": est(0.5, False),
-        "central": est(1, True),
-        "central_half": est(0.5, True),
-    }
+    def four():  # the analysis's four estimates: forward and central at dmu* and dmu*/2
+        return {
+            "forward": est(1, False),
+            "forward_half": est(0.5, False),
+            "central": est(1, True),
+            "central_half": est(0.5, True),
+        }
+
+    e = four()
     u = fd_uncertainty(e, "forward")
     nv = np.linalg.norm(v)
     d = v / nv
@@ -722,11 +725,6 @@ def test_growth_rate_uncertainty_on_a_cubic_response():
     assert ("spread" in u["warning"]) == (u["D"]["spread"] > 0.1)
     # a response linear in s: every estimate agrees, no spread and no warning
     g2[:], g3[:], c2, c3 = 0.0, 0.0, 0.0, 0.0
-    e = {
-        "forward": est(1, False),
-        "forward_half": est(0.5, False),
-        "central": est(1, True),
-        "central_half": est(0.5, True),
-    }
+    e = four()
     u = fd_uncertainty(e, "central")
     assert u["D"]["spread"] < 1e-12 and u["D"]["uncertainty"] < 1e-9 * abs(exact) and u["warning"] == ""
