@@ -491,9 +491,7 @@ def build_parser() -> argparse.ArgumentParser:
     _execution_args(g)
     g.set_defaults(func=_cmd_growth_rate)
 
-    md = sub.add_parser(
-        "modes", help="growth modes: leading eigenpairs of the compensated damage Jacobian, true K_c* (issue 16)"
-    )
+    md = sub.add_parser("modes", help="growth modes: leading eigenpairs of the compensated damage Jacobian, true K_c*")
     md.add_argument("config", help="a TOML config or a preset name")
     md.add_argument("--out", required=True, type=_out_dir)
     md.add_argument("--count", type=int, default=None, help="number of leading modes (modes.count, default 4)")

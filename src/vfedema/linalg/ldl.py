@@ -28,7 +28,7 @@ On more than one thread the subtrees of the elimination tree that nested dissect
 leaves independent run side by side (:func:`subtree_plan`, :func:`ldl_solve_threads`):
 with the caches flushed, 2 threads solved 1.4x faster on the paper mesh and the
 24,948-tet mesh of the refinement series and 1.9x on the 54,630-tet one (0.96 -> 0.70,
-2.88 -> 2.10, 12.4 -> 6.5 ms), where the solve had become most of a step (issue 18).
+2.88 -> 2.10, 12.4 -> 6.5 ms), where the solve had become most of a step.
 """
 
 from __future__ import annotations

@@ -243,7 +243,7 @@ def fig_contact(d, path):
         a1.set_ylabel("peak contact pressure (kPa)")
         a0.set_title("contact with the symmetry plane (one fold)")
     else:
-        a0.set_title("contact history not recorded (voicing.h5 written before issue 17)")
+        a0.set_title("contact history not recorded (voicing.h5 written by an older version)")
     a1.set_xlabel("time (ms)")
     return _save(fig, path)
 

@@ -1,5 +1,5 @@
 """Growth modes of the tissue model: the leading eigenpairs of the compensated damage
-Jacobian (issue 16; the many-direction version of the paper's Sec. II C).
+Jacobian (the many-direction version of the paper's Sec. II C).
 
 Linearised about the unswollen state the tissue model (eq. 12) reads
 
@@ -420,7 +420,7 @@ def modes_case(
     announce=None,
     evaluator=None,
 ) -> dict:
-    """The growth-mode analysis (``[modes]``; issue 16): writes ``out_dir/modes.json``
+    """The growth-mode analysis (``[modes]``): writes ``out_dir/modes.json``
     (eigenvalues sigma in the unit of the damage measure, growth rates lambda in 1/h,
     K_c* against the paper's K_c, residuals and their split, cosines with dmu*, noise,
     cost; and the configuration and provenance),
