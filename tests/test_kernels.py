@@ -82,7 +82,9 @@ def test_damage_and_det_match_reference(swollen_block, ser_form):
 
 
 def test_step_residual_equals_newmark_residual():
-    """K_lin x + (M a0 + C v0) + f(x) is M a + C v + f(x) at the Newmark v, a of x."""
+    """The step residual is M a + C v + f(x) at the Newmark v, a of x: at its first point
+    (the linear part in one pass) and at the later ones (the linear part updated by
+    K_lin (x - x_last)), the mass matrix stored as a scalar per block."""
     from vfedema.config import load_config, voicing_settings
     from vfedema.mesh.from_config import mesh_from_config
     from vfedema.voicing.run import VoicingModel
@@ -100,8 +102,15 @@ def test_step_residual_equals_newmark_residual():
     v, a = nm.kinematics(x, s)
     p = model.nodal_pressure(model.flow(x, 4000.0))
     ref = model.residual(x, v, a, p)
-    got = model.step_residual(x, model.step_offset(s), p)
-    assert np.max(np.abs(got - ref)) <= 1e-9 * np.max(np.abs(ref))
+    residual = model.step_residual(s, p)
+    assert model._M.ndim == 1  # the scalar-per-block mass
+    for k in range(3):
+        if k:
+            x = x + 1e-5 * rng.standard_normal(n)
+            v, a = nm.kinematics(x, s)
+            ref = model.residual(x, v, a, p)
+        got = residual(x)
+        assert np.max(np.abs(got - ref)) <= 1e-9 * np.max(np.abs(ref))
 
 
 def test_grouped_ordering_and_single_precision_lu(swollen_block):
@@ -230,6 +239,16 @@ def test_shared_pattern_products_equal_scipy(swollen_block):
         ref = M @ a + off
         got = prod.matvec_add(prod.operand(m.M_data), a, off.copy())
         np.testing.assert_allclose(got, ref, rtol=1e-15, atol=1e-15 * np.abs(ref).max())
+        # C v + M a + K_epi x in one pass: M as a scalar per block where blocked, K_epi on its blocks
+        scal = prod.scalar_operand(m.M_data)
+        assert (scal is not None) == prod.blocked
+        assert prod.scalar_operand(m.C_data) is None
+        Mop = scal if scal is not None else prod.operand(m.M_data)
+        K = pat.csr(m.Kepi_data)
+        assert 0 < np.count_nonzero(m.Kepi_data) < pat.nnz  # the membrane: surface blocks only
+        three = C @ v + M @ a + K @ off
+        got3 = prod.matvec_sum_add(prod.operand(m.C_data), v, Mop, a, prod.sub_operand(m.Kepi_data), off, np.zeros(m.n))
+        np.testing.assert_allclose(got3, three, rtol=1e-13, atol=1e-14 * np.abs(three).max())
         for chunks in (1, 3, 7):
             out = off.copy()
             if prod.blocked:

@@ -164,13 +164,13 @@ def test_contact_in_step_jacobian_and_solver(distribution):
     x[model.contact_dofs] = np.where(np.arange(model.contact_dofs.size) % 3 == 0, x[model.contact_dofs], 0.0)
     p0 = np.zeros(mesh.n_nodes)
     s0 = NewmarkState(0.0, np.zeros(model.n), np.zeros(model.n), np.zeros(model.n))
-    offset = model.step_offset(s0)
+    residual = model.step_residual(s0, p0)
     J = model.jacobian(x, p0, st.newmark, with_pressure=False)
     rng = np.random.default_rng(0)
     dx = np.zeros(model.n)
     dx[model.contact_dofs] = rng.standard_normal(model.contact_dofs.size) * 1e-6
     h = 1e-3
-    fd = (model.step_residual(x + h * dx, offset, p0) - model.step_residual(x - h * dx, offset, p0)) / (2 * h)
+    fd = (residual(x + h * dx) - residual(x - h * dx)) / (2 * h)
     np.testing.assert_allclose(J @ dx, fd, rtol=1e-6, atol=1e-8 * np.abs(fd).max())
     lin = model.linear_solver(st.newmark, lambda: p0)
     lin.factor(x)

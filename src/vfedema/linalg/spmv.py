@@ -10,7 +10,13 @@ product runs on one thread, reads an index per entry and writes a fresh vector. 
   fewer indices (on the 54,630-tet mesh 9.3 MB of entries and 0.5 MB of indices
   instead of 9.3 MB and 4.6-9.3 MB);
 * the rows are split over the element loops' threads (``numba.get_num_threads``);
-* M a0 + C v0 is one pass over the pattern, and the results are added into ``out``.
+* M a0 + C v0 is one pass over the pattern, and the results are added into ``out``;
+* a matrix whose every 3x3 block is a multiple of the identity (a mass matrix) can be
+  stored as one scalar per block (:meth:`SharedPattern.scalar_operand`), and one that
+  lives on a few blocks only (the membrane's, on the surface nodes) as those blocks
+  (:meth:`SharedPattern.sub_operand`): :meth:`SharedPattern.matvec_sum_add` then reads
+  C (full blocks), M (scalars) and K (its own blocks) in one pass, about half the
+  memory traffic of two full products.
 
 Each row is summed in the order of scipy's CSR product (columns ascending), so the
 results equal it.
@@ -88,6 +94,29 @@ def _block_matvec2_add(bptr, bind, data1, x1, data2, x2, out, n_chunks):
             out[3 * i + 2] += a2 + b2
 
 
+@njit(cache=True, parallel=True)
+def _block_matvec_sum_add(bptr, bind, full, x1, scal, x2, sptr, sind, sub, x3, out, n_chunks):
+    """out += full x1 + (scal (x) I3) x2 + sub x3; ``scal`` one scalar per block of the
+    pattern, ``sub`` 3x3 blocks in their own block structure (``sptr``, ``sind``)."""
+    nb = bptr.size - 1
+    for c in prange(n_chunks):
+        for i in range(c * nb // n_chunks, (c + 1) * nb // n_chunks):
+            a0, a1, a2 = _block_row(bptr, bind, full, x1, i)
+            b0 = 0.0
+            b1 = 0.0
+            b2 = 0.0
+            for k in range(bptr[i], bptr[i + 1]):
+                j = 3 * bind[k]
+                m = scal[k]
+                b0 += m * x2[j]
+                b1 += m * x2[j + 1]
+                b2 += m * x2[j + 2]
+            c0, c1, c2 = _block_row(sptr, sind, sub, x3, i)
+            out[3 * i] += a0 + b0 + c0
+            out[3 * i + 1] += a1 + b1 + c1
+            out[3 * i + 2] += a2 + b2 + c2
+
+
 def _blocks(indptr: np.ndarray, indices: np.ndarray):
     """(block indptr, block column indices, CSR position of each block entry (nb, 3, 3))
     if the pattern is made of full 3x3 blocks of consecutive dofs (rows 3i, 3i+1, 3i+2
@@ -131,6 +160,46 @@ class SharedPattern:
         """A matrix's CSR ``data`` (nnz,) in the products' layout."""
         data = np.asarray(data, dtype=float)
         return np.ascontiguousarray(data[self._pos]) if self.blocked else np.ascontiguousarray(data)
+
+    def scalar_operand(self, data: np.ndarray) -> np.ndarray | None:
+        """A matrix's CSR ``data`` as one scalar per 3x3 block (nb,), if the pattern is
+        blocked and every block is that scalar times the identity (a mass matrix), else None."""
+        if not self.blocked:
+            return None
+        b = np.asarray(data, dtype=float)[self._pos]
+        s = np.ascontiguousarray(b[:, 0, 0])
+        return s if np.array_equal(b, s[:, None, None] * np.eye(3)) else None
+
+    def sub_operand(self, data: np.ndarray) -> tuple:
+        """A matrix's CSR ``data`` kept on its nonzero 3x3 blocks only, (block indptr,
+        block columns, blocks (k, 3, 3)), or its nonzero CSR entries (indptr, indices,
+        data) if the pattern is not blocked."""
+        data = np.asarray(data, dtype=float)
+        if self.blocked:
+            b = data[self._pos]
+            keep = np.any(b != 0.0, axis=(1, 2))
+            row = np.repeat(np.arange(self.bptr.size - 1), np.diff(self.bptr))
+            ptr = np.concatenate([[0], np.cumsum(np.bincount(row[keep], minlength=self.bptr.size - 1))])
+            return ptr.astype(np.int32), np.ascontiguousarray(self.bind[keep]), np.ascontiguousarray(b[keep])
+        keep = data != 0.0
+        row = np.repeat(np.arange(self.n), np.diff(self.indptr))
+        ptr = np.concatenate([[0], np.cumsum(np.bincount(row[keep], minlength=self.n))])
+        return ptr.astype(np.int32), np.ascontiguousarray(self.indices[keep]), np.ascontiguousarray(data[keep])
+
+    def matvec_sum_add(self, full, x1, scal, x2, sub, x3, out: np.ndarray) -> np.ndarray:
+        """out += F x1 + M x2 + K x3 in one pass over the pattern, F an :meth:`operand`, M
+        a :meth:`scalar_operand` (or, where there is none, an :meth:`operand`), K a
+        :meth:`sub_operand`; returns ``out``."""
+        x1, x2, x3 = (np.ascontiguousarray(x, dtype=float) for x in (x1, x2, x3))
+        if self.blocked and scal.ndim == 1:
+            _block_matvec_sum_add(self.bptr, self.bind, full, x1, scal, x2, *sub, x3, out, self._chunks())
+            return out
+        self.matvec2_add(full, x1, scal, x2, out)
+        if self.blocked:
+            _block_matvec_add(*sub, x3, out, self._chunks())
+        else:
+            _matvec_add(*sub, x3, out, self._chunks())
+        return out
 
     def _chunks(self) -> int:
         return max(1, min(int(numba.get_num_threads()), self.n))

@@ -20,7 +20,7 @@ from ..solid.properties import CellFields
 from ..solid.static import NewtonOptions, solve_static
 from .contact import contact_force_y, contact_pressure, contact_stiffness_y, impact_map, surface_mass
 from .fluid import bernoulli, bernoulli_tract, channel_area
-from .newmark import NewmarkState
+from .newmark import NewmarkState, newmark_kinematics
 from .settings import SER_FORMS, NewmarkParameters, VoicingSettings
 from .tract import GlottalTracts
 
@@ -164,6 +164,40 @@ class ContactCoupling:
         return (P @ (self.coupling @ sp.diags(self.stiffness(x))) @ P.T).tocsr()
 
 
+class StepResidual:
+    """R(x) = M a + C v + f_el(x) + f_epi(x) + f_p(x) + f_contact(x) (dyn, free dofs) of one
+    Newmark step from state ``s`` at the fixed nodal pressure ``p_nodal``, v and a the
+    Newmark kinematics of x (:meth:`VoicingModel.step_residual`). The linear part is
+    computed in full at the first x only; at each later x it is updated by K_lin (x -
+    x_last), K_lin = c_a M + c_v C + K_epi, one product instead of two (Newton calls it
+    at the predictor, then at each update)."""
+
+    def __init__(self, model: VoicingModel, s: NewmarkState, p_nodal: np.ndarray):
+        self.model, self.s, self.p_nodal = model, s, p_nodal
+        self._x: np.ndarray | None = None
+        self._lin: np.ndarray | None = None
+
+    def linear(self, x: np.ndarray) -> np.ndarray:
+        """The linear part at ``x`` (dyn), kept for the next call."""
+        m = self.model
+        if self._x is None:
+            lin = m.step_linear(self.s, x)
+        else:
+            lin = m._products.matvec_add(m._K_lin, x - self._x, self._lin.copy())
+        self._x, self._lin = x, lin
+        return lin
+
+    def __call__(self, x: np.ndarray, v=None, a=None) -> np.ndarray:
+        """R(x) (dyn); ``v``, ``a`` are ignored (the kinematics are built in, see
+        :func:`~vfedema.voicing.newmark.newmark_newton_step`'s ``kinematics=False``)."""
+        m = self.model
+        r = self.linear(x).copy()
+        m.solid.elastic_residual(x, out=r)
+        m.solid.pressure_residual(x, self.p_nodal, out=r)
+        r[m.contact.dofs] += m.contact.forces(x)
+        return r
+
+
 class VoicingModel:
     """The coupled voicing system on one mesh for one swelling field: the solid, the
     flow (``fluid``) and contact (``contact``) couplings, the Newmark step's
@@ -190,12 +224,16 @@ class VoicingModel:
         self.formants_hz = self.tract.formants_hz() if self.tract is not None else []
         nm = settings.newmark
         s = self.solid
-        # linear part of the step residual, (c_a M + c_v C + K_epi) u_{n+1}: one matvec,
-        # threaded, in the pattern that M and C share (so M a0 + C v0 is one pass too)
-        self._products = SharedPattern(disc.pattern.indptr, disc.pattern.indices)
-        self._K_lin = self._products.operand(nm.c_a * s.M_data + nm.c_v * s.C_data + s.Kepi_data)
-        self._M = self._products.operand(s.M_data)
-        self._C = self._products.operand(s.C_data)
+        # linear part of the step residual, M a + C v + K_epi u at the Newmark v, a of u:
+        # at a step's first point one pass over C (3x3 blocks), M (a scalar per block) and
+        # K_epi (its surface blocks); at each Newton update d, K_lin d added to it, with
+        # K_lin = c_a M + c_v C + K_epi (threaded products in the pattern they share)
+        self._products = P = SharedPattern(disc.pattern.indptr, disc.pattern.indices)
+        self._K_lin = P.operand(nm.c_a * s.M_data + nm.c_v * s.C_data + s.Kepi_data)
+        m = P.scalar_operand(s.M_data)
+        self._M = m if m is not None else P.operand(s.M_data)
+        self._C = P.operand(s.C_data)
+        self._Kepi = P.sub_operand(s.Kepi_data)
 
     @property
     def n(self) -> int:
@@ -262,21 +300,19 @@ class VoicingModel:
             + self.contact_residual(x)
         )
 
-    def step_offset(self, s: NewmarkState) -> np.ndarray:
-        """Constant part M a0 + C v0 of the step residual from state ``s`` (dyn), see
-        :meth:`~vfedema.voicing.settings.NewmarkParameters.affine`."""
-        a0, v0 = self.settings.newmark.affine(s)
-        return self._products.matvec2_add(self._M, a0, self._C, v0, np.zeros(self.n))
+    def step_linear(self, s: NewmarkState, x: np.ndarray) -> np.ndarray:
+        """The linear part of the step residual from state ``s`` at ``x``, M a + C v +
+        K_epi x at the Newmark v, a of ``x`` (dyn), in one pass over the matrices."""
+        v, a = np.empty_like(x), np.empty_like(x)
+        nm = self.settings.newmark
+        newmark_kinematics(x, s.u, s.v, s.a, nm.dt, nm.beta, nm.gamma, v, a)
+        return self._products.matvec_sum_add(self._C, v, self._M, a, self._Kepi, x, np.zeros(self.n))
 
-    def step_residual(self, x: np.ndarray, offset: np.ndarray, p_nodal: np.ndarray) -> np.ndarray:
-        """The step residual R(u_{n+1}) = :meth:`~vfedema.voicing.model.VoicingModel.residual` at the Newmark v, a of ``x``,
-        written as K_lin x + offset + f_el(x) + f_p(x) + f_contact(x) (dyn)."""
-        s = self.solid
-        r = self._products.matvec_add(self._K_lin, x, offset.copy())
-        s.elastic_residual(x, out=r)
-        s.pressure_residual(x, p_nodal, out=r)
-        r[self.contact.dofs] += self.contact.forces(x)
-        return r
+    def step_residual(self, s: NewmarkState, p_nodal: np.ndarray) -> StepResidual:
+        """The residual R(u_{n+1}) of the step from ``s`` at the fixed nodal pressure
+        ``p_nodal``: :meth:`~vfedema.voicing.model.VoicingModel.residual` at the Newmark v, a
+        of its argument (:class:`StepResidual`)."""
+        return StepResidual(self, s, p_nodal)
 
     def jacobian(self, x, p_nodal, nm: NewmarkParameters, *, with_contact: bool = True, with_pressure: bool = True):
         """Step Jacobian c_a M + c_v C + K_el(x) + K_epi + K_p(x) (+ K_contact(x));

@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from .settings import NewmarkParameters, NewmarkState, SolverOptions
 
@@ -27,6 +28,7 @@ __all__ = [
     "NewmarkState",
     "SolverOptions",
     "SolverStats",
+    "newmark_kinematics",
     "newmark_newton_step",
 ]
 
@@ -46,6 +48,19 @@ class SolverStats:
     steps: int = 0
     max_iterations: int = 0
     per_step: list = field(default_factory=list)
+
+
+@njit(cache=True)
+def newmark_kinematics(x, u, v, a, dt, beta, gamma, v_out, a_out):
+    """v_out, a_out <- v_{n+1}, a_{n+1} (cm/s, cm/s^2) of the trial u_{n+1} = ``x`` (cm)
+    from u_n, v_n, a_n = ``u``, ``v``, ``a``: the module's update formulas in one pass
+    (:meth:`~vfedema.voicing.settings.NewmarkParameters.kinematics` in numpy)."""
+    c = 1.0 / (beta * dt * dt)
+    d = 0.5 / beta - 1.0
+    for i in range(x.size):
+        an = (x[i] - u[i] - dt * v[i]) * c - d * a[i]
+        a_out[i] = an
+        v_out[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * an)
 
 
 def _refactor(lin, x: np.ndarray, stats: SolverStats) -> None:

@@ -640,9 +640,6 @@ def _integrate(model, psub, n_steps, u0, start, progress, stop_band=None) -> Voi
     def psub_at(t: float) -> float:
         return psub if ramp <= 0.0 or t >= ramp else psub * t / ramp
 
-    def step_residual(x, v, a):  # the Newmark residual of this step at its fixed pressure
-        return model.step_residual(x, offset, load.p)
-
     update = model.contact.cubic_step if opts.contact_step == "cubic" and model.contact.dofs.size else None
     sampler = _FlowSampler(model, start)
     flow = sampler.sample(0, state, psub_at(0.0), rec)
@@ -650,8 +647,8 @@ def _integrate(model, psub, n_steps, u0, start, progress, stop_band=None) -> Voi
     try:
         for i in range(1, n_samples):
             load.p = model.nodal_pressure(flow)
-            offset = model.step_offset(state)
-            state = newmark_newton_step(state, nm, opts, step_residual, lin, stats, kinematics=False, update=update)
+            residual = model.step_residual(state, load.p)  # the step's residual at its fixed pressure
+            state = newmark_newton_step(state, nm, opts, residual, lin, stats, kinematics=False, update=update)
             if not np.all(np.isfinite(state.u)):
                 raise DivergenceError(f"non-finite displacement at t = {state.t:.6g} s")
             flow = sampler.sample(i, state, psub_at(state.t), rec)

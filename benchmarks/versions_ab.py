@@ -1,0 +1,85 @@
+"""Two checkouts of vfedema against each other on one voicing run, interleaved (the
+machine's speed drifts by up to 2.5x within minutes, so the versions alternate, run
+after run, in fresh processes; run by hand):
+
+    git worktree add /tmp/old <commit>
+    python benchmarks/versions_ab.py --old /tmp/old/src --new src [--config paper]
+        [--steps N] [--repeat 3] [--set k=v ...]
+
+Each run is a subprocess with ``PYTHONPATH`` set to one checkout's ``src`` (numba's
+caches are the checkout's own, compiled on a first, unmeasured run of each). Prints per
+run the time-stepping loop (s, ms per step), Newton iterations per step, peak memory
+(MB) and the summary's F0 (Hz), SPL (dB) and mean flow (cm^3/s), so that results are
+compared as well as times; then the median of each version, the ratio old/new and the
+machine probe (``machine_probe.py``) before and after.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+RUN = """
+import json, resource, sys
+import vfedema
+from vfedema.api import run_voicing_case
+vfedema.enable_x64()
+a = json.loads(sys.argv[1])
+res = run_voicing_case(a["config"], None, overrides=tuple(a["set"]), n_steps=a["steps"])
+s = res.summary
+print("RESULT " + json.dumps(dict(
+    loop_s=s["wall_s"], ms_per_step=1e3 * s["s_per_step"], steps=s["steps"],
+    iters=s["newton_iters_mean"], mem_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    f0_hz=s.get("f0_hz"), spl_db=s.get("spl_db"), flow=s.get("mean_flow_cm3s"), file=vfedema.__file__)))
+"""
+
+
+def run(src: str, args: dict) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(Path(src).resolve())}
+    out = subprocess.run(
+        [sys.executable, "-c", RUN, json.dumps(args)], env=env, capture_output=True, text=True, check=True
+    ).stdout
+    return json.loads(next(line for line in out.splitlines() if line.startswith("RESULT "))[7:])
+
+
+def probe(label: str) -> None:
+    subprocess.run([sys.executable, str(Path(__file__).with_name("machine_probe.py"))], check=False)
+    print(f"  ({label})")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--old", required=True, help="the old checkout's src directory")
+    ap.add_argument("--new", required=True, help="the new checkout's src directory")
+    ap.add_argument("--config", default="paper")
+    ap.add_argument("--steps", type=int, default=None, help="time steps per run (default: the config's)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each version")
+    ap.add_argument("--set", action="append", default=[])
+    a = ap.parse_args()
+    args = dict(config=a.config, steps=a.steps, set=a.set)
+    versions = {"old": a.old, "new": a.new}
+    for name, src in versions.items():  # compile each version's kernels into its cache first
+        run(src, {**args, "steps": 20})
+    probe("before")
+    times: dict[str, list[float]] = {k: [] for k in versions}
+    for r in range(a.repeat):
+        for name, src in versions.items():
+            x = run(src, args)
+            times[name].append(x["loop_s"])
+            print(
+                f"{name} #{r + 1}: loop {x['loop_s']:7.2f} s ({x['ms_per_step']:.3f} ms/step, {x['steps']} steps), "
+                f"{x['iters']:.3f} Newton iterations/step, {x['mem_mb']:.0f} MB; "
+                f"F0 {x['f0_hz']:.4f} Hz, SPL {x['spl_db']:.4f} dB, flow {x['flow']:.3f} cm^3/s"
+            )
+    probe("after")
+    old, new = statistics.median(times["old"]), statistics.median(times["new"])
+    print(f"median loop: old {old:.2f} s, new {new:.2f} s, old/new {old / new:.2f}")
+
+
+if __name__ == "__main__":
+    main()
