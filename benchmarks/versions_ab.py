@@ -63,7 +63,7 @@ def main() -> None:
     a = ap.parse_args()
     args = dict(config=a.config, steps=a.steps, set=a.set)
     versions = {"old": a.old, "new": a.new}
-    for name, src in versions.items():  # compile each version's kernels into its cache first
+    for src in versions.values():  # compile each version's kernels into its cache first
         run(src, {**args, "steps": 20})
     probe("before")
     times: dict[str, list[float]] = {k: [] for k in versions}
