@@ -157,3 +157,19 @@ def test_displacement_predictor_extrapolates_the_last_three_steps():
     assert auto.predictor == "auto"
     assert auto.for_start(True).predictor == "displacement" and auto.for_start(False).predictor == "acceleration"
     assert SolverOptions(predictor="displacement").for_start(False).predictor == "displacement"
+
+
+def test_compiled_kinematics_and_predictor_equal_the_formulas():
+    """The Newton loop's compiled v, a of a trial u and its compiled acceleration
+    predictor are NewmarkParameters.kinematics and .predictor, for every kind and history."""
+    from vfedema.voicing.newmark import _kinematics, _predictor
+
+    rng = np.random.default_rng(3)
+    u, v, a, ap, u1, u2, x = (rng.standard_normal(50) for _ in range(7))
+    for p in (NewmarkParameters(dt=1e-4), NewmarkParameters(dt=5e-5, beta=0.3, gamma=0.6)):
+        s = NewmarkState(0.0, u, v, a, ap, u1, u2)
+        for got, ref in zip(_kinematics(p, x, s), p.kinematics(x, s), strict=True):
+            np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+        for state in (s, NewmarkState(0.0, u, v, a), NewmarkState(0.0, u, v, a, ap)):
+            for kind in ("acceleration", "displacement"):
+                np.testing.assert_allclose(_predictor(p, state, kind), p.predictor(state, kind), rtol=1e-13, atol=1e-15)

@@ -27,6 +27,10 @@ def test_contact_forces_and_their_tangent(disc, distribution):
     t = np.full(c.dofs.size, c.k * gap**3)
     np.testing.assert_allclose(f, c.area * t if c.B is None else c.B @ t, rtol=1e-12)
     assert np.all(f > 0)
+    # the compiled forces the Newton loop adds into its residual: the same, on the contact dofs only
+    out = c.add_forces(x, np.ones(n))
+    np.testing.assert_allclose(out[c.dofs] - 1.0, f, rtol=1e-12)
+    assert np.all(np.delete(out, c.dofs) == 1.0)
     # the tangent over all free dofs is the derivative of the forces on the contact dofs
     rng = np.random.default_rng(0)
     x[c.dofs] += 1e-5 * rng.standard_normal(c.dofs.size)
@@ -46,6 +50,12 @@ def test_flow_pressure_lives_on_the_surface_nodes(disc):
     off[fl.surf_nodes] = False
     assert p.shape == (disc.mesh.n_nodes,) and np.all(p[off] == 0)
     assert np.all(p[fl.surf_nodes] == st.p) and np.all(np.asarray(st.q) > 0)
+    # the compiled channel is channel_area of the surface nodes' deformed y
+    from vfedema.voicing.fluid import channel_area
+
+    x = 1e-2 * np.random.default_rng(2).standard_normal(disc.dofmap.n_free)
+    y = disc.mesh.points[fl.surf_nodes, 1] + disc.dofmap.expand(x)[fl.surf_nodes, 1]
+    np.testing.assert_array_equal(fl.area(x), channel_area(y, fl.y_mid, fl.settings.area_floor))
 
 
 def test_cubic_step_puts_the_gap_where_the_linearised_pressure_is(disc):

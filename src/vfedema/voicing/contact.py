@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 
 from ..mesh.core import facet_cells
 
@@ -45,6 +46,64 @@ def contact_stiffness_y(y: np.ndarray, y_c: float, k: float, area: np.ndarray) -
     """d(force_y)/dy = 3 k max(g, 0)^2 area (dyn/cm)."""
     g = np.maximum(y - y_c, 0.0)
     return 3.0 * k * area * g**2
+
+
+@njit(cache=True)
+def add_contact_forces(x, dofs, y0, y_c, k, bptr, bind, bval, out):
+    """out[dofs] += B t (dyn) in one pass, t = k max(y0 + x[dofs] - y_c, 0)^3 the contact
+    pressure of the nodes (dyn/cm^2) and B (cm^2; CSR ``bptr``, ``bind``, ``bval`` over
+    the nodes) the diagonal of their areas or the surface mass: :func:`contact_force_y`
+    and ``B @`` :func:`contact_pressure` compiled, for the Newton loop."""
+    m = dofs.size
+    t = np.empty(m)
+    for i in range(m):
+        g = y0[i] + x[dofs[i]] - y_c
+        t[i] = k * g * g * g if g > 0.0 else 0.0
+    for r in range(m):
+        acc = 0.0
+        for q in range(bptr[r], bptr[r + 1]):
+            acc += bval[q] * t[bind[q]]
+        out[dofs[r]] += acc
+
+
+@njit(cache=True)
+def contact_sample(x, dofs, y0, y_c, k, area, t_out):
+    """t_out <- the nodes' contact pressure :func:`contact_pressure` (dyn/cm^2) at free
+    displacement ``x``; returns (total force sum(area t) (dyn), the largest t (dyn/cm^2,
+    0 out of contact), the area in contact (cm^2)), the nodes' areas ``area`` (cm^2)."""
+    force, pmax, in_contact = 0.0, 0.0, 0.0
+    for i in range(dofs.size):
+        g = y0[i] + x[dofs[i]] - y_c
+        t = k * g * g * g if g > 0.0 else 0.0
+        t_out[i] = t
+        force += t * area[i]
+        if t > pmax:
+            pmax = t
+        if t > 0.0:
+            in_contact += area[i]
+    return force, pmax, in_contact
+
+
+@njit(cache=True)
+def cubic_gap_step(x, x_new, dofs, y0, y_c):
+    """:meth:`~vfedema.voicing.model.ContactCoupling.cubic_step` compiled: ``x_new`` with
+    the gap of every node in contact (g > 0) that the update closes (g_new < g) moved to
+    max(cbrt(t_lin / k), g - 2 (g - g_new)), t_lin / k = g^3 + 3 g^2 (g_new - g) (cm);
+    ``x_new`` itself if no node is moved, else a copy."""
+    out = x_new
+    copied = False
+    for i in range(dofs.size):
+        d = dofs[i]
+        g = y0[i] + x[d] - y_c
+        gn = y0[i] + x_new[d] - y_c
+        if g > 0.0 and gn < g:
+            t_lin = g * g * g + 3.0 * g * g * (gn - g)
+            target = max(np.cbrt(t_lin) if t_lin > 0.0 else 0.0, g - 2.0 * (g - gn))
+            if not copied:
+                out = x_new.copy()
+                copied = True
+            out[d] += target - gn
+    return out
 
 
 def surface_mass(tris: np.ndarray, area: np.ndarray, n_nodes: int, nodes: np.ndarray) -> sp.csr_matrix:

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..errors import ParameterError
 from .settings import FluidParameters
@@ -46,29 +47,73 @@ def channel_area(y: np.ndarray, y_mid: float, area_floor: float) -> np.ndarray:
     return np.maximum(2.0 * (y_mid - y), area_floor)
 
 
-def separation(area: np.ndarray, r_sep: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(i_min, a_sep, i_sep, idx) of channels ``area`` (n_planes, n_surf) cm: the
-    minimum's node, the jet area a_sep = r_sep a_min (cm), the separation node and the
-    node indices (1, n_surf)."""
-    n_planes, n = area.shape
-    i_min = np.argmin(area, axis=1)
-    a_min = area[np.arange(n_planes), i_min]
-    idx = np.arange(n)[None, :]
-    a_sep = r_sep * a_min
-    miss = np.where(idx >= i_min[:, None], np.abs(area - a_sep[:, None]), np.inf)
-    return i_min, a_sep, np.argmin(miss, axis=1), idx
+@njit(cache=True)
+def channel_area_of(x, ydof, y0, y_mid, area_floor, out):
+    """out <- :func:`channel_area` of the nodes whose reference y is ``y0`` (cm) and whose
+    free y dof is ``ydof`` (-1: fixed) at free displacement ``x`` (cm), compiled."""
+    for k in range(y0.shape[0]):
+        for j in range(y0.shape[1]):
+            d = ydof[k, j]
+            y = y0[k, j] + x[d] if d >= 0 else y0[k, j]
+            out[k, j] = max(2.0 * (y_mid - y), area_floor)
+
+
+@njit(cache=True)
+def _separate(area, r_sep, i_min, a_sep, i_sep):
+    """i_min, a_sep, i_sep <- each plane's minimum node, jet area r_sep a_min (cm) and
+    separation node: the node at or downstream of the minimum whose area is closest to
+    a_sep, the first one on ties (as numpy's argmin)."""
+    for k in range(area.shape[0]):
+        row = area[k]
+        m = 0
+        for j in range(1, row.size):
+            if row[j] < row[m]:
+                m = j
+        i_min[k] = m
+        a = r_sep * row[m]
+        a_sep[k] = a
+        best, miss = m, abs(row[m] - a)
+        for j in range(m + 1, row.size):
+            d = abs(row[j] - a)
+            if d < miss:
+                best, miss = j, d
+        i_sep[k] = best
+
+
+@njit(cache=True)
+def _surface_pressure(area, q, i_sep, p_up, p_down, rho, p):
+    """p <- p_up - rho q^2 / (2 a^2) upstream of each plane's separation node, p_down from
+    it on (dyn/cm^2)."""
+    c = 0.5 * rho
+    for k in range(area.shape[0]):
+        for j in range(area.shape[1]):
+            if j < i_sep[k]:
+                r = q[k] / area[k, j]
+                p[k, j] = p_up - c * (r * r)
+            else:
+                p[k, j] = p_down
+
+
+def separation(area: np.ndarray, r_sep: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(i_min, a_sep, i_sep) of channels ``area`` (n_planes, n_surf) cm: the minimum's
+    node, the jet area a_sep = r_sep a_min (cm) and the separation node (compiled)."""
+    area = np.ascontiguousarray(area, dtype=float)
+    n_planes = area.shape[0]
+    i_min, i_sep, a_sep = np.empty(n_planes, np.int64), np.empty(n_planes, np.int64), np.empty(n_planes)
+    _separate(area, float(r_sep), i_min, a_sep, i_sep)
+    return i_min, a_sep, i_sep
 
 
 def bernoulli(area: np.ndarray, p_sub: float, fp: FluidParameters) -> FlowState:
     """Bernoulli flow with area-ratio separation for channels ``area`` (n_planes, n_surf)."""
-    area = np.atleast_2d(area)
-    i_min, a_sep, i_sep, idx = separation(area, fp.r_sep)
+    area = np.ascontiguousarray(np.atleast_2d(area), dtype=float)
+    i_min, a_sep, i_sep = separation(area, fp.r_sep)
     dp = p_sub - fp.p_sup
     if dp < 0:
         raise ParameterError(f"subglottal pressure {p_sub} dyn/cm^2 is below the supraglottal {fp.p_sup}")
     q = a_sep * np.sqrt(2.0 * dp / fp.rho_air)
-    p = p_sub - 0.5 * fp.rho_air * (q[:, None] / area) ** 2
-    p = np.where(idx >= i_sep[:, None], fp.p_sup, p)
+    p = np.empty_like(area)
+    _surface_pressure(area, q, i_sep, float(p_sub), float(fp.p_sup), float(fp.rho_air), p)
     return FlowState(q=q, p=p, area=area, i_min=i_min, i_sep=i_sep)
 
 
@@ -117,12 +162,12 @@ def bernoulli_tract(
     separation node and p_e from it on, as :func:`bernoulli` with p_s, p_e; when p_e > p_s
     (a reversed flow, near closure) the same pressure law with q < 0 (a reversed jet's
     separation on the inferior side is not modelled)."""
-    area = np.atleast_2d(area)
-    i_min, a_sep, i_sep, idx = separation(area, fp.r_sep)
+    area = np.ascontiguousarray(np.atleast_2d(area), dtype=float)
+    i_min, a_sep, i_sep = separation(area, fp.r_sep)
     a_jet = float(total_flow(a_sep, z_planes))
     u = float(coupled_flow(a_jet, p_s0 - p_e0, z_s + z_e, fp.rho_air))
     q = a_sep * (u / a_jet)
     p_s, p_e = p_s0 - z_s * u, p_e0 + z_e * u
-    p = p_s - 0.5 * fp.rho_air * (q[:, None] / area) ** 2
-    p = np.where(idx >= i_sep[:, None], p_e, p)
+    p = np.empty_like(area)
+    _surface_pressure(area, q, i_sep, float(p_s), float(p_e), float(fp.rho_air), p)
     return TractFlowState(q=q, p=p, area=area, i_min=i_min, i_sep=i_sep, U=u, p_s=p_s, p_e=p_e, a_jet=a_jet)

@@ -18,8 +18,16 @@ from ..linalg.spmv import SharedPattern
 from ..solid import Discretization, SolidModel, kernels
 from ..solid.properties import CellFields
 from ..solid.static import NewtonOptions, solve_static
-from .contact import contact_force_y, contact_pressure, contact_stiffness_y, impact_map, surface_mass
-from .fluid import bernoulli, bernoulli_tract, channel_area
+from .contact import (
+    add_contact_forces,
+    contact_force_y,
+    contact_pressure,
+    contact_stiffness_y,
+    cubic_gap_step,
+    impact_map,
+    surface_mass,
+)
+from .fluid import bernoulli, bernoulli_tract, channel_area_of
 from .newmark import NewmarkState, newmark_kinematics
 from .settings import SER_FORMS, NewmarkParameters, VoicingSettings
 from .tract import GlottalTracts
@@ -34,13 +42,15 @@ class FlowCoupling:
         self.settings = settings  # FluidParameters
         self.y_mid = y_mid
         self.surf_nodes = disc.mesh.planes.surface_nodes
-        self.surf_y0 = disc.mesh.points[self.surf_nodes, 1]
+        self.surf_y0 = np.ascontiguousarray(disc.mesh.points[self.surf_nodes, 1], dtype=float)
+        self._surf_ydof = np.ascontiguousarray(disc.dofmap.free_of_dof[3 * self.surf_nodes + 1])  # -1: fixed
 
     def area(self, x: np.ndarray) -> np.ndarray:
-        """Channel area per unit depth (n_planes, n_surf) cm for free displacement ``x``."""
-        uy = self.disc.dofmap.expand(x)[:, 1]
-        y = self.surf_y0 + uy[self.surf_nodes]
-        return channel_area(y, self.y_mid, self.settings.area_floor)
+        """Channel area per unit depth (n_planes, n_surf) cm for free displacement ``x``:
+        :func:`~.fluid.channel_area` of the surface nodes' deformed y (compiled)."""
+        out = np.empty(self.surf_y0.shape)
+        channel_area_of(x, self._surf_ydof, self.surf_y0, self.y_mid, self.settings.area_floor, out)
+        return out
 
     def flow(self, x: np.ndarray, psub: float):
         """Bernoulli flow on all planes for the geometry of free displacement ``x``."""
@@ -84,6 +94,10 @@ class ContactCoupling:
             else None
         )
         self._disc = disc
+        # B as CSR arrays for the compiled forces (the areas on the diagonal if lumped)
+        Bf = sp.csr_matrix(self.B if self.B is not None else sp.diags(self.area))
+        Bf.sort_indices()
+        self._b_csr = (Bf.indptr.astype(np.int64), Bf.indices.astype(np.int64), Bf.data.astype(float))
 
     @functools.cached_property
     def cell_map(self):
@@ -107,6 +121,12 @@ class ContactCoupling:
         if self.B is None:
             return contact_force_y(self.y(x), self.y_c, self.k, self.area)
         return self.B @ contact_pressure(self.y(x), self.y_c, self.k)
+
+    def add_forces(self, x: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """out += the contact forces on all free dofs (:meth:`forces` on the ``dofs``),
+        compiled (:func:`~.contact.add_contact_forces`); returns ``out``."""
+        add_contact_forces(x, self.dofs, self.y0, self.y_c, self.k, *self._b_csr, out)
+        return out
 
     def stiffness(self, x) -> np.ndarray:
         """Per contact dof: the contact stiffness 3 k g^2 area (dyn/cm) if lumped;
@@ -136,17 +156,7 @@ class ContactCoupling:
         on a swollen warm run of ``paper-vd-fast`` (3,621 steps): 2.50 Newton iterations
         per step against 2.81, at most 5 against 9 (with a factor refreshed at every
         iteration, Newton takes 1.98)."""
-        g = self.y(x) - self.y_c
-        g_new = self.y(x_new) - self.y_c
-        fix = (g > 0.0) & (g_new < g)
-        if not fix.any():
-            return x_new
-        g, g_new = g[fix], g_new[fix]
-        t_lin = g**3 + 3.0 * g**2 * (g_new - g)  # t / k (cm^3)
-        target = np.maximum(np.cbrt(np.maximum(t_lin, 0.0)), g - 2.0 * (g - g_new))
-        out = x_new.copy()
-        out[self.dofs[fix]] += target - g_new
-        return out
+        return cubic_gap_step(x, x_new, self.dofs, self.y0, self.y_c)
 
     @property
     def coupling(self) -> sp.csr_matrix:
@@ -194,8 +204,7 @@ class StepResidual:
         r = self.linear(x).copy()
         m.solid.elastic_residual(x, out=r)
         m.solid.pressure_residual(x, self.p_nodal, out=r)
-        r[m.contact.dofs] += m.contact.forces(x)
-        return r
+        return m.contact.add_forces(x, r)
 
 
 class VoicingModel:

@@ -63,6 +63,30 @@ def newmark_kinematics(x, u, v, a, dt, beta, gamma, v_out, a_out):
         v_out[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * an)
 
 
+@njit(cache=True)
+def _extrapolate(u, v, a, a_prev, dt, beta, out):
+    """out <- u + dt v + dt^2 ((1/2 - beta) a + beta (2 a - a_prev)) (cm), the
+    acceleration predictor of :meth:`~vfedema.voicing.settings.NewmarkParameters.predictor`."""
+    for i in range(u.size):
+        out[i] = u[i] + dt * v[i] + dt * dt * ((0.5 - beta) * a[i] + beta * (2.0 * a[i] - a_prev[i]))
+
+
+def _kinematics(p: NewmarkParameters, x: np.ndarray, s: NewmarkState) -> tuple[np.ndarray, np.ndarray]:
+    """(v_{n+1}, a_{n+1}) of ``x``: :meth:`NewmarkParameters.kinematics`, compiled."""
+    v, a = np.empty_like(x), np.empty_like(x)
+    newmark_kinematics(x, s.u, s.v, s.a, p.dt, p.beta, p.gamma, v, a)
+    return v, a
+
+
+def _predictor(p: NewmarkParameters, s: NewmarkState, kind: str) -> np.ndarray:
+    """:meth:`NewmarkParameters.predictor`, its acceleration form compiled."""
+    if kind == "displacement" and s.u_prev is not None and s.u_prev2 is not None or s.a_prev is None:
+        return p.predictor(s, kind)
+    out = np.empty_like(s.u)
+    _extrapolate(s.u, s.v, s.a, s.a_prev, p.dt, p.beta, out)
+    return out
+
+
 def _refactor(lin, x: np.ndarray, stats: SolverStats) -> None:
     """A new factor of the step Jacobian at ``x``, or a kept one (:class:`~vfedema.linalg.reuse.ReusedLU`)."""
     if lin.factor(x):
@@ -100,8 +124,8 @@ def newmark_newton_step(
     last update is accepted unevaluated where the residual before it, times
     max(predict_ratio, the last ratio of successive residuals), is within the
     tolerance (:class:`~vfedema.voicing.settings.SolverOptions`). Raises :class:`DivergenceError` if Newton fails."""
-    kin = p.kinematics if kinematics else (lambda x, s: (None, None))
-    x = p.predictor(s, opts.predictor)
+    kin = (lambda x, s: _kinematics(p, x, s)) if kinematics else (lambda x, s: (None, None))
+    x = _predictor(p, s, opts.predictor)
     v, a = kin(x, s)
     r = residual(x, v, a)
     rn = float(np.linalg.norm(r))
@@ -139,5 +163,5 @@ def newmark_newton_step(
     stats.max_iterations = max(stats.max_iterations, it)
     stats.per_step.append(it)
     if unchecked or not kinematics:
-        v, a = p.kinematics(x, s)
+        v, a = _kinematics(p, x, s)
     return NewmarkState(s.t + p.dt, x, v, a, s.a, s.u, s.u_prev)

@@ -15,13 +15,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ..errors import ParameterError, UserError
 from ..linalg.threads import serial_blas
 from ..measures import AC_DC_RATIO, CLINICAL, H1_H2, HRF, MFDR, MIN_FLOW, OPEN_QUOTIENT, SPEED_QUOTIENT
 from ..units import PA
 from . import acoustics, clinical
-from .contact import contact_pressure
+from .contact import contact_sample
 from .cycles import CycleDetector, CycleIntegrals, Settling, VoiceSettling, cycle_average
 from .fluid import total_flow
 from .model import VoicingModel  # the model of one step lives in model.py; imported from here too
@@ -298,6 +299,21 @@ def tract_measures(res: VoicingResult, model: VoicingModel, i0: int, i1: int) ->
 STOP_MIN_CYCLES = 8
 
 
+@njit(cache=True)
+def displacement_maxima(x, node_of_free, node_sq):
+    """(max |u_i| over the dofs, max |u| over the nodes) (cm) of free displacement ``x``
+    (fixed dofs are 0), ``node_of_free`` the node of each free dof and ``node_sq`` a
+    scratch of one value per node."""
+    node_sq[:] = 0.0
+    big = 0.0
+    for i in range(x.size):
+        v = x[i]
+        node_sq[node_of_free[i]] += v * v
+        if abs(v) > big:
+            big = abs(v)
+    return big, np.sqrt(node_sq.max())
+
+
 class _Recorder:
     """The histories of one voicing run, sample by sample (sample 0 is the start), and
     the phonotrauma and contact means (eqs. 7-8): over the latter half of the planned
@@ -317,6 +333,9 @@ class _Recorder:
         self.i_half = latter_half_start(n_samples)
         self.probes = np.asarray(out.probes, dtype=np.int64)
         self.t = np.zeros(n_samples)
+        self._planes = np.arange(pl.n_planes)
+        self._node_of_free = np.ascontiguousarray(model.disc.dofmap.free_dofs // 3, dtype=np.int64)
+        self._node_sq = np.zeros(model.disc.mesh.n_nodes)  # scratch of displacement_maxima
         self.q = np.zeros((n_samples, pl.n_planes))
         self.p_surf = np.zeros((n_samples, pl.n_planes, pl.n_surface), dtype=np.float32)
         self.probe_u = np.zeros((n_samples, self.probes.size, 3))
@@ -361,22 +380,21 @@ class _Recorder:
 
     def record(self, i: int, s: NewmarkState, flow) -> None:
         m = self.model
-        u = m.disc.dofmap.expand(s.u)
+        x = np.ascontiguousarray(s.u, dtype=float)
         self.t[i] = s.t
         self.q[i] = flow.q
         self.p_surf[i] = flow.p
         if self.probes.size:
-            self.probe_u[i] = u[self.probes]
-        self.max_u[i] = np.max(np.abs(u))
-        self.max_nu[i] = np.sqrt(np.max(np.sum(u * u, axis=1)))
+            self.probe_u[i] = m.disc.dofmap.expand(x)[self.probes]
+        self.max_u[i], self.max_nu[i] = displacement_maxima(x, self._node_of_free, self._node_sq)
         if i in self.field_pos:
             k = self.field_pos[i]
-            self.field_u[k] = u
+            self.field_u[k] = m.disc.dofmap.expand(x)
             self.field_v[k] = m.disc.dofmap.expand(s.v)
-        self.a_min[i] = flow.area[np.arange(m.planes.n_planes), flow.i_min]
-        cp = contact_pressure(m.contact_y(s.u), m.y_c, m.settings.contact.k)
-        self.c_force[i], self.c_pmax[i] = cp @ m.contact_area, cp.max(initial=0.0)
-        self.c_area[i] = m.contact_area[cp > 0].sum()
+        self.a_min[i] = flow.area[self._planes, flow.i_min]
+        c = m.contact
+        cp = np.empty(c.dofs.size)
+        self.c_force[i], self.c_pmax[i], self.c_area[i] = contact_sample(x, c.dofs, c.y0, c.y_c, c.k, c.area, cp)
         if self.settling is not None:
             self._cycles(i, s, cp)
         elif i >= self.i_half:
