@@ -67,6 +67,17 @@ def add_contact_forces(x, dofs, y0, y_c, k, bptr, bind, bval, out):
 
 
 @njit(cache=True)
+def contact_stiffness_of(x, dofs, y0, y_c, k, area):
+    """:func:`contact_stiffness_y` of the nodes at free displacement ``x``, compiled:
+    3 k max(g, 0)^2 area per node (dyn/cm; dyn/cm^3 with ``area`` = 1)."""
+    out = np.empty(dofs.size)
+    for i in range(dofs.size):
+        g = y0[i] + x[dofs[i]] - y_c
+        out[i] = 3.0 * k * area[i] * g * g if g > 0.0 else 0.0
+    return out
+
+
+@njit(cache=True)
 def contact_sample(x, dofs, y0, y_c, k, area, t_out):
     """t_out <- the nodes' contact pressure :func:`contact_pressure` (dyn/cm^2) at free
     displacement ``x``; returns (total force sum(area t) (dyn), the largest t (dyn/cm^2,

@@ -22,7 +22,7 @@ from .contact import (
     add_contact_forces,
     contact_force_y,
     contact_pressure,
-    contact_stiffness_y,
+    contact_stiffness_of,
     cubic_gap_step,
     impact_map,
     surface_mass,
@@ -97,6 +97,7 @@ class ContactCoupling:
         # B as CSR arrays for the compiled forces (the areas on the diagonal if lumped)
         Bf = sp.csr_matrix(self.B if self.B is not None else sp.diags(self.area))
         Bf.sort_indices()
+        self._ones = np.ones(self.dofs.size)
         self._b_csr = (Bf.indptr.astype(np.int64), Bf.indices.astype(np.int64), Bf.data.astype(float))
 
     @functools.cached_property
@@ -131,9 +132,8 @@ class ContactCoupling:
     def stiffness(self, x) -> np.ndarray:
         """Per contact dof: the contact stiffness 3 k g^2 area (dyn/cm) if lumped;
         dt/dy = 3 k g^2 (dyn/cm^3), to be multiplied by B, if consistent."""
-        if self.B is None:
-            return contact_stiffness_y(self.y(x), self.y_c, self.k, self.area)
-        return contact_stiffness_y(self.y(x), self.y_c, self.k, 1.0)
+        area = self.area if self.B is None else self._ones
+        return contact_stiffness_of(np.ascontiguousarray(x, dtype=float), self.dofs, self.y0, self.y_c, self.k, area)
 
     def cubic_step(self, x: np.ndarray, x_new: np.ndarray) -> np.ndarray:
         """A Newton update ``x -> x_new`` with the gaps of the contact nodes that it
