@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vfedema import reproduce as rp
-from vfedema.config import ConfigError, load_config, show_config
+from vfedema.config import ConfigError, load_config, show_config, to_toml
 
 
 def test_paper_values_load_and_every_value_has_a_source():
@@ -240,3 +240,29 @@ def test_half_step_cases_and_numerical_bands():
     assert rp.numerical_band(e, {"growth": {"measures": {"viscous_dissipation": {}}}}, None) == (None, "")
     cell, band, delta, inside = rp._here_and_delta(e, {"growth": growth})
     assert (cell, band, inside) == ("1e-05", "± 2e-06 (finite-difference step)", "inside")
+
+
+def test_reference_tissue_cases_run_with_warm_starts_unless_asked_otherwise(tmp_path):
+    """--protocol warm: the tissue cases whose preset runs from rest (the reference-*
+    family) get warm starts, whole settled periods and the periods window; their
+    half-step reruns inherit it; growth-rate and paper-* cases are untouched; 'paper'
+    leaves every case as its preset has it. The report's protocol column says which."""
+    warm = rp.with_protocol(rp.CASES, "warm")
+    assert rp.with_protocol(rp.CASES, "paper") == rp.CASES
+    changed = [c.name for c, w in zip(rp.CASES, warm, strict=True) if c != w]
+    assert changed == ["reference-vd-fast", "reference-ser-fast", "reference-vd-slow", "reference-ser-slow"]
+    by_name = {c.name: c for c in rp.with_error_bars(warm)}
+    for name in ("reference-vd-fast", "reference-vd-fast~half-step"):
+        cfg = load_config(by_name[name].preset, by_name[name].overrides)
+        assert (cfg.voicing.start, cfg.voicing.average, cfg.acoustics.window) == ("warm", "periods", "periods")
+    assert load_config("reference-vd-fast").voicing.start == "rest"  # the preset keeps the paper's protocol
+    assert rp.protocol_label(by_name["reference-vd-fast"]) == "warm starts, whole settled periods"
+    ref = next(c for c in rp.CASES if c.name == "reference-vd-fast")
+    assert rp.protocol_label(ref) == "from rest, the latter half"
+    # the label of a case that ran is read from its stored configuration
+    d = tmp_path / "reference-vd-fast"
+    d.mkdir()
+    (d / "config.toml").write_text("# resolved\n" + to_toml(load_config(ref.preset, ref.overrides)))
+    assert rp.protocol_label(by_name["reference-vd-fast"], d) == "from rest, the latter half"
+    with pytest.raises(ConfigError, match="protocol"):
+        rp.with_protocol(rp.CASES, "fast")

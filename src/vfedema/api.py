@@ -292,23 +292,28 @@ def reproduce(
     log=None,
     announce=None,
     error_bars: bool = True,
+    protocol: str = "warm",
 ) -> tuple[Path, Path]:
     """The paper's analyses (Table II, Figs. 3-9; :mod:`vfedema.reproduce`) in
     ``out_dir``, their figures, and ``out_dir/report.md`` / ``report.html``, rebuilt after
     every case; with ``error_bars`` each tissue case also rerun at half its step
-    (:func:`~vfedema.reproduce.with_error_bars`) for the report's numerical bands. Resumes whatever an earlier call left. The cases' voicing runs go to one
+    (:func:`~vfedema.reproduce.with_error_bars`) for the report's numerical bands. The
+    ``reference-*`` tissue cases run with warm starts (``protocol = "warm"``) or, as
+    their presets have it, from rest (``"paper"``): :func:`~vfedema.reproduce.with_protocol`.
+    Resumes whatever an earlier call left. The cases' voicing runs go to one
     executor (:func:`vfedema.execution.open_executor`: ``scheduler``, else a local
     cluster of ``workers`` processes), which ``announce(text)`` hears of. ``log(line)``,
     if given, hears of each case's start and end. Returns the two report files."""
     from .execution import open_executor
     from .io import provenance
     from .plot import plot_run
-    from .reproduce import CASES, build_report, run_cases, select_cases, with_error_bars
+    from .reproduce import CASES, build_report, run_cases, select_cases, with_error_bars, with_protocol
 
     enable_x64()
     if isinstance(only, str) or any(not str(o).strip() for o in only):  # never "all" by an empty name
         raise ConfigError(f"reproduce: only = {only!r}: give a list of case names, none empty (() for all)")
-    cases = with_error_bars(CASES) if error_bars else CASES
+    cases = with_protocol(CASES, protocol)
+    cases = with_error_bars(cases) if error_bars else cases
     select_cases(only, cases)  # an unknown case name is an input error, found before any run
     out_dir = prepare_out_dir(out_dir)
     prov = provenance()

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import ConfigError, load_config, to_toml
+from .config import ConfigError, config_from_toml, load_config, to_toml
 from .execution import Executor, open_executor
 from .io.checked import read_json, read_text
 from .measures import BY_KEY, DAMAGE, TISSUE_HEADLINE
@@ -91,6 +91,44 @@ CASES: tuple[Case, ...] = (
     Case("paper-ser-slow", "paper-ser-slow", "tissue", _SER_SLOW_FIGS, growth_from="table2-paper"),
     Case("reference-ser-slow", "reference-ser-slow", "tissue", _SER_SLOW_FIGS),
 )
+
+
+# the voicing protocol of tissue runs in ``vfedema reproduce --protocol warm``: each
+# run from the end of the one before, averaging whole settled periods (the paper-*
+# presets' protocol), the radiated p_rms over those periods (the reference presets'
+# Tukey window over a record of varying length makes p_rms jump: see docs/howto/reproduce.md)
+WARM_PROTOCOL = ("voicing.start=warm", "voicing.average=periods", "acoustics.window=periods")
+PROTOCOLS = ("warm", "paper")
+
+
+def with_protocol(cases: tuple[Case, ...], protocol: str = "warm") -> tuple[Case, ...]:
+    """``cases`` with their tissue runs' voicing protocol: "paper" as their presets have
+    it (the ``reference-*`` presets run every voicing run from rest and average the latter
+    half, as the research code does); "warm" (:data:`WARM_PROTOCOL`) for the tissue cases
+    whose preset runs from rest, which it makes several times faster (the growth-rate
+    cases keep their preset's protocol)."""
+    if protocol not in PROTOCOLS:
+        raise ConfigError(f"reproduce: protocol = {protocol!r} must be one of {', '.join(PROTOCOLS)}")
+    if protocol == "paper":
+        return cases
+    out = []
+    for c in cases:
+        if c.analysis == "tissue" and load_config(c.preset, c.overrides).voicing.start == "rest":
+            c = Case(c.name, c.preset, c.analysis, c.figures, c.growth_from, (*c.overrides, *WARM_PROTOCOL), c.checks)
+        out.append(c)
+    return tuple(out)
+
+
+def protocol_label(case: Case, case_dir: Path | None = None) -> str:
+    """How ``case``'s voicing runs start and what they average, for the report: as its
+    run in ``case_dir`` was configured (its ``config.toml``), else as the case defines it."""
+    cfg_file = case_dir / "config.toml" if case_dir is not None else None
+    if cfg_file is not None and cfg_file.exists():
+        v = config_from_toml(read_text(cfg_file, "case configuration"), str(cfg_file)).voicing
+    else:
+        v = load_config(case.preset, case.overrides).voicing
+    start = "from rest" if v.start == "rest" else "warm starts"
+    return f"{start}, {'the latter half' if v.average == 'latter-half' else 'whole settled periods'}"
 
 
 HALF_STEP = "~half-step"  # the suffix of a tissue case rerun at half its tissue step
@@ -448,8 +486,10 @@ def _cases_table(cases, ctxs) -> tuple:
         d = ctx.get("d")
         reached = f"{float(d['t_h'][-1]):.4g} h, {len(d['t_h']) - 1} steps" if d is not None else "—"
         wall = f"{ctx['wall_s'] / 60:.1f}" if "wall_s" in ctx else "—"
-        rows.append([case.name, case.preset, case.analysis, _status(ctx)[:300], reached, wall])
-    return ("table", ["case", "preset", "analysis", "status", "tissue time reached", "wall (min)"], rows)
+        protocol = protocol_label(case, ctx.get("dir"))
+        rows.append([case.name, case.preset, case.analysis, protocol, _status(ctx)[:300], reached, wall])
+    head = ["case", "preset", "analysis", "voicing protocol", "status", "tissue time reached", "wall (min)"]
+    return ("table", head, rows)
 
 
 def tissue_step_band(v: float, v_half: float) -> float:

@@ -29,6 +29,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="skip the half-step reruns of the tissue cases that give the tissue-step error bars "
         "(about half the reproduction's time)",
     )
+    p.add_argument(
+        "--protocol",
+        choices=("warm", "paper"),
+        default="warm",
+        help="the voicing protocol of the reference-* tissue cases: warm starts averaging whole settled periods "
+        "(the default: several times faster, within the paper-* cases' tolerances of the paper's protocol), or "
+        "'paper': every run from rest, the latter half averaged, as their presets and the research code have it",
+    )
     add_execution(p)
     add_no_progress(p, "no line on stderr as each case starts and ends")
 
@@ -46,6 +54,7 @@ def run(args) -> int:
         only=only,
         log=None if args.no_progress else _log,
         error_bars=not args.no_error_bars,
+        protocol=args.protocol,
         **execution(args),
     )
     report(md, page)
