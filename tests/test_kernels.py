@@ -102,15 +102,20 @@ def test_step_residual_equals_newmark_residual():
     v, a = nm.kinematics(x, s)
     p = model.nodal_pressure(model.flow(x, 4000.0))
     ref = model.residual(x, v, a, p)
-    residual = model.step_residual(s, p)
-    assert model._M.ndim == 1  # the scalar-per-block mass
-    for k in range(3):
-        if k:
-            x = x + 1e-5 * rng.standard_normal(n)
+    assert model._M.ndim == 1 and model._kernel_args is not None  # the scalar-per-block mass, the compiled call
+    x0 = x
+    for compiled in (True, False):  # one compiled call, and the parts composed in Python
+        if not compiled:
+            model._kernel_args = None
+        residual = model.step_residual(s, p)
+        x = x0
+        for k in range(3):
+            if k:
+                x = x + 1e-5 * np.random.default_rng(k).standard_normal(n)
             v, a = nm.kinematics(x, s)
             ref = model.residual(x, v, a, p)
-        got = residual(x)
-        assert np.max(np.abs(got - ref)) <= 1e-9 * np.max(np.abs(ref))
+            got = residual(x)
+            assert np.max(np.abs(got - ref)) <= 1e-9 * np.max(np.abs(ref))
 
 
 def test_grouped_ordering_and_single_precision_lu(swollen_block):

@@ -30,6 +30,7 @@ from .contact import (
 from .fluid import bernoulli, bernoulli_tract, channel_area_of
 from .newmark import NewmarkState, newmark_kinematics
 from .settings import SER_FORMS, NewmarkParameters, VoicingSettings
+from .step_kernel import residual_into
 from .tract import GlottalTracts
 
 
@@ -186,6 +187,13 @@ class StepResidual:
         self.model, self.s, self.p_nodal = model, s, p_nodal
         self._x: np.ndarray | None = None
         self._lin: np.ndarray | None = None
+        ka = model._kernel_args
+        if ka is not None:  # the compiled call: its arguments bound once per step
+            nm, sol, d = model.settings.newmark, model.solid, model.disc
+            lin_args, solid_args, contact_args = ka
+            state = (s.u, s.v, s.a, float(nm.dt), float(nm.beta), float(nm.gamma))
+            pressure = (sol.tri_edof, d.p_tris, d.mesh.points, np.ascontiguousarray(p_nodal, dtype=float))
+            self._bound = (lin_args, state, solid_args, pressure, contact_args)
 
     def linear(self, x: np.ndarray) -> np.ndarray:
         """The linear part at ``x`` (dyn), kept for the next call."""
@@ -199,8 +207,19 @@ class StepResidual:
 
     def __call__(self, x: np.ndarray, v=None, a=None) -> np.ndarray:
         """R(x) (dyn); ``v``, ``a`` are ignored (the kinematics are built in, see
-        :func:`~vfedema.voicing.newmark.newmark_newton_step`'s ``kinematics=False``)."""
+        :func:`~vfedema.voicing.newmark.newmark_newton_step`'s ``kinematics=False``).
+        In one compiled call (:func:`~vfedema.voicing.step_kernel.residual_into`) where
+        the pattern allows, else composed here."""
         m = self.model
+        if m._kernel_args is not None:
+            x = np.ascontiguousarray(x, dtype=float)
+            first = self._x is None
+            lin = np.empty_like(x) if first else self._lin
+            r = np.empty_like(x)
+            last = x if first else self._x
+            residual_into(x, first, last, lin, *self._bound, kernels.threads(), r)
+            self._x, self._lin = x, lin
+            return r
         r = self.linear(x).copy()
         m.solid.elastic_residual(x, out=r)
         m.solid.pressure_residual(x, self.p_nodal, out=r)
@@ -243,6 +262,15 @@ class VoicingModel:
         self._M = m if m is not None else P.operand(s.M_data)
         self._C = P.operand(s.C_data)
         self._Kepi = P.sub_operand(s.Kepi_data)
+        # the arguments of the compiled step residual (voicing/step_kernel.py), where it applies
+        self._kernel_args = None
+        if P.blocked and self._M.ndim == 1:
+            d, c = disc, self.contact
+            self._kernel_args = (
+                (P.bptr, P.bind, self._K_lin, self._C, self._M, *self._Kepi),
+                (s.edof, d.dN, d.vol, s.lam, s.g, *s.swell),
+                (c.dofs, c.y0, float(c.y_c), float(c.k), *c._b_csr),
+            )
 
     @property
     def n(self) -> int:
