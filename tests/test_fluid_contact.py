@@ -216,3 +216,12 @@ def test_kept_factors_are_taken_where_they_were_computed_nearer():
     assert lin.factor(x1 + 0.02)  # the current factor is the nearest: factor anew
     assert lin.factor(x3) and len(lin._kept) == 2  # the oldest dropped
     assert ReusedLU(jac, method="lu", groups=None).factor(x1)  # keep = 0: always a factorization
+
+
+def test_trapezoid_weights_give_the_total_flow():
+    """w @ q of one sample is total_flow's trapezoid over the node planes (uneven spacing)."""
+    from vfedema.voicing.fluid import trapezoid_weights
+
+    z = np.array([0.0, 0.1, 0.25, 0.3, 0.55])
+    q = np.random.default_rng(4).uniform(10.0, 50.0, (3, z.size))
+    np.testing.assert_allclose(q @ trapezoid_weights(z), total_flow(q, z), rtol=1e-14)

@@ -57,6 +57,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 # slowest voice expected without a hint of the period (Hz): the detector's first window
 F_MIN_HZ = 50.0
@@ -135,6 +136,13 @@ class Cycle:
         return self.integral / self.duration
 
 
+@njit(cache=True)
+def _trapezoid_into(acc, c, a, b):
+    """acc += c (a + b), in place (one trapezoid of the stacked values)."""
+    for k in range(acc.size):
+        acc[k] += c * (a[k] + b[k])
+
+
 class CycleIntegrals:
     """Integrals of a stacked per-sample vector (and of (dQ/dt)^2) between cycle
     boundaries; ``add(t, values, q, boundary)`` takes each sample after the first,
@@ -155,7 +163,7 @@ class CycleIntegrals:
         slope2 = ((q - self.prev_q) / h) ** 2
         closed = None
         if theta is None:
-            self.acc += 0.5 * h * (self.prev_v + v)
+            _trapezoid_into(self.acc, 0.5 * h, self.prev_v, v)
             self.acc_dq2 += h * slope2
         else:
             vb = self.prev_v + theta * (v - self.prev_v)

@@ -123,6 +123,17 @@ def total_flow(q: np.ndarray, z: np.ndarray) -> np.ndarray:
     return np.trapezoid(q, z, axis=-1)
 
 
+def trapezoid_weights(z: np.ndarray) -> np.ndarray:
+    """w with w @ q = :func:`total_flow` of one sample ``q`` (n_planes,) (cm; the
+    trapezoid rule over the node planes ``z``, to rounding)."""
+    z = np.asarray(z, dtype=float)
+    dz = np.diff(z)
+    w = np.zeros(z.size)
+    w[:-1] += 0.5 * dz
+    w[1:] += 0.5 * dz
+    return w
+
+
 @dataclass(frozen=True)
 class TractFlowState(FlowState):
     """A :class:`FlowState` driven by the tracts' pressures at the glottis: also the

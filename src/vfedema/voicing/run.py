@@ -24,7 +24,7 @@ from ..units import PA
 from . import acoustics, clinical
 from .contact import contact_sample
 from .cycles import CycleDetector, CycleIntegrals, Settling, VoiceSettling, cycle_average
-from .fluid import total_flow
+from .fluid import total_flow, trapezoid_weights
 from .model import VoicingModel  # the model of one step lives in model.py; imported from here too
 from .newmark import DivergenceError, NewmarkState, SolverStats, newmark_newton_step
 from .settings import WarmStart  # plain data; imported from here too
@@ -348,6 +348,8 @@ class _Recorder:
         self.vd_sum = np.zeros(model.disc.mesh.n_cells)
         self.ser_sum = np.zeros_like(self.vd_sum)
         self.cp_sum = np.zeros(model.contact_nodes.size)
+        self._stacked = np.zeros((2, 2 * self.vd_sum.size + self.cp_sum.size + 1))  # _cycles' buffers
+        self._flow_weights = trapezoid_weights(pl.z)
         self.a_min = np.zeros((n_samples, pl.n_planes))
         self.c_force, self.c_pmax, self.c_area = np.zeros(n_samples), np.zeros(n_samples), np.zeros(n_samples)
         self.n_avg = 0
@@ -404,14 +406,22 @@ class _Recorder:
 
     def _cycles(self, i: int, s: NewmarkState, cp: np.ndarray) -> None:
         """Sample ``i`` into the latter-half sums and the cycle integrals."""
-        vd, ser = self.model.damage_rates(s.u, s.v)
+        # the stacked values (vd, ser, cp, Q) written in place, into one of two buffers
+        # (the integrals keep the sample before as theirs)
+        values = self._stacked[i % 2]
+        nc = self.vd_sum.size
+        vd, ser = values[:nc], values[nc : 2 * nc]
+        vd[:] = 0.0
+        ser[:] = 0.0
+        self.model.damage_rates(s.u, s.v, vd, ser)
         if i >= self.i_half:
             self.vd_sum += vd
             self.ser_sum += ser
             self.cp_sum += cp
             self.n_avg += 1
-        Q = float(total_flow(self.q[i : i + 1], self.model.planes.z)[0])
-        values = np.concatenate([vd, ser, cp, [Q]])
+        Q = float(self.q[i] @ self._flow_weights)  # total_flow of this sample
+        values[2 * nc : -1] = cp
+        values[-1] = Q
         if self.integrals is None:
             self.integrals = CycleIntegrals(s.t, values, Q, self.model.settings.newmark.dt)
             self.detector.push(Q)
