@@ -12,10 +12,10 @@ against log(tets), the issue's targets, and a log-log figure (``DIR/scaling.png`
 the rows in ``DIR/scaling.json``.
 
 The split times the functions of the step by category, each exclusively (a function
-called inside another one counts for itself): ``elastic`` (the element force loop),
-``residual`` (the rest of the step residual: sparse matvecs, follower pressure),
+called inside another one counts for itself): ``residual`` (the step residual, one
+compiled call: element forces, sparse products, follower pressure and contact forces),
 ``solve`` (triangular solves), ``factor`` (Jacobian assembly and factorization),
-``contact`` (contact forces and the low-rank contact update of the solves), ``fluid``
+``contact`` (the contact stiffness and low-rank contact update of the solves), ``fluid``
 (Bernoulli flow and its nodal pressure), ``damage`` (eqs. 7-8 per step) and ``other``
 (the loop's remaining time: Newton bookkeeping, recording, Python). The timers cost
 about 1 us per call (a few tens per step).
@@ -39,7 +39,7 @@ SHARED = Path(__file__).resolve().parents[2] / "shared" / "reference" / "meshes"
 TARGET_MS_PER_KTET = 0.7
 TARGET_SLOPE = 1.15
 TARGET_NZ30_RUN_S = 360.0
-CATEGORIES = ("elastic", "residual", "solve", "factor", "contact", "fluid", "damage", "other")
+CATEGORIES = ("residual", "solve", "factor", "contact", "fluid", "damage", "other")
 
 
 # --- one mesh, in its own process ---------------------------------------------------------
@@ -73,18 +73,13 @@ def run_one(mesh: str, steps: int) -> dict:
 
     import vfedema
     from vfedema.linalg import ldl, reuse
-    from vfedema.solid import kernels
     from vfedema.voicing import model as vmodel
     from vfedema.voicing import run as vrun
 
     vfedema.enable_x64()
     base_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     timers = _Timers()
-    for name in ("elastic_force", "elastic_force_threads"):
-        timers.wrap(kernels, name, "elastic")
-    timers.wrap(vmodel.VoicingModel, "step_residual", "residual")
-    timers.wrap(vmodel.VoicingModel, "step_offset", "residual")
-    timers.wrap(vmodel.ContactCoupling, "forces", "contact")
+    timers.wrap(vmodel.StepResidual, "__call__", "residual")
     timers.wrap(vmodel.ContactCoupling, "stiffness", "contact")
     timers.wrap(reuse.ContactUpdatedLU, "solve", "contact")  # its inner LDL^T solves count as solve
     timers.wrap(ldl.SupernodalLDL, "solve", "solve")
@@ -179,7 +174,7 @@ def _figure(rows: list[dict], path: Path) -> None:
     tets = np.array([r["tets"] for r in rows])
     fig, ax = plt.subplots(figsize=(6, 4.2))
     ax.loglog(tets, [r["ms_per_step"] for r in rows], "o-", color="k", label="whole step")
-    for cat in ("elastic", "solve", "residual", "contact", "other"):
+    for cat in ("residual", "solve", "contact", "other"):
         ax.loglog(tets, [max(r["split_ms_per_step"][cat], 1e-3) for r in rows], ".--", label=cat)
     ax.loglog(tets, TARGET_MS_PER_KTET * tets / 1e3, ":", color="r", label="target 0.7 ms per 1,000 tets")
     ax.set_xlabel("tetrahedra")
