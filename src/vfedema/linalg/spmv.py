@@ -1,16 +1,17 @@
 """Sparse matrix-vector products of constant matrices that share one CSR pattern, on
 threads.
 
-The step residual of a voicing run needs K_lin x once per Newton iteration and
-M a0 + C v0 once per step (:class:`vfedema.voicing.model.VoicingModel`); scipy's CSR
-product runs on one thread, reads an index per entry and writes a fresh vector. Here:
+The step residual of a voicing run needs M a + C v + K_epi x at a step's first point
+and K_lin d at each Newton update d (:class:`vfedema.voicing.model.StepResidual`);
+scipy's CSR product runs on one thread, reads an index per entry and writes a fresh
+vector. Here:
 
 * where every node has its three dofs (the pattern is made of full 3x3 blocks), the
   matrices are stored as blocks with one column index per block: the products read 9x
   fewer indices (on the 54,630-tet mesh 9.3 MB of entries and 0.5 MB of indices
   instead of 9.3 MB and 4.6-9.3 MB);
 * the rows are split over the element loops' threads (``numba.get_num_threads``);
-* M a0 + C v0 is one pass over the pattern, and the results are added into ``out``;
+* A1 x1 + A2 x2 is one pass over the pattern, and the results are added into ``out``;
 * a matrix whose every 3x3 block is a multiple of the identity (a mass matrix) can be
   stored as one scalar per block (:meth:`SharedPattern.scalar_operand`), and one that
   lives on a few blocks only (the membrane's, on the surface nodes) as those blocks

@@ -117,7 +117,7 @@ def newmark_newton_step(
     solver of the step Jacobian (:mod:`vfedema.linalg`) with ``ready``,
     ``factor(x)`` (whether it factored anew) and ``solve(b, x)``. With ``kinematics=False`` the residual gets
     v = a = None (it has the Newmark kinematics built in, see
-    :meth:`~vfedema.voicing.settings.NewmarkParameters.affine`) and v, a are computed once, at convergence.
+    :class:`~vfedema.voicing.model.StepResidual`) and v, a are computed once, at convergence.
     ``update(x, x + dx)``, if given, may change each Newton update before its residual
     is evaluated (the contact's :meth:`~vfedema.voicing.model.ContactCoupling.cubic_step`);
     convergence is still judged by the residual. With ``opts.predict_ratio`` > 0 the

@@ -239,15 +239,6 @@ class NewmarkParameters:
         v = s.v + dt * ((1.0 - g) * s.a + g * a)
         return v, a
 
-    def affine(self, s: NewmarkState) -> tuple[np.ndarray, np.ndarray]:
-        """(a0, v0) with a_{n+1} = c_a u_{n+1} + a0 and v_{n+1} = c_v u_{n+1} + v0: the
-        kinematics are affine in the unknown, so the linear terms of the step residual
-        are (c_a M + c_v C + K) u + M a0 + C v0."""
-        dt, b, g = self.dt, self.beta, self.gamma
-        a0 = -(s.u + dt * s.v) / (b * dt * dt) - (0.5 / b - 1.0) * s.a
-        v0 = s.v + dt * ((1.0 - g) * s.a + g * a0)
-        return a0, v0
-
     def predictor(self, s: NewmarkState, kind: str = "acceleration") -> np.ndarray:
         """Newton's starting point for u_{n+1} (cm; ``solver.predictor``).
 
