@@ -475,3 +475,43 @@ def test_tissue_sweep_drives_points_side_by_side_with_the_serial_numbers(tmp_pat
         assert len(a["t_h"]) >= 2
         for key in ("t_h", "psub_pa", "mu", "runs"):
             np.testing.assert_array_equal(np.asarray(a[key]), np.asarray(b[key]), err_msg=f"point {i}: {key}")
+
+
+def _numba_threads() -> int:
+    import numba
+
+    return int(numba.get_num_threads())
+
+
+def test_a_local_cluster_shares_its_cores_with_the_runs_it_has():
+    """share(width): on a local cluster of two one-thread workers, a caller with one run
+    at a time gets both cores for it (two numba threads in the task), with two side by
+    side one each; afterwards, and on a cluster whose threads the user set, nothing
+    changes; the serial executor has nothing to share."""
+    from vfedema.execution.cluster import start_local
+
+    ex = start_local(2, 1, local_cores=2)
+    try:
+        assert ex.width == 2 and ex.threads == 1
+        with ex.share(1):
+            assert ex.threads == 2
+            assert ex.submit(_numba_threads).result() == min(2, _max_threads())
+        with ex.share(2):
+            assert ex.threads == 1
+        with ex.share(5):
+            assert ex.threads == 1
+        assert ex.threads == 1 and ex.submit(_numba_threads).result() == 1
+        ex.local_cores = None  # threads_per_run given by the user
+        with ex.share(1):
+            assert ex.threads == 1
+    finally:
+        ex.close()
+    serial = SerialExecutor(1)
+    with serial.share(1):
+        assert serial.threads == 1
+
+
+def _max_threads() -> int:
+    import numba
+
+    return int(numba.config.NUMBA_NUM_THREADS)

@@ -260,10 +260,27 @@ def run_case(case: Case, out_dir: Path, index: int, *, executor: Executor) -> di
                 shutil.copyfile(src, dst)
     t0 = time.perf_counter()
     try:
-        rec = run_point(toml, str(d), {"case": case.name}, index, analysis, executor)
+        with executor.share(case_width(case, cfg, d)):  # the cases run one at a time
+            rec = run_point(toml, str(d), {"case": case.name}, index, analysis, executor)
     finally:
         _add_wall(d, time.perf_counter() - t0)
     return rec
+
+
+def case_width(case: Case, cfg, case_dir: Path) -> int:
+    """The most voicing runs ``case`` (configuration ``cfg``) has side by side: a
+    growth-rate analysis's (:func:`~vfedema.tissue.growth.runs_side_by_side`), a tissue
+    run's (:func:`~vfedema.tissue_setup.tissue_runs_side_by_side`; with its own
+    growth-rate analysis still to run, that one's too)."""
+    from .tissue.growth import runs_side_by_side
+    from .tissue_setup import tissue_runs_side_by_side
+
+    if case.analysis == "growth-rate":
+        return runs_side_by_side(cfg)
+    width = tissue_runs_side_by_side(cfg)
+    if cfg.tissue.K_from and not (case_dir / "growth_rate.json").exists():
+        width = max(width, runs_side_by_side(cfg))
+    return width
 
 
 def run_cases(

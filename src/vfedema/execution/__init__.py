@@ -139,7 +139,7 @@ def open_executor(
             from .cluster import start_local
 
             threads = options.threads_per_run or max(1, cores() // n)
-            ex = start_local(n, threads)
+            ex = start_local(n, threads, None if options.threads_per_run else cores())
     try:
         if not isinstance(ex, SerialExecutor):
             say(f"runs on {ex.describe()}")

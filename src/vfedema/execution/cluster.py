@@ -100,12 +100,22 @@ class DaskExecutor:
     """Tasks on the workers of ``client``'s cluster (``cluster``: a local cluster this
     executor owns and closes). ``threads_per_run``: numba threads of each run."""
 
-    def __init__(self, client: Client, *, cluster: LocalCluster | None = None, threads_per_run: int, where: str):
+    def __init__(
+        self,
+        client: Client,
+        *,
+        cluster: LocalCluster | None = None,
+        threads_per_run: int,
+        where: str,
+        local_cores: int | None = None,
+    ):
         import dask
 
         self.client = client
         self.cluster = cluster
         self.threads = int(threads_per_run)
+        # the cores a local cluster's runs share (None: a remote cluster, or numba threads set by the user)
+        self.local_cores = local_cores
         self.where = where
         self.allowed_failures = int(dask.config.get("distributed.scheduler.allowed-failures"))
         self._futures: set = set()
@@ -118,6 +128,23 @@ class DaskExecutor:
             return max(1, sum(self.client.nthreads().values()))
         except (OSError, CancelledError):
             return 1
+
+    @contextlib.contextmanager
+    def share(self, width: int) -> Iterator[None]:
+        """Meanwhile the caller has at most ``width`` runs side by side and nothing else
+        runs here: on a local cluster each run gets the cores of the workers it leaves
+        idle, cores // min(width, workers) numba threads (a tissue run's warm runs, one
+        after another, get both cores of a two-worker cluster instead of one); elsewhere
+        the threads stay as they are."""
+        if self.local_cores is None:
+            yield
+            return
+        before = self.threads
+        self.threads = max(1, self.local_cores // max(1, min(int(width), self.width)))
+        try:
+            yield
+        finally:
+            self.threads = before
 
     @property
     def dashboard(self) -> str | None:
@@ -210,8 +237,9 @@ def _quiet(on: bool):
             logging.getLogger(n).setLevel(level)
 
 
-def start_local(workers: int, threads_per_run: int) -> DaskExecutor:
-    """A local cluster of ``workers`` processes, one task at a time each."""
+def start_local(workers: int, threads_per_run: int, local_cores: int | None = None) -> DaskExecutor:
+    """A local cluster of ``workers`` processes, one task at a time each; ``local_cores``:
+    the cores its runs share (:meth:`DaskExecutor.share`; None: always ``threads_per_run``)."""
     try:
         import bokeh  # noqa: F401
 
@@ -241,7 +269,9 @@ def start_local(workers: int, threads_per_run: int) -> DaskExecutor:
         )
     client = Client(cluster, set_as_default=False)
     client.register_plugin(_VfedemaWorker(), name=PLUGIN)
-    return DaskExecutor(client, cluster=cluster, threads_per_run=threads_per_run, where="a local cluster")
+    return DaskExecutor(
+        client, cluster=cluster, threads_per_run=threads_per_run, where="a local cluster", local_cores=local_cores
+    )
 
 
 # how long a scheduler has to answer who it is before the command gives up on it

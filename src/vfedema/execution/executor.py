@@ -12,6 +12,7 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator
+from contextlib import AbstractContextManager, contextmanager
 from contextvars import ContextVar
 from typing import Any, Protocol
 
@@ -106,6 +107,8 @@ class Executor(Protocol):
 
     def submit(self, fn: Callable, *args) -> Future: ...
 
+    def share(self, width: int) -> AbstractContextManager: ...
+
     def as_completed(self, futures: Iterable[Future]) -> Iterator[Future]: ...
 
     def gather(self, futures: Iterable[Future]) -> list: ...
@@ -171,6 +174,12 @@ class SerialExecutor:
     @property
     def width(self) -> int:
         return 1
+
+    @contextmanager
+    def share(self, width: int) -> Iterator[None]:
+        """:meth:`~vfedema.execution.cluster.DaskExecutor.share`: nothing to share here
+        (one run at a time, on ``threads_per_run``)."""
+        yield
 
     def submit(self, fn: Callable, *args) -> _Deferred:
         f = _Deferred(fn, args, self.cache, self.threads)
