@@ -57,7 +57,7 @@ nitpicky = True
 nitpick_ignore_regex = [
     (
         r"py:.*",
-        r"(np|numpy|jnp|jax|scipy|sp|h5py|dask|distributed|matplotlib|argparse|pathlib|typing|collections|concurrent)(\..*)?",
+        r"(np|numpy|jnp|jax|scipy|sp|h5py|dask|distributed|matplotlib|argparse|pathlib|typing|collections|concurrent|contextlib)(\..*)?",
     ),
     (r"py:.*", r"(Path|Callable|Iterable|Iterator|Sequence|Mapping|Any|Self|Executor|Future|Figure|Axes)"),
     (r"py:class", r"(int|float|str|bool|dict|list|tuple|None|object)"),

@@ -93,10 +93,10 @@ CASES: tuple[Case, ...] = (
 )
 
 
-# the voicing protocol of tissue runs in ``vfedema reproduce --protocol warm``: each
-# run from the end of the one before, averaging whole settled periods (the paper-*
-# presets' protocol), the radiated p_rms over those periods (the reference presets'
-# Tukey window over a record of varying length makes p_rms jump: see docs/howto/reproduce.md)
+#: The voicing protocol of tissue runs in ``vfedema reproduce --protocol warm``: each
+#: run from the end of the one before, averaging whole settled periods (the paper-*
+#: presets' protocol), the radiated p_rms over those periods (the reference presets'
+#: Tukey window over a record of varying length makes p_rms jump: see docs/howto/reproduce.md).
 WARM_PROTOCOL = ("voicing.start=warm", "voicing.average=periods", "acoustics.window=periods")
 PROTOCOLS = ("warm", "paper")
 

@@ -9,10 +9,10 @@ command's numbers do not depend on where its runs went.
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator
-from contextlib import AbstractContextManager, contextmanager
 from contextvars import ContextVar
 from typing import Any, Protocol
 
@@ -107,7 +107,7 @@ class Executor(Protocol):
 
     def submit(self, fn: Callable, *args) -> Future: ...
 
-    def share(self, width: int) -> AbstractContextManager: ...
+    def share(self, width: int) -> contextlib.AbstractContextManager[None]: ...
 
     def as_completed(self, futures: Iterable[Future]) -> Iterator[Future]: ...
 
@@ -175,7 +175,7 @@ class SerialExecutor:
     def width(self) -> int:
         return 1
 
-    @contextmanager
+    @contextlib.contextmanager
     def share(self, width: int) -> Iterator[None]:
         """:meth:`~vfedema.execution.cluster.DaskExecutor.share`: nothing to share here
         (one run at a time, on ``threads_per_run``)."""
