@@ -47,6 +47,11 @@ def run(src: str, args: dict) -> dict:
     return json.loads(next(line for line in out.splitlines() if line.startswith("RESULT "))[7:])
 
 
+def _num(v) -> str:
+    """A summary value to 7 significant digits, or "n/a" (a run with no voice)."""
+    return "n/a" if v is None else f"{v:.7g}"
+
+
 def probe(label: str) -> None:
     subprocess.run([sys.executable, str(Path(__file__).with_name("machine_probe.py"))], check=False)
     print(f"  ({label})")
@@ -71,10 +76,12 @@ def main() -> None:
         for name, src in versions.items():
             x = run(src, args)
             times[name].append(x["loop_s"])
+            voice = ", ".join(
+                f"{k} {_num(x[k])} {u}" for k, u in (("f0_hz", "Hz"), ("spl_db", "dB"), ("flow", "cm^3/s"))
+            )
             print(
                 f"{name} #{r + 1}: loop {x['loop_s']:7.2f} s ({x['ms_per_step']:.3f} ms/step, {x['steps']} steps), "
-                f"{x['iters']:.3f} Newton iterations/step, {x['mem_mb']:.0f} MB; "
-                f"F0 {x['f0_hz']:.4f} Hz, SPL {x['spl_db']:.4f} dB, flow {x['flow']:.3f} cm^3/s"
+                f"{x['iters']:.3f} Newton iterations/step, {x['mem_mb']:.0f} MB; {voice} ({x['file']})"
             )
     probe("after")
     old, new = statistics.median(times["old"]), statistics.median(times["new"])

@@ -266,3 +266,22 @@ def test_reference_tissue_cases_run_with_warm_starts_unless_asked_otherwise(tmp_
     assert rp.protocol_label(by_name["reference-vd-fast"], d) == "from rest, the latter half"
     with pytest.raises(ConfigError, match="protocol"):
         rp.with_protocol(rp.CASES, "fast")
+
+
+def test_case_width_counts_the_runs_a_case_has_side_by_side(tmp_path):
+    """A growth-rate case: its analysis's width; a warm tissue case: one run at a time,
+    unless its own growth-rate analysis has still to run (no stored report, or one of
+    another analysis), which then counts too."""
+    from vfedema.tissue.growth import runs_side_by_side
+
+    by_name = {c.name: c for c in rp.CASES}
+    g = by_name["table2-paper"]
+    cfg = load_config(g.preset)
+    assert rp.case_width(g, cfg, tmp_path) == runs_side_by_side(cfg) > 1
+    t = by_name["paper-vd-fast"]
+    assert rp.case_width(t, load_config(t.preset), tmp_path) == 1
+    k = by_name["paper-ser-fast"]
+    kcfg = load_config(k.preset)
+    assert kcfg.tissue.K_from and rp.case_width(k, kcfg, tmp_path) == runs_side_by_side(kcfg)
+    (tmp_path / "growth_rate.json").write_text(json.dumps({"analysis_key": "another analysis"}))
+    assert rp.case_width(k, kcfg, tmp_path) == runs_side_by_side(kcfg)

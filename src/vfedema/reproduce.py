@@ -273,13 +273,13 @@ def case_width(case: Case, cfg, case_dir: Path) -> int:
     run's (:func:`~vfedema.tissue_setup.tissue_runs_side_by_side`; with its own
     growth-rate analysis still to run, that one's too)."""
     from .tissue.growth import runs_side_by_side
-    from .tissue_setup import tissue_runs_side_by_side
+    from .tissue_setup import stored_growth_report, tissue_runs_side_by_side
 
     if case.analysis == "growth-rate":
         return runs_side_by_side(cfg)
     width = tissue_runs_side_by_side(cfg)
-    if cfg.tissue.K_from and not (case_dir / "growth_rate.json").exists():
-        width = max(width, runs_side_by_side(cfg))
+    if cfg.tissue.K_from and stored_growth_report(cfg, case_dir / "growth_rate.json") is None:
+        width = max(width, runs_side_by_side(cfg))  # its analysis runs (again) first
     return width
 
 

@@ -196,14 +196,15 @@ class StepResidual:
             self._bound = (lin_args, state, solid_args, pressure, contact_args)
 
     def linear(self, x: np.ndarray) -> np.ndarray:
-        """The linear part at ``x`` (dyn), kept for the next call."""
+        """The linear part at ``x`` (dyn), a copy (the kept one is updated in place by
+        the next call)."""
         m = self.model
         if self._x is None:
             lin = m.step_linear(self.s, x)
         else:
             lin = m._products.matvec_add(m._K_lin, x - self._x, self._lin.copy())
-        self._x, self._lin = x, lin
-        return lin
+        self._x, self._lin = x.copy(), lin  # x copied: a caller may change its array later
+        return lin.copy()
 
     def __call__(self, x: np.ndarray, v=None, a=None) -> np.ndarray:
         """R(x) (dyn); ``v``, ``a`` are ignored (the kinematics are built in, see
@@ -218,9 +219,9 @@ class StepResidual:
             r = np.empty_like(x)
             last = x if first else self._x
             residual_into(x, first, last, lin, *self._bound, kernels.threads(), r)
-            self._x, self._lin = x, lin
+            self._x, self._lin = x.copy(), lin  # x copied: a caller may change its array later
             return r
-        r = self.linear(x).copy()
+        r = self.linear(x)
         m.solid.elastic_residual(x, out=r)
         m.solid.pressure_residual(x, self.p_nodal, out=r)
         return m.contact.add_forces(x, r)

@@ -301,7 +301,7 @@ STOP_MIN_CYCLES = 8
 
 @njit(cache=True)
 def displacement_maxima(x, node_of_free, node_sq):
-    """(max |u_i| over the dofs, max |u| over the nodes) (cm) of free displacement ``x``
+    """(the largest abs(u_i) over the dofs, the largest nodal displacement norm) (cm) of free displacement ``x``
     (fixed dofs are 0), ``node_of_free`` the node of each free dof and ``node_sq`` a
     scratch of one value per node."""
     node_sq[:] = 0.0

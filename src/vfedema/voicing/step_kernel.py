@@ -7,8 +7,9 @@ after the big loops, is about a third of the loops' own. Here the same loops run
 one call:
 
 * the linear part at the step's first point, one pass over C, M (a scalar per 3x3 block)
-  and K_epi (its blocks) at the Newmark v, a of x (:func:`~vfedema.linalg.spmv.
-  _block_matvec_sum_add`); at a later point the last one plus K_lin (x - x_last);
+  and K_epi (its blocks) at the Newmark v, a of x (as
+  :meth:`~vfedema.linalg.spmv.SharedPattern.matvec_sum_add`); at a later point the
+  last one plus K_lin (x - x_last);
 * the elastic forces of eq. (4) (:func:`~vfedema.solid.kernels.elastic_force_threads`),
   the follower pressure (:func:`~vfedema.solid.kernels.pressure_force`) and the contact
   forces (:func:`~vfedema.voicing.contact.add_contact_forces`).
