@@ -20,6 +20,7 @@ or for a value the paper states in words, whether the claim holds.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import shutil
@@ -114,7 +115,7 @@ def with_protocol(cases: tuple[Case, ...], protocol: str = "warm") -> tuple[Case
     out = []
     for c in cases:
         if c.analysis == "tissue" and load_config(c.preset, c.overrides).voicing.start == "rest":
-            c = Case(c.name, c.preset, c.analysis, c.figures, c.growth_from, (*c.overrides, *WARM_PROTOCOL), c.checks)
+            c = dataclasses.replace(c, overrides=(*c.overrides, *WARM_PROTOCOL))
         out.append(c)
     return tuple(out)
 
