@@ -72,6 +72,22 @@ def _block_row(bptr, bind, data, x, i):
     return a0, a1, a2
 
 
+@njit(cache=True, inline="always")
+def _scalar_block_row(bptr, bind, scal, x, i):
+    """Row block i of a matrix of scalar blocks (s I3, one ``scal`` per block) times x:
+    :func:`_block_row` with the identity's three sums."""
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    for k in range(bptr[i], bptr[i + 1]):
+        j = 3 * bind[k]
+        m = scal[k]
+        a0 += m * x[j]
+        a1 += m * x[j + 1]
+        a2 += m * x[j + 2]
+    return a0, a1, a2
+
+
 @njit(cache=True, parallel=True)
 def _block_matvec_add(bptr, bind, data, x, out, n_chunks):
     nb = bptr.size - 1
@@ -103,15 +119,7 @@ def _block_matvec_sum_add(bptr, bind, full, x1, scal, x2, sptr, sind, sub, x3, o
     for c in prange(n_chunks):
         for i in range(c * nb // n_chunks, (c + 1) * nb // n_chunks):
             a0, a1, a2 = _block_row(bptr, bind, full, x1, i)
-            b0 = 0.0
-            b1 = 0.0
-            b2 = 0.0
-            for k in range(bptr[i], bptr[i + 1]):
-                j = 3 * bind[k]
-                m = scal[k]
-                b0 += m * x2[j]
-                b1 += m * x2[j + 1]
-                b2 += m * x2[j + 2]
+            b0, b1, b2 = _scalar_block_row(bptr, bind, scal, x2, i)
             c0, c1, c2 = _block_row(sptr, sind, sub, x3, i)
             out[3 * i] += a0 + b0 + c0
             out[3 * i + 1] += a1 + b1 + c1

@@ -48,6 +48,18 @@ def contact_stiffness_y(y: np.ndarray, y_c: float, k: float, area: np.ndarray) -
     return 3.0 * k * area * g**2
 
 
+@njit(cache=True, inline="always")
+def _gap(x, dofs, y0, y_c, i):
+    """Node i's gap y - y_c (cm) at free displacement ``x``: y0 + x at its y dof."""
+    return y0[i] + x[dofs[i]] - y_c
+
+
+@njit(cache=True, inline="always")
+def _cubic_pressure(g, k):
+    """k max(g, 0)^3 (dyn/cm^2): :func:`contact_pressure` of one gap."""
+    return k * g * g * g if g > 0.0 else 0.0
+
+
 @njit(cache=True)
 def add_contact_forces(x, dofs, y0, y_c, k, bptr, bind, bval, out):
     """out[dofs] += B t (dyn) in one pass, t = k max(y0 + x[dofs] - y_c, 0)^3 the contact
@@ -57,8 +69,7 @@ def add_contact_forces(x, dofs, y0, y_c, k, bptr, bind, bval, out):
     m = dofs.size
     t = np.empty(m)
     for i in range(m):
-        g = y0[i] + x[dofs[i]] - y_c
-        t[i] = k * g * g * g if g > 0.0 else 0.0
+        t[i] = _cubic_pressure(_gap(x, dofs, y0, y_c, i), k)
     for r in range(m):
         acc = 0.0
         for q in range(bptr[r], bptr[r + 1]):
@@ -72,7 +83,7 @@ def contact_stiffness_of(x, dofs, y0, y_c, k, area):
     3 k max(g, 0)^2 area per node (dyn/cm; dyn/cm^3 with ``area`` = 1)."""
     out = np.empty(dofs.size)
     for i in range(dofs.size):
-        g = y0[i] + x[dofs[i]] - y_c
+        g = _gap(x, dofs, y0, y_c, i)
         out[i] = 3.0 * k * area[i] * g * g if g > 0.0 else 0.0
     return out
 
@@ -84,8 +95,7 @@ def contact_sample(x, dofs, y0, y_c, k, area, t_out):
     0 out of contact), the area in contact (cm^2)), the nodes' areas ``area`` (cm^2)."""
     force, pmax, in_contact = 0.0, 0.0, 0.0
     for i in range(dofs.size):
-        g = y0[i] + x[dofs[i]] - y_c
-        t = k * g * g * g if g > 0.0 else 0.0
+        t = _cubic_pressure(_gap(x, dofs, y0, y_c, i), k)
         t_out[i] = t
         force += t * area[i]
         if t > pmax:
@@ -105,8 +115,8 @@ def cubic_gap_step(x, x_new, dofs, y0, y_c):
     copied = False
     for i in range(dofs.size):
         d = dofs[i]
-        g = y0[i] + x[d] - y_c
-        gn = y0[i] + x_new[d] - y_c
+        g = _gap(x, dofs, y0, y_c, i)
+        gn = _gap(x_new, dofs, y0, y_c, i)
         if g > 0.0 and gn < g:
             t_lin = g * g * g + 3.0 * g * g * (gn - g)
             target = max(np.cbrt(t_lin) if t_lin > 0.0 else 0.0, g - 2.0 * (g - gn))

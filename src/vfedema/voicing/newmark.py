@@ -80,7 +80,8 @@ def _kinematics(p: NewmarkParameters, x: np.ndarray, s: NewmarkState) -> tuple[n
 
 def _predictor(p: NewmarkParameters, s: NewmarkState, kind: str) -> np.ndarray:
     """:meth:`NewmarkParameters.predictor`, its acceleration form compiled."""
-    if kind == "displacement" and s.u_prev is not None and s.u_prev2 is not None or s.a_prev is None:
+    has_history = s.u_prev is not None and s.u_prev2 is not None
+    if (kind == "displacement" and has_history) or s.a_prev is None:  # the parabola, or no a_{n-1}
         return p.predictor(s, kind)
     out = np.empty_like(s.u)
     _extrapolate(s.u, s.v, s.a, s.a_prev, p.dt, p.beta, out)
