@@ -235,5 +235,10 @@ def test_a_stored_point_written_before_a_key_existed_is_the_same_configuration()
     assert _same_configuration(
         before, to_toml(load_config("coarse", ["tissue.integrator=adaptive", "tissue.corrector=none"]))
     )
+    # written before tissue.safety and tissue.early_reject: the controller's 0.9, no early rejection
+    before = "\n".join(x for x in adaptive.splitlines() if not x.startswith(("safety =", "early_reject =")))
+    assert not _same_configuration(before, adaptive)
+    old = ["tissue.integrator=adaptive", "tissue.safety=0.9", "tissue.early_reject=0"]
+    assert _same_configuration(before, to_toml(load_config("coarse", old)))
     assert not _same_configuration(to_toml(load_config("coarse", ["tissue.K=3e-5"])), now)
     assert not _same_configuration(None, now) and not _same_configuration("not = [toml", now)

@@ -147,6 +147,56 @@ def test_a_step_too_large_is_rejected_and_retried(tmp_path):
     assert int(np.sum(d["runs"])) == ev.runs
 
 
+class LoudnessFalls(LinearDamage):
+    """:class:`LinearDamage` whose p_rms falls as the fold swells (by 1 + 5 mean(mu - 1)),
+    so that every tissue step's compensation needs more than one round; its damage still
+    does not depend on p_sub, so a step's error estimate is the same from any run."""
+
+    def run(self, mu, psub_pa, start=None, stop_band_pa=None):
+        out = super().run(mu, psub_pa, start, stop_band_pa)
+        prms = out.p_rms_pa / (1 + 5 * float(np.mean(mu - 1)))
+        return dataclasses.replace(out, p_rms_pa=prms, summary={"p_rms_pa": prms})
+
+
+def test_a_step_far_too_large_is_rejected_after_its_first_compensation_round(tmp_path):
+    """With tissue.early_reject, a step whose error estimate after a round of its
+    compensation exceeds early_reject x tol is rejected then (fewer runs than its whole
+    compensation), and the retry's first guess interpolates the rejected attempt's p_sub.
+    Here the damage does not depend on p_sub, so the steps are those of the run that
+    finishes every compensation, in fewer voicing runs."""
+    tissue = dict(integrator="adaptive", tol=1e-5, error_norm="max", dmu_max=0.5, t_final_h=0.2)
+    ev_early, ev_late = LoudnessFalls(a=1.0, b=20.0), LoudnessFalls(a=1.0, b=20.0)
+    early = _run(tmp_path, "early", ev_early, **tissue)
+    late = _run(tmp_path, "late", ev_late, **tissue, early_reject=0)
+    first_e, first_l = early["summary"][1], late["summary"][1]
+    assert first_e["step_rejected"][0]["early"] and not first_l["step_rejected"][0]["early"]
+    assert first_e["step_rejected"][0]["runs"] < first_l["step_rejected"][0]["runs"]
+    assert first_e["step_rejected"][0]["error"] == pytest.approx(first_l["step_rejected"][0]["error"], rel=1e-9)
+    assert first_e["compensation_guess_from"] == "rejected attempt, interpolated"
+    np.testing.assert_allclose(early["t_h"], late["t_h"], rtol=1e-12)
+    np.testing.assert_allclose(early["mu"], late["mu"], rtol=0, atol=1e-12)
+    assert int(np.sum(early["runs"])) == ev_early.runs < ev_late.runs == int(np.sum(late["runs"]))
+
+
+def test_the_damage_at_the_target_from_a_compensation_round():
+    """Between two runs the damage and p_sub at the target p_rms are linear in p_rms
+    (exact for a linear response); from one run, its damage and the Newton step."""
+    from vfedema.tissue.loop import _at_target
+
+    def out(p, g):
+        d = np.array([1.0, 2.0]) * p
+        return VoicingOutcome(p, g, d, d, {}, None, None, None)
+
+    hist = [(400.0, 0.020), (410.0, 0.030)]
+    results = {p: out(p, g) for p, g in hist}
+    dbar, psub = _at_target(hist, results, 0.024, "viscous_dissipation", None)
+    assert psub == pytest.approx(404.0) and np.allclose(dbar, [404.0, 808.0])
+    dbar, psub = _at_target(hist[:1], results, 0.024, "viscous_dissipation", 1e-3)
+    assert psub == pytest.approx(404.0) and np.allclose(dbar, [400.0, 800.0])
+    _, psub = _at_target(hist, results, 0.100, "viscous_dissipation", None)  # far outside: weight held at 2
+    assert psub == pytest.approx(420.0)
+
+
 def test_killed_mid_step_resumes_to_the_uninterrupted_store(tmp_path):
     """Killed in the middle of a step that is being retried, the adaptive run resumes
     from its last completed step and ends with the same store."""
@@ -217,6 +267,9 @@ def test_integrator_settings_are_checked():
         ({"error_norm": "l1"}, "tissue.error_norm"),
         ({"corrector": "simpson"}, "tissue.corrector"),
         ({"tol": 0.0}, "tissue.tol"),
+        ({"safety": 1.2}, "tissue.safety"),
+        ({"safety": 0.0}, "tissue.safety"),
+        ({"early_reject": 0.5}, "tissue.early_reject"),
     ):
         with pytest.raises(ConfigError, match=match):
             _cfg(**bad)

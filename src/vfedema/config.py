@@ -560,10 +560,12 @@ def config_from_toml(text: str, what: str = "stored configuration") -> Config:
         if isinstance(sec, dict) and key not in sec:
             data[section] = {**sec, **held}
     tissue = data.get("tissue")
-    if isinstance(tissue, dict) and tissue.get("integrator") == "adaptive" and "corrector" not in tissue:
-        # an adaptive run written before tissue.corrector existed accepted AB2's swelling
-        # (an Euler run never reads the key, so it keeps today's default)
-        data["tissue"] = {**tissue, "corrector": "none"}
+    if isinstance(tissue, dict) and tissue.get("integrator") == "adaptive":
+        # an adaptive run written before these keys existed ran with what they now switch
+        # on or off (an Euler run never reads them, so it keeps today's defaults):
+        # AB2's swelling accepted, the controller's safety 0.9, no early rejection
+        held = {"corrector": "none", "safety": 0.9, "early_reject": 0.0}
+        data["tissue"] = {**{k: v for k, v in held.items() if k not in tissue}, **tissue}
     return config_from_dict(data)
 
 

@@ -39,7 +39,13 @@ from .tissue.ode import K_FROM
 
 log = logging.getLogger(__name__)
 
-ADAPTIVE_KEYS = ("tissue.tol", "tissue.error_norm", "tissue.corrector")  # read by the adaptive integrator only
+ADAPTIVE_KEYS = (
+    "tissue.tol",
+    "tissue.error_norm",
+    "tissue.corrector",
+    "tissue.safety",
+    "tissue.early_reject",
+)  # read by the adaptive integrator only
 
 
 def tissue_run_settings(cfg: Config) -> TissueRunSettings:

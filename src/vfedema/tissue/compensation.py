@@ -34,6 +34,10 @@ from .settings import CompensationOptions
 log = logging.getLogger(__name__)
 
 
+# after_round(history [(p_sub_pa, p_rms_pa)], results by p_sub, voicing runs spent)
+AfterRound = Callable[[list, dict, int], None]
+
+
 class CompensationError(UserError, RuntimeError):
     """Newton on p_sub did not converge; the message says how far it got."""
 
@@ -102,6 +106,7 @@ def compensate(
     psub0_pa: float,
     opts: CompensationOptions = CompensationOptions(),
     slope0: float | None = None,
+    after_round: AfterRound | None = None,
 ) -> CompensationResult:
     """Find p_sub (Pa) with ``|p_rms(p_sub) - target| <= tol``, one voicing run at a time:
     :func:`compensate_parallel` with one run per round (a finite-difference run at
@@ -109,7 +114,9 @@ def compensate(
 
     ``evaluate(psub_pa) -> (p_rms_pa, result)`` runs the voicing model.
     """
-    return compensate_parallel(lambda ps: [evaluate(p) for p in ps], target_pa, psub0_pa, opts, slope0, width=1)
+    return compensate_parallel(
+        lambda ps: [evaluate(p) for p in ps], target_pa, psub0_pa, opts, slope0, width=1, after_round=after_round
+    )
 
 
 def _rising_bracket(below, above):
@@ -339,6 +346,7 @@ def compensate_parallel(
     slope0: float | None = None,
     spread_pa: float | None = None,
     width: int = 2,
+    after_round: AfterRound | None = None,
 ) -> CompensationResult:
     """Find p_sub (Pa) with ``|p_rms(p_sub) - target| <= tol``, ``width`` voicing runs per
     round, run side by side.
@@ -356,6 +364,11 @@ def compensate_parallel(
     step from the best run (slope from its nearest run) plus points beyond it. Every
     p_rms comes from a voicing run at that p_sub, and the result is the run within
     ``tol_pa``. ``evaluate_many(ps) -> [(p_rms_pa, result), ...]``.
+
+    ``after_round(hist, results, runs)``, if given, is called after every round that
+    did not converge, with the history (p_sub, p_rms) in Pa, the results by p_sub and
+    the voicing runs spent; it may stop the search by raising (a tissue step that
+    its first round shows too long: :mod:`.loop`).
     """
     runs = _Runs(evaluate_many, target_pa, opts)
     slope = _usable_slope(slope0)
@@ -368,6 +381,8 @@ def compensate_parallel(
     if not runs.hist:
         raise runs.fails.error(runs.hist, " from the first guesses")
     while not runs.converged():
+        if after_round is not None:
+            after_round(list(runs.hist), dict(runs.results), runs.n())
         runs.check_budget()
         cands, slope = _next_candidates(runs, slope, width)
         if runs.fails.runs:

@@ -191,10 +191,9 @@ class _Stand:
         return self.dt == 0.0 or self.t >= t_final_h * (1 - 1e-12)
 
 
-# (mu, target_pa, guess_pa, slope, correction_pa, start) -> the compensated voicing run at mu
-Compensator = Callable[
-    [np.ndarray, float, float, "float | None", "float | None", "WarmStart | None"], CompensationResult
-]
+# (mu, target_pa, guess_pa, slope, correction_pa, start[, after_round]) -> the compensated
+# voicing run at mu; after_round (compensation.AfterRound) may stop the search after a round
+Compensator = Callable[..., CompensationResult]
 
 
 def make_compensator(settings: TissueRunSettings, runs) -> Compensator:
@@ -216,17 +215,24 @@ def make_compensator(settings: TissueRunSettings, runs) -> Compensator:
 
     if width > 1:
 
-        def side_by_side(mu, target, guess, slope, correction, start):
+        def side_by_side(mu, target, guess, slope, correction, start, after_round=None):
             def many(ps):
                 return [_prms_and_result(o) for o in runs.run_many(jobs(mu, ps, start, target))]
 
-            return compensate_parallel(many, target, guess, opts, slope, correction, width=width)
+            return compensate_parallel(
+                many, target, guess, opts, slope, correction, width=width, after_round=after_round
+            )
 
         return side_by_side
 
-    def one_by_one(mu, target, guess, slope, correction, start):
+    def one_by_one(mu, target, guess, slope, correction, start, after_round=None):
         return compensate(
-            lambda p: _prms_and_result(runs.run_many(jobs(mu, [p], start, target))[0]), target, guess, opts, slope
+            lambda p: _prms_and_result(runs.run_many(jobs(mu, [p], start, target))[0]),
+            target,
+            guess,
+            opts,
+            slope,
+            after_round,
         )
 
     return one_by_one
@@ -237,20 +243,21 @@ def _with_summary(results) -> list:
     return [r for r in results if isinstance(getattr(r, "summary", None), dict)]
 
 
-def _compensate_warm_or_rest(compensator: Compensator, mu, target, guess, slope, correction, warm):
+def _compensate_warm_or_rest(compensator: Compensator, mu, target, guess, slope, correction, warm, after_round=None):
     """The compensation from the warm start; if that fails, again from rest (the
     paper's protocol). A fold can have two limit cycles at one p_sub, and warm-started
     runs stay on the one they start on: on the coarse demo fold at 0.079 h, p_rms jumps
     from 0.0134 to 0.0180 Pa between p_sub = 468.4450 and 468.4455 Pa, and the target
     0.0138 Pa lies in the gap. (The compensation, and a note of why the warm start
     failed, or "".)"""
+    extra = {} if after_round is None else {"after_round": after_round}
     try:
-        return compensator(mu, target, guess, slope, correction, warm), ""
+        return compensator(mu, target, guess, slope, correction, warm, **extra), ""
     except CompensationError as exc:
         if warm is None:
             raise
         log.warning("compensation from the warm start failed (%s); this step's runs start from rest", exc)
-        return compensator(mu, target, guess, slope, correction, None), str(exc)
+        return compensator(mu, target, guess, slope, correction, None, **extra), str(exc)
 
 
 # the attempts an adaptive tissue step may take before the run stops (each one a
@@ -263,14 +270,20 @@ class StepRejectedError(TissueRunError):
     ``MAX_ATTEMPTS`` ever smaller attempts."""
 
 
-def _voicing_at(s: _Stand, mu: np.ndarray, t: float, compensator: Compensator, target: float, sens):
+def _voicing_at(
+    s: _Stand, mu: np.ndarray, t: float, compensator: Compensator, target: float, sens, retry=None, after_round=None
+):
     """The compensated voicing run at swelling ``mu`` and tissue time ``t`` (h), from
     the predicted p_sub and starting where the last accepted run ended: the
     compensation and the step's summary entries (its history, first guess and how it
-    was made, the runs' wall times)."""
+    was made, the runs' wall times). ``retry``: (mu, p_sub in Pa) of this step's last
+    rejected attempt, which the guess interpolates (:func:`_retry_guess`);
+    ``after_round``: passed to the compensation (:func:`_early_check`)."""
     guess, how, secant = _predict_psub(s, mu, t, sens)
+    if retry is not None:
+        guess, how = _retry_guess(s, mu, *retry), "rejected attempt, interpolated"
     slope = s.slope if s.slope is not None or sens is None else sens.dprms_dpsub
-    comp, warm_note = _compensate_warm_or_rest(compensator, mu, target, guess, slope, s.correction, s.warm)
+    comp, warm_note = _compensate_warm_or_rest(compensator, mu, target, guess, slope, s.correction, s.warm, after_round)
     tried = _with_summary(comp.tried)
     summary = {
         **comp.result.summary,
@@ -287,13 +300,71 @@ def _voicing_at(s: _Stand, mu: np.ndarray, t: float, compensator: Compensator, t
     return comp, guess, secant, summary
 
 
+def _retry_guess(s: _Stand, mu: np.ndarray, mu_rejected: np.ndarray, psub_rejected_pa: float) -> float:
+    """First guess of p_sub (Pa) for a retried (shorter) step to ``mu``: the p_sub of the
+    step's start and that of its rejected attempt at ``mu_rejected``, interpolated by
+    the projection r of this step's dmu on the rejected one's (an interpolation where
+    the swelling secant of :func:`_predict_psub` extrapolates)."""
+    p0 = s.history[-1][1]
+    d = mu_rejected - s.mu
+    nn = float(d @ d)
+    r = float((mu - s.mu) @ d) / nn if nn > 0 else 0.0
+    return p0 + (psub_rejected_pa - p0) * r
+
+
+class _EarlyRejection(Exception):
+    """A tissue step rejected after a round of its compensation: its error estimate
+    (in mu), the voicing runs spent and the p_sub (Pa) its runs point to."""
+
+    def __init__(self, err: float, runs: int, psub_pa: float):
+        super().__init__(f"error estimate {err:.3g}")
+        self.err, self.runs, self.psub_pa = err, runs, psub_pa
+
+
+def _at_target(hist, results, target: float, measure: str, slope: float | None):
+    """The damage field (``measure``) and the p_sub (Pa) at the target p_rms ``target``
+    (Pa) estimated from a compensation's runs so far: linear in p_rms between the two
+    runs nearest the target (their weights kept within [-1, 2]: no far extrapolation);
+    from one run, its damage and the Newton step with ``slope`` (dp_rms/dp_sub; none if
+    unknown or not positive)."""
+    near = sorted(hist, key=lambda h: abs(h[1] - target))
+    (pa, ga) = near[0]
+    da = results[pa].damage(measure)
+    if len(near) >= 2 and near[1][1] != ga:
+        pb, gb = near[1]
+        w = min(max((target - ga) / (gb - ga), -1.0), 2.0)
+        return da + w * (results[pb].damage(measure) - da), pa + w * (pb - pa)
+    step = (target - ga) / slope if slope is not None and np.isfinite(slope) and slope > 0 else 0.0
+    return da, pa + step
+
+
+def _early_check(s: _Stand, mu, rates, target: float, tp, volumes, dt: float, h_prev, order: int):
+    """The ``after_round`` of an adaptive step's compensation (``tissue.early_reject``):
+    raises :class:`_EarlyRejection` if the step's local error, estimated with the damage
+    at the target from the runs so far (:func:`_at_target`), exceeds early_reject x tol;
+    None where the step is never rejected early."""
+    if tp.integrator != "adaptive" or not tp.early_reject > 0:
+        return None
+    K, H, dbar_ref = rates
+
+    def check(hist, results, n_runs):
+        dbar, psub = _at_target(hist, results, target, tp.measure, s.slope)
+        rate = swelling_rate(mu, dbar - dbar_ref, K, H)
+        est = local_error(s.mu, s.rate, rate, mu, dt, h_prev if order == 2 else None)
+        err = error_norm(est, volumes, tp.error_norm)
+        if err > tp.early_reject * tp.tol:
+            raise _EarlyRejection(err, n_runs, psub)
+
+    return check
+
+
 def _next_step_size(tp, rate: np.ndarray, t: float, dt: float, err: float, order: int) -> float:
     """The next tissue step (h): the paper's rule (``"euler"``), or the controller's
     (:func:`~.ode.controlled_step`), capped by ``tissue.dt_max_h``; never past
     ``tissue.t_final_h``."""
     if tp.integrator == "euler":
         return euler_step_size(rate, tp, t)
-    return max(min(controlled_step(dt, err, tp.tol, order), tp.dt_max_h, tp.t_final_h - t), 0.0)
+    return max(min(controlled_step(dt, err, tp.tol, order, safety=tp.safety), tp.dt_max_h, tp.t_final_h - t), 0.0)
 
 
 def _no_run(template: VoicingOutcome) -> VoicingOutcome:
@@ -407,24 +478,34 @@ def _tissue_step(
         out = _no_run(template)
         rec = _record(t, out, 0, float("nan"), np.zeros_like(mu), 0.0, mu, {**out.summary, "step_integrator": "euler"})
         return replace(s, t=t, mu=mu, prev_mu=s.mu, prev_rate=s.rate, dbar=None, run_loudness_db=None), rec
+    retry = None
     for _ in range(MAX_ATTEMPTS):
         mu = ab2_update(s.mu, s.rate, prev_rate, dt, h_prev) if adaptive else euler_update(s.mu, s.rate, dt)
-        comp, guess, secant, summary = _voicing_at(s, mu, t, compensator, target, sens)
+        check = _early_check(s, mu, rates, target, tp, volumes, dt, h_prev, order)
+        try:
+            comp, guess, secant, summary = _voicing_at(s, mu, t, compensator, target, sens, retry, check)
+        except _EarlyRejection as early:
+            err = early.err
+            rejected.append({"dt_h": dt, "error": err, "runs": early.runs, "early": True, "psub_pa": early.psub_pa})
+            log.info(
+                "tissue step of %.4g h rejected after a compensation round: error %.3g > %g tol",
+                dt,
+                err,
+                tp.early_reject,
+            )
+            retry = (mu, early.psub_pa)
+            t, dt = _landing(s.t, controlled_step(dt, err, tp.tol, order, fac_max=0.9, safety=tp.safety), t_stop)
+            continue
         dbar = comp.result.damage(tp.measure)
         rate = swelling_rate(mu, dbar - dbar_ref, K, H)
         est = local_error(s.mu, s.rate, rate, mu, dt, h_prev if order == 2 else None)
         err = error_norm(est, volumes, tp.error_norm)
         if not adaptive or err <= tp.tol:
             break
-        rejected.append({"dt_h": dt, "error": err, "runs": comp.runs})
+        rejected.append({"dt_h": dt, "error": err, "runs": comp.runs, "early": False, "psub_pa": comp.psub_pa})
         log.info("tissue step of %.4g h rejected: error %.3g > tol %.3g", dt, err, tp.tol)
-        t, dt = _landing(s.t, controlled_step(dt, err, tp.tol, order, fac_max=0.9), t_stop)
-    else:
-        raise StepRejectedError(
-            f"the tissue step from t = {s.t:.6g} h was rejected {MAX_ATTEMPTS} times (last: "
-            f"{rejected[-1]['dt_h']:.4g} h, error {err:.3g} > tissue.tol = {tp.tol:.3g}): the swelling rate is not "
-            "smooth enough for this tolerance (raise tissue.tol, or use tissue.error_norm = 'rms')"
-        )
+        retry = (mu, comp.psub_pa)
+        t, dt = _landing(s.t, controlled_step(dt, err, tp.tol, order, fac_max=0.9, safety=tp.safety), t_stop)
     out = comp.result
     summary.update(
         step_integrator=tp.integrator,

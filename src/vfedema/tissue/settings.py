@@ -87,6 +87,13 @@ class TissueParameters:
     """[-] "trapezoid" | "none": the adaptive integrator's accepted mu, the trapezoidal rule's through the new rate
     (predictor-corrector, one run per step; local error about 1/5 of AB2's, which tol still bounds), or AB2's (the
     swelling the run was made at)."""
+    safety: float = 0.8
+    """[1] Adaptive integrator: the step-size controller's safety factor, h_new = h safety (tol / err)^(1/(p+1)),
+    in (0, 1]: lower aims further below tol, with fewer rejected steps and more steps (0.9 before 0.8 was chosen)."""
+    early_reject: float = 1.5
+    """[1] Adaptive integrator: a step whose local error, estimated after a round of its compensation from the damage
+    interpolated to the target SPL, exceeds early_reject x tol is rejected then, without finishing the compensation
+    (0: never; else >= 1)."""
 
     def __post_init__(self):
         for name, allowed in (
@@ -101,6 +108,15 @@ class TissueParameters:
                 raise ParameterError(f"tissue.{name} = {getattr(self, name)!r} must be one of {list(allowed)}")
         if not self.tol > 0:
             raise ParameterError(f"tissue.tol = {self.tol} must be > 0 (an absolute error in mu)")
+        if not 0 < self.safety <= 1:
+            raise ParameterError(
+                f"tissue.safety = {self.safety} must be in (0, 1] (the step controller's safety factor)"
+            )
+        if not (self.early_reject == 0 or self.early_reject >= 1):
+            raise ParameterError(
+                f"tissue.early_reject = {self.early_reject} must be 0 (off) or >= 1 (a multiple of tissue.tol: "
+                "below tol a step must finish its compensation)"
+            )
         if not self.K >= 0:
             raise ParameterError(f"tissue.K = {self.K} must be >= 0 (cm^3/erg)")
         if not self.H >= 0:
