@@ -2,7 +2,7 @@
 adaptive integrator at several tol, run by hand on an idle machine:
 
     python benchmarks/tissue_integrators.py paper-vd-fast --t 0.15,0.16 [--out DIR]
-        [--euler 0.05,0.025,0.0125] [--adaptive 1e-4,3e-5] [--set k=v ...]
+        [--euler 0.05,0.025,0.0125] [--adaptive 2e-4,1e-4] [--set k=v ...]
 
 Each run is ``vfedema tissue CASE --set tissue.dmu_max=V`` (or ``--set
 tissue.integrator=adaptive --set tissue.tol=V``) in ``DIR/<kind>-<V>/``; a run already
@@ -58,7 +58,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("runs/bench-integrators"))
     ap.add_argument("--t", default="0.16", help="tissue times (h), comma separated")
     ap.add_argument("--euler", default="0.05,0.025,0.0125")
-    ap.add_argument("--adaptive", default="1e-4,3e-5")
+    ap.add_argument("--adaptive", default="2e-4,1e-4")
     ap.add_argument("--set", action="append", default=[])
     a = ap.parse_args()
     sys.path.insert(0, str(Path(__file__).parent))

@@ -97,6 +97,27 @@ def test_stored_configuration_without_protocol_keys_is_the_papers():
     assert config_from_toml(full).compensation.early_stop == 0.0
 
 
+def test_stored_configurations_from_before_later_keys_read_as_what_they_ran():
+    """Keys added with a default that changed what a run does read, where a stored
+    configuration lacks them, as what that run did (the audit of the key history):
+    one trial run of the compensation at a time, lumped contact forces, every Newton
+    update evaluated, no kept factors; one from before solver.linear_solver, which no
+    configuration reproduces, is refused."""
+    text = to_toml(load_config("paper-vd-fast"))
+
+    def without(*keys):
+        return "\n".join(line for line in text.splitlines() if not line.startswith(tuple(f"{k} =" for k in keys)))
+
+    cfg = config_from_toml(text)
+    assert (cfg.compensation.workers, cfg.contact.distribution) == (0, "consistent")
+    assert (cfg.solver.predict_ratio, cfg.solver.keep_factors) == (0.2, 8)
+    old = config_from_toml(without("workers", "distribution", "predict_ratio", "keep_factors"))
+    assert (old.compensation.workers, old.contact.distribution) == (1, "lumped")
+    assert (old.solver.predict_ratio, old.solver.keep_factors) == (0.0, 0)
+    with pytest.raises(ConfigError, match="solver.linear_solver"):
+        config_from_toml(without("linear_solver"))
+
+
 def test_a_run_that_does_not_settle_says_so_and_uses_the_papers_window():
     """200 steps (10 ms) from rest cannot settle: the status says so, and the damage
     and voice measures are those of the paper's protocol, to the last bit."""

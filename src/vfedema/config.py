@@ -537,6 +537,14 @@ _STORED_BEFORE = (
     ("compensation", "first_slope", {"first_slope": "difference"}),
     # every trial run of the compensation ran to its end
     ("compensation", "early_stop", {"early_stop": 0.0}),
+    # one trial run of the compensation at a time (the plain secant search)
+    ("compensation", "workers", {"workers": 1}),
+    # the contact's nodal forces by nodal areas
+    ("contact", "distribution", {"distribution": "lumped"}),
+    # every last Newton update evaluated
+    ("solver", "predict_ratio", {"predict_ratio": 0.0}),
+    # no factors kept for reuse (texts that have solver.contact_step but not this key)
+    ("solver", "keep_factors", {"keep_factors": 0}),
 )
 
 
@@ -555,6 +563,12 @@ def config_from_toml(text: str, what: str = "stored configuration") -> Config:
         # written before voicing.settle existed: its whole-period runs settled by the
         # repeat rule (its periods and settle_tol are stored with it)
         data["voicing"] = {**voicing, "settle": "repeat"}
+    solver = data.get("solver")
+    if isinstance(solver, dict) and "linear_solver" not in solver:
+        raise ConfigError(
+            f"{what}: written before solver.linear_solver existed, by a version whose float64 LU and Newton "
+            "predictor no configuration reproduces today: run it again"
+        )
     for section, key, held in _STORED_BEFORE:
         sec = data.get(section)
         if isinstance(sec, dict) and key not in sec:

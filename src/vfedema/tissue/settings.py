@@ -79,8 +79,9 @@ class TissueParameters:
     integrator: str = "euler"
     """[-] "euler" | "adaptive": the paper's forward Euler (steps by dmu_max), or AB2 with a local error
     estimate per step held below tol."""
-    tol: float = 1e-4
-    """[1] Adaptive integrator: tolerance on each step's local error in mu (absolute), in the norm error_norm."""
+    tol: float = 2e-4
+    """[1] Adaptive integrator: tolerance on each step's local error in mu (absolute; AB2's estimate, of which the
+    corrected swelling's error is about 1/5), in the norm error_norm."""
     error_norm: str = "rms"
     """[-] "rms" | "max": the adaptive integrator's error norm, volume-weighted RMS over cells or max over cells."""
     corrector: str = "trapezoid"
