@@ -178,6 +178,28 @@ def test_a_step_far_too_large_is_rejected_after_its_first_compensation_round(tmp
     assert int(np.sum(early["runs"])) == ev_early.runs < ev_late.runs == int(np.sum(late["runs"]))
 
 
+def test_killed_after_early_rejections_resumes_to_the_uninterrupted_store(tmp_path):
+    """A run whose steps are rejected after a compensation round, killed in the middle
+    and resumed (twice), ends with the same store as the run that was never killed."""
+
+    class Killable(LoudnessFalls):
+        def __init__(self, fail_after=None):
+            super().__init__(a=1.0, b=20.0, fail_after=fail_after)
+
+    tissue = dict(integrator="adaptive", tol=1e-5, error_norm="max", dmu_max=0.5, t_final_h=0.2)
+    ref = _run(tmp_path, "full", Killable(), **tissue)
+    assert any(r["early"] for s in ref["summary"][1:] for r in s["step_rejected"])
+    cfg = _cfg(**tissue)
+    for fail_after in (3, 7):
+        with pytest.raises(KeyboardInterrupt):
+            run_tissue(cfg, tmp_path / "cut", resume=fail_after > 3, evaluator=Killable(fail_after))
+    run_tissue(cfg, tmp_path / "cut", resume=True, evaluator=Killable())
+    res = TissueStore(tmp_path / "cut" / "tissue.h5").read_all()
+    for key in ("t_h", "mu", "psub_pa", "dt_h", "runs"):
+        np.testing.assert_array_equal(res[key], ref[key])
+    assert [s["step_rejected"] for s in res["summary"][1:]] == [s["step_rejected"] for s in ref["summary"][1:]]
+
+
 def test_the_damage_at_the_target_from_a_compensation_round():
     """Between two runs the damage and p_sub at the target p_rms are linear in p_rms
     (exact for a linear response); from one run, its damage and the Newton step."""
