@@ -241,4 +241,13 @@ def test_a_stored_point_written_before_a_key_existed_is_the_same_configuration()
     old = ["tissue.integrator=adaptive", "tissue.safety=0.9", "tissue.early_reject=0"]
     assert _same_configuration(before, to_toml(load_config("coarse", old)))
     assert not _same_configuration(to_toml(load_config("coarse", ["tissue.K=3e-5"])), now)
-    assert not _same_configuration(None, now) and not _same_configuration("not = [toml", now)
+    assert not _same_configuration(None, now)
+    # for an analysis, keys it reads in neither configuration may differ: a default
+    # changed since (tissue.tol) does not make an Euler tissue point another one
+    old_tol = to_toml(load_config("coarse", ["tissue.tol=1e-4"]))
+    assert not _same_configuration(old_tol, now) and _same_configuration(old_tol, now, "tissue")
+    ad = ["tissue.integrator=adaptive"]
+    assert not _same_configuration(to_toml(load_config("coarse", [*ad, "tissue.tol=1e-4"])), adaptive, "tissue")
+    assert _same_configuration(to_toml(load_config("coarse", ["tissue.K=3e-5"])), now, "voicing")
+    assert not _same_configuration(to_toml(load_config("coarse", ["tissue.K=3e-5"])), now, "tissue")
+    assert _same_configuration(to_toml(load_config("coarse", ["execution.workers=1"])), now, "tissue") and not _same_configuration("not = [toml", now)

@@ -38,7 +38,7 @@ _UNREAD_KEYS = {
     "voicing": {"voicing.start": "a voicing run of its own starts at rest"},
 }
 # keys only the tissue run's adaptive integrator reads
-ADAPTIVE_ONLY = ("tissue.tol", "tissue.error_norm")
+ADAPTIVE_ONLY = ("tissue.tol", "tissue.error_norm", "tissue.corrector", "tissue.safety", "tissue.early_reject")
 
 
 def unread(cfg, analysis: str, key: str) -> str | None:

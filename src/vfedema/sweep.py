@@ -32,6 +32,7 @@ from .config import (
     Config,
     ConfigError,
     apply_overrides,
+    config_differences,
     config_from_toml,
     load_config,
     parse_override,
@@ -419,18 +420,31 @@ def write_voicing_point(out_dir: str | Path, done: dict, values: dict, index: in
     return _finish_point(out_dir, rec, done["summary"], wall_s, cfg_toml)
 
 
-def _same_configuration(stored: str | None, cfg_toml: str) -> bool:
+def _same_configuration(stored: str | None, cfg_toml: str, analysis: str | None = None) -> bool:
     """Whether a stored point's configuration is ``cfg_toml``'s: the same text, or, read
     by today's code (a key added since then takes the value it ran with,
-    :func:`~vfedema.config.config_from_toml`), the same configuration."""
+    :func:`~vfedema.config.config_from_toml`), the same configuration. With ``analysis``
+    (``vfedema.reads.ANALYSES``), keys it reads in neither configuration
+    (:func:`vfedema.reads.unread`) and the execution keys (where runs go, not what they
+    compute) may differ: a default changed since, of a key the point never read (e.g.
+    ``tissue.tol`` for an Euler tissue run), does not make it another point."""
     if stored == cfg_toml:
         return True
     if not isinstance(stored, str):
         return False
     try:
-        return config_from_toml(stored) == config_from_toml(cfg_toml)
+        old, new = config_from_toml(stored), config_from_toml(cfg_toml)
     except ConfigError:
         return False
+    if analysis is None:
+        return old == new
+    from .reads import unread
+
+    return all(
+        key.startswith("execution.")
+        or (unread(old, analysis, key) is not None and unread(new, analysis, key) is not None)
+        for key, _, _ in config_differences(old, new)
+    )
 
 
 def _done(point_dir: Path, cfg_toml: str, analysis: str) -> dict | None:
@@ -441,7 +455,7 @@ def _done(point_dir: Path, cfg_toml: str, analysis: str) -> dict | None:
 
     rec = read_json(f, "sweep point record")
     rec["analysis"] = _STORED_NAMES.get(rec.get("analysis", ""), rec.get("analysis", ""))
-    if not _same_configuration(rec.get("config_toml"), cfg_toml) or rec["analysis"] != analysis:
+    if rec["analysis"] != analysis or not _same_configuration(rec.get("config_toml"), cfg_toml, analysis):
         raise ConfigError(
             f"{point_dir} holds a point of a different sweep (its configuration or analysis differs); "
             "use a new output directory, or remove that one"

@@ -24,6 +24,7 @@ from .config import RESUME_SAFE_KEYS, Config, config_differences, config_from_to
 from .execution import Executor, open_executor
 from .mesh.from_config import mesh_from_config
 from .progress import Progress
+from .reads import ADAPTIVE_ONLY
 from .tissue.evaluator import InProcessRuns, VoicingEvaluator, VoicingRuns
 from .tissue.evaluator import voicing_runs as _voicing_runs
 from .tissue.growth import growth_analysis_key, growth_rate_analysis, growth_rate_report, runs_side_by_side
@@ -39,13 +40,7 @@ from .tissue.ode import K_FROM
 
 log = logging.getLogger(__name__)
 
-ADAPTIVE_KEYS = (
-    "tissue.tol",
-    "tissue.error_norm",
-    "tissue.corrector",
-    "tissue.safety",
-    "tissue.early_reject",
-)  # read by the adaptive integrator only
+ADAPTIVE_KEYS = ADAPTIVE_ONLY  # read by the adaptive integrator only (vfedema.reads)
 
 
 def tissue_run_settings(cfg: Config) -> TissueRunSettings:
