@@ -340,3 +340,25 @@ def test_an_euler_run_resumes_whatever_the_adaptive_keys_say(tmp_path):
         run_tissue(_cfg(integrator="adaptive", tol=5e-3), tmp_path / "a", resume=True, evaluator=LinearDamage())
     with pytest.raises(TissueRunError, match="tissue.corrector"):
         run_tissue(_cfg(integrator="adaptive", corrector="none"), tmp_path / "a", resume=True, evaluator=LinearDamage())
+
+
+def test_a_step_rejected_every_attempt_stops_the_run_naming_the_tolerance(tmp_path):
+    """Damage that scatters from run to run by far more than its trend (every run draws
+    it anew): no step meets tol, and after MAX_ATTEMPTS ever smaller attempts the run
+    stops with StepRejectedError naming tissue.tol; the store keeps the start and says
+    why it stopped."""
+    from vfedema.tissue.loop import MAX_ATTEMPTS, StepRejectedError
+
+    class Scatter(LoudnessFalls):
+        rng = np.random.default_rng(3)
+
+        def run(self, mu, psub_pa, start=None, stop_band_pa=None):
+            out = super().run(mu, psub_pa, start, stop_band_pa)
+            dbar = out.viscous_dissipation * (1 + 100 * self.rng.random(mu.size))
+            return dataclasses.replace(out, viscous_dissipation=dbar, strain_energy_rate=dbar)
+
+    with pytest.raises(StepRejectedError, match=rf"rejected {MAX_ATTEMPTS} times.*tissue\.tol"):
+        _run(tmp_path, "never", Scatter(), integrator="adaptive", tol=1e-7, error_norm="max", dmu_max=0.5)
+    store = TissueStore(tmp_path / "never" / "tissue.h5")
+    assert "tissue.tol" in store.attrs()["status"]
+    assert len(store.read_all()["t_h"]) == 1

@@ -506,6 +506,14 @@ def _tissue_step(
         log.info("tissue step of %.4g h rejected: error %.3g > tol %.3g", dt, err, tp.tol)
         retry = (mu, comp.psub_pa)
         t, dt = _landing(s.t, controlled_step(dt, err, tp.tol, order, fac_max=0.9, safety=tp.safety), t_stop)
+    else:
+        last = rejected[-1]
+        raise StepRejectedError(
+            f"the tissue step from t = {s.t:.6g} h was rejected {MAX_ATTEMPTS} times (last: {last['dt_h']:.4g} h, "
+            f"error {last['error']:.3g} > tissue.tol = {tp.tol:.3g}{' after a compensation round' if last['early'] else ''}"
+            "): the swelling rate is not smooth enough for this tolerance (raise tissue.tol, or use "
+            "tissue.error_norm = 'rms')"
+        )
     out = comp.result
     summary.update(
         step_integrator=tp.integrator,
