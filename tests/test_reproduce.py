@@ -186,11 +186,11 @@ def test_report_from_coarse_runs(tmp_path):
     assert [c.name for c in started] == [
         "table2-paper",
         "paper-vd-fast",
-        "paper-vd-fast~half-step",
+        "paper-vd-fast~tissue-step",
         "table2-paper~finer-mesh",
     ]
-    assert recs["paper-vd-fast~half-step"]["status"] == "complete"
-    half = json.loads((out / "paper-vd-fast~half-step" / "growth_rate.json").read_text())
+    assert recs["paper-vd-fast~tissue-step"]["status"] == "complete"
+    half = json.loads((out / "paper-vd-fast~tissue-step" / "growth_rate.json").read_text())
     assert half == json.loads((out / "paper-vd-fast" / "growth_rate.json").read_text())  # K reused
     assert recs["table2-paper"]["status"] == "complete"
     assert recs["paper-vd-fast"]["status"] == "complete", recs["paper-vd-fast"]["message"]
@@ -217,9 +217,12 @@ def test_report_from_coarse_runs(tmp_path):
 
     s = statistics_at(TissueStore(out / "paper-vd-fast" / "tissue.h5").read_all(), 0.15)
     assert f"| {rp._fmt(s['psub_increase_pct'])} |" in row
-    sh = statistics_at(TissueStore(out / "paper-vd-fast~half-step" / "tissue.h5").read_all(), 0.15)
-    band = rp.tissue_step_band(s["psub_increase_pct"], sh["psub_increase_pct"])
+    sh = statistics_at(TissueStore(out / "paper-vd-fast~tissue-step" / "tissue.h5").read_all(), 0.15)
+    band = rp.tissue_step_band(s["psub_increase_pct"], sh["psub_increase_pct"], "adaptive")
+    assert band == pytest.approx(abs(s["psub_increase_pct"] - sh["psub_increase_pct"]))
     assert f"± {rp._fmt(band)} (tissue step)" in row
+    rerun = TissueStore(out / "paper-vd-fast~tissue-step" / "tissue.h5").read_all()
+    assert {x["step_integrator"] for x in rerun["summary"][1:]} == {"adaptive"}
     for fname, _ in by_name["paper-vd-fast"].figures:
         assert f"paper-vd-fast/{fname}" in text and (out / "paper-vd-fast" / fname).exists()
     assert '<img src="paper-vd-fast/fig4_psub.png"' in page.read_text()
@@ -230,27 +233,36 @@ def test_report_from_coarse_runs(tmp_path):
     assert json.loads((out / "paper-vd-fast" / "wall.json").read_text())["wall_s"] == wall
 
 
-def test_half_step_cases_and_numerical_bands():
-    """Each tissue case gets a rerun at half its step that reuses its K; the bands: the
-    finite-difference uncertainty for Table II's terms, 2 |v - v_half| for a tissue
-    value; the paper's value is inside where within band + its precision."""
+def test_tissue_step_cases_and_numerical_bands():
+    """Each tissue case gets a rerun with the adaptive integrator (an adaptive case: at
+    tol / 8) that reuses its K; the bands: the finite-difference uncertainty for Table
+    II's terms, |v - v_adaptive| for a tissue value (2 |v - v_half| after a half-step
+    rerun); the paper's value is inside where within band + its precision."""
     by_name = {c.name: c for c in rp.CASES}
     cases = rp.with_error_bars(rp.CASES)
-    halves = [c for c in cases if c.name.endswith(rp.HALF_STEP)]
+    halves = [c for c in cases if c.name.endswith(rp.STEP_RERUN)]
     assert [c.checks for c in halves] == [c.name for c in rp.CASES if c.analysis == "tissue"]
     assert rp.with_error_bars(rp.CASES, mesh=False) == (*rp.CASES, *halves)
     h = next(c for c in halves if c.checks == "paper-vd-fast")
-    assert h.name == "paper-vd-fast~half-step" and h.growth_from == "paper-vd-fast"
-    assert h.overrides == ("tissue.dmu_max=0.025",) and load_config(h.preset, h.overrides).tissue.dmu_max == 0.025
+    assert h.name == "paper-vd-fast~tissue-step" and h.growth_from == "paper-vd-fast"
+    assert h.overrides == ("tissue.integrator=adaptive",)
+    assert load_config(h.preset, h.overrides).tissue.integrator == "adaptive"
+    ad = rp.tissue_step_case(dataclasses.replace(by_name["paper-vd-fast"], overrides=h.overrides))
+    assert ad.overrides == ("tissue.integrator=adaptive", "tissue.tol=2.5e-05")
     assert by_name["paper-vd-fast"].overrides == ()
     assert [c.name for c in rp.select_cases(["paper-vd-fast"], cases)] == [
         "paper-vd-fast",
-        "paper-vd-fast~half-step",
+        "paper-vd-fast~tissue-step",
         "paper-vd-fast~finer-mesh",
     ]
     with pytest.raises(ConfigError, match="unknown case"):
-        rp.select_cases(["paper-vd-fast~half-step"], cases)
-    assert rp.tissue_step_band(30.0, 30.5) == pytest.approx(1.0)
+        rp.select_cases(["paper-vd-fast~tissue-step"], cases)
+    assert rp.tissue_step_band(30.0, 30.5, "half") == pytest.approx(1.0)
+    assert rp.tissue_step_band(30.0, 30.5) == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="rerun"):
+        rp.tissue_step_band(30.0, 30.5, "quarter")
+    euler, adaptive = {"case": by_name["paper-vd-fast"]}, {"case": h}
+    assert rp._rerun_kind(euler, adaptive) == "adaptive" and rp._rerun_kind(adaptive, {"case": ad}) == "half"
     assert rp.verdict(30.0, 31.0, 0.5, 0.6) == "inside" and rp.verdict(30.0, 32.0, 0.5, 0.6) == "outside: the model's"
     assert rp.verdict(None, 32.0, 0.5, 0.6) == "—" and rp.verdict(30.0, 32.0, 0.5, None) == "—"
     growth = {"measures": {"viscous_dissipation": {"K_fast": 1e-5, "uncertainty": {"K_fast": {"uncertainty": 2e-6}}}}}
@@ -291,14 +303,14 @@ def test_finer_mesh_cases_and_the_mesh_band():
 def test_reference_tissue_cases_run_with_warm_starts_unless_asked_otherwise(tmp_path):
     """--protocol warm: the tissue cases whose preset runs from rest (the reference-*
     family) get warm starts, whole settled periods and the periods window; their
-    half-step reruns inherit it; growth-rate and paper-* cases are untouched; 'paper'
+    tissue-step reruns inherit it; growth-rate and paper-* cases are untouched; 'paper'
     leaves every case as its preset has it. The report's protocol column says which."""
     warm = rp.with_protocol(rp.CASES, "warm")
     assert rp.with_protocol(rp.CASES, "paper") == rp.CASES
     changed = [c.name for c, w in zip(rp.CASES, warm, strict=True) if c != w]
     assert changed == ["reference-vd-fast", "reference-ser-fast", "reference-vd-slow", "reference-ser-slow"]
     by_name = {c.name: c for c in rp.with_error_bars(warm)}
-    for name in ("reference-vd-fast", "reference-vd-fast~half-step"):
+    for name in ("reference-vd-fast", "reference-vd-fast~tissue-step"):
         cfg = load_config(by_name[name].preset, by_name[name].overrides)
         assert (cfg.voicing.start, cfg.voicing.average, cfg.acoustics.window) == ("warm", "periods", "periods")
     assert load_config("reference-vd-fast").voicing.start == "rest"  # the preset keeps the paper's protocol

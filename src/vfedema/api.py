@@ -299,7 +299,8 @@ def reproduce(
 ) -> tuple[Path, Path]:
     """The paper's analyses (Table II, Figs. 3-9; :mod:`vfedema.reproduce`) in
     ``out_dir``, their figures, and ``out_dir/report.md`` / ``report.html``, rebuilt after
-    every case; with ``error_bars`` each tissue case also rerun at half its step, and
+    every case; with ``error_bars`` each tissue case also rerun to measure its tissue-step error
+    (:func:`~vfedema.reproduce.tissue_step_case`), and
     (with ``mesh_band``) Table II and the fast tissue cases on the next finer mesh
     (:func:`~vfedema.reproduce.with_error_bars`), for the report's numerical bands. The
     ``reference-*`` tissue cases run with warm starts (``protocol = "warm"``) or, as

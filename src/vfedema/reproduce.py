@@ -46,7 +46,7 @@ class Case:
     (``(file, paper figure)``). ``growth_from``: the growth-rate case whose analysis
     gives this tissue run's K (``tissue.K_from``), reused when it is the same analysis.
     ``overrides``: keys set over the preset; ``checks``: the case whose numerical error
-    this one measures (:func:`half_step_case`)."""
+    this one measures (:func:`tissue_step_case`)."""
 
     name: str
     preset: str
@@ -128,18 +128,21 @@ def protocol_label(case: Case, case_dir: Path | None = None) -> str:
     return f"{start}, {'the latter half' if v.average == 'latter-half' else 'whole settled periods'}"
 
 
-HALF_STEP = "~half-step"  # the suffix of a tissue case rerun at half its tissue step
+STEP_RERUN = "~tissue-step"  # the suffix of a tissue case's rerun that measures its tissue-step error
 
 
-def half_step_case(case: Case) -> Case:
-    """The tissue case ``case`` rerun at half its tissue step (``tissue.dmu_max`` / 2 for
-    the Euler rule, ``tissue.tol`` / 8 for the adaptive integrator, whose step goes as
-    tol^(1/3)), with the same K (its growth-rate analysis reused): the difference of the
-    two gives the tissue-step error of each value (:func:`tissue_step_band`)."""
+def tissue_step_case(case: Case) -> Case:
+    """The rerun of tissue case ``case`` that measures its tissue-step error, with the same
+    K (its growth-rate analysis reused): for a case on the paper's Euler rule, the same
+    case with the adaptive integrator at its default tolerance (``tissue.integrator =
+    "adaptive"``: within 0.05-0.15 point of the p_sub increase's limit on the fast cases,
+    docs/validation/tissue-time.md); for an adaptive case, ``tissue.tol`` / 8 (its step
+    goes as tol^(1/3), so half the step). The two give the tissue-step band of each value
+    (:func:`tissue_step_band`)."""
     tp = load_config(case.preset, case.overrides).tissue
-    step = f"tissue.tol={tp.tol / 8:.6g}" if tp.integrator == "adaptive" else f"tissue.dmu_max={tp.dmu_max / 2:.6g}"
+    step = f"tissue.tol={tp.tol / 8:.6g}" if tp.integrator == "adaptive" else "tissue.integrator=adaptive"
     return Case(
-        f"{case.name}{HALF_STEP}", case.preset, "tissue", (), case.name, (*case.overrides, step), checks=case.name
+        f"{case.name}{STEP_RERUN}", case.preset, "tissue", (), case.name, (*case.overrides, step), checks=case.name
     )
 
 
@@ -173,11 +176,12 @@ def finer_mesh_case(case: Case) -> Case:
 
 
 def with_error_bars(cases: tuple[Case, ...], mesh: bool = True) -> tuple[Case, ...]:
-    """``cases`` followed by the half-step rerun of each of their tissue cases, and (with
-    ``mesh``) the finer-mesh rerun of those of ``MESH_BAND_CASES``."""
-    half = tuple(half_step_case(c) for c in cases if c.analysis == "tissue" and not c.checks)
+    """``cases`` followed by the tissue-step rerun of each of their tissue cases
+    (:func:`tissue_step_case`), and (with ``mesh``) the finer-mesh rerun of those of
+    ``MESH_BAND_CASES``."""
+    step = tuple(tissue_step_case(c) for c in cases if c.analysis == "tissue" and not c.checks)
     finer = tuple(finer_mesh_case(c) for c in cases if c.name in MESH_BAND_CASES and not c.checks) if mesh else ()
-    return (*cases, *half, *finer)
+    return (*cases, *step, *finer)
 
 
 def case_names() -> list[str]:
@@ -563,11 +567,23 @@ def _cases_table(cases, ctxs) -> tuple:
     return ("table", head, rows)
 
 
-def tissue_step_band(v: float, v_half: float) -> float:
-    """The tissue-step error of a value ``v`` of an Euler tissue run, from the same value
-    ``v_half`` of the run at half the step: first order, v(h) = v0 + C h, so
-    v - v0 = 2 (v - v_half)."""
-    return 2.0 * abs(v - v_half)
+def tissue_step_band(v: float, v_rerun: float, rerun: str = "adaptive") -> float:
+    """The tissue-step error of a value ``v`` of a tissue run, from the same value
+    ``v_rerun`` of its rerun (:func:`tissue_step_case`): ``rerun = "adaptive"``, an Euler
+    run's rerun with the adaptive integrator, whose own error is far smaller (on the fast
+    cases Euler's order is 0.25-1 and its error several times the adaptive run's), so
+    the error is abs(v - v_rerun); ``"half"``, a rerun at half the step, taken as first
+    order (the cautious choice), v(h) = v0 + C h, so the error is 2 abs(v - v_rerun)."""
+    if rerun not in ("adaptive", "half"):
+        raise ValueError(f"tissue_step_band: rerun = {rerun!r} must be 'adaptive' or 'half'")
+    return abs(v - v_rerun) * (1.0 if rerun == "adaptive" else 2.0)
+
+
+def _rerun_kind(ctx: dict, rerun: dict) -> str:
+    """ "adaptive" where ``ctx``'s case ran the Euler rule and its rerun the adaptive
+    integrator, else "half" (:func:`tissue_step_band`)."""
+    integ = [_case_config(c["case"], c.get("dir")).tissue.integrator if "case" in c else "" for c in (ctx, rerun)]
+    return "adaptive" if integ == ["euler", "adaptive"] else "half"
 
 
 def mesh_band(v: float, v_fine: float, h: float, h_fine: float) -> float:
@@ -584,12 +600,12 @@ def _scalar(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
-def numerical_band(e: dict, ctx: dict, half: dict | None, finer: dict | None = None) -> tuple[float | None, str]:
+def numerical_band(e: dict, ctx: dict, rerun: dict | None, finer: dict | None = None) -> tuple[float | None, str]:
     """The numerical uncertainty of our value of paper value ``e`` from one case, and
     what it is made of: for a growth-rate term, the finite-difference band of the
     analysis (``growth.error_bars``: :func:`~vfedema.tissue.growth.fd_uncertainty`);
     for a tissue-run value, the tissue-step band (:func:`tissue_step_band`, from the
-    case's half-step rerun ``half``); plus, where the case was rerun on the finer mesh
+    case's tissue-step rerun ``rerun``, :func:`tissue_step_case`); plus, where the case was rerun on the finer mesh
     (``finer``), the mesh band (:func:`mesh_band`). The bands add (each is an estimate
     of an error's size, not a standard deviation). None where none was computed."""
     if "value" not in e:
@@ -602,10 +618,10 @@ def numerical_band(e: dict, ctx: dict, half: dict | None, finer: dict | None = N
         band = u.get(field, {}).get("uncertainty")
         if band is not None:
             parts.append((float(band), "finite-difference step"))
-    elif half is not None and "d" in half and "d" in ctx:
-        v, vh = measure_value(e, ctx), measure_value(e, half)
+    elif rerun is not None and "d" in rerun and "d" in ctx:
+        v, vh = measure_value(e, ctx), measure_value(e, rerun)
         if _scalar(v) and _scalar(vh):
-            parts.append((tissue_step_band(v, vh), "tissue step"))
+            parts.append((tissue_step_band(v, vh, _rerun_kind(ctx, rerun)), "tissue step"))
     if finer is not None and _has_data(finer, e) and _has_data(ctx, e) and "h_cm" in ctx and "h_cm" in finer:
         v, vf = measure_value(e, ctx), measure_value(e, finer)
         if _scalar(v) and _scalar(vf) and finer["h_cm"] < ctx["h_cm"]:
@@ -625,15 +641,15 @@ def verdict(v, paper: float, precision: float, band: float | None) -> str:
     return "outside: the model's"
 
 
-def _here_and_delta(e: dict, ctx: dict, half: dict | None = None, finer: dict | None = None) -> list[str]:
-    """Our value of paper value ``e`` from one case, its numerical band (``half``,
-    ``finer``: the contexts of the case's half-step and finer-mesh reruns), its relative
+def _here_and_delta(e: dict, ctx: dict, rerun: dict | None = None, finer: dict | None = None) -> list[str]:
+    """Our value of paper value ``e`` from one case, its numerical band (``rerun``,
+    ``finer``: the contexts of the case's tissue-step and finer-mesh reruns), its relative
     difference (or whether the claim holds) and whether the paper's value lies inside
     the band."""
     has = _has_data(ctx, e)
     v = measure_value(e, ctx) if has else None
     cell = "not reached" if (v is None and has) else _fmt(v)
-    band, what = numerical_band(e, ctx, half, finer) if has else (None, "")
+    band, what = numerical_band(e, ctx, rerun, finer) if has else (None, "")
     band_cell = f"± {_fmt(band)} ({what})" if band is not None else "—"
     if "value" in e and isinstance(v, (int, float)) and e["value"]:
         delta = f"{100 * (v / e['value'] - 1):+.1f}%"
@@ -658,7 +674,7 @@ def _values_table(entries: list[dict], ctxs: dict) -> tuple:
         row = [e["figure"], f"{e['measure']} ({e['unit'] or '-'})", t, paper]
         for name in e["cases"]:
             row += _here_and_delta(
-                e, ctxs.get(name, {}), ctxs.get(f"{name}{HALF_STEP}"), ctxs.get(f"{name}{FINER_MESH}")
+                e, ctxs.get(name, {}), ctxs.get(f"{name}{STEP_RERUN}"), ctxs.get(f"{name}{FINER_MESH}")
             )
         row += ["", "", "", ""] * (n_cols - len(e["cases"]))
         rows.append([*row, f"{e['source']}. {e['note']}"])
@@ -689,8 +705,9 @@ def report_blocks(out_dir: str | Path, provenance: dict | None = None, cases: tu
             "(each with its source and the precision it can be read to). Δ is (here − paper)/paper. "
             "'numerical' is our value's numerical uncertainty: for Table II the finite-difference band of "
             "the growth-rate analysis (four estimates at two sizes of Δμ*, forward and central, about their "
-            "extrapolation to a zero step), for the tissue runs the tissue-step band 2 |v − v(half step)| "
-            "of the forward Euler rule (each case rerun at half its step, `<case>~half-step`)"
+            "extrapolation to a zero step), for the tissue runs the tissue-step band |v − v(adaptive)| of the "
+            "forward Euler rule (each case rerun with the adaptive integrator at its default tolerance, "
+            f"`<case>{STEP_RERUN}`)"
             + (
                 "; for Table II and the fast tissue runs, plus the mesh band |v − v(finer)| h / (h − h_finer) "
                 f"(first order; each rerun on the series' next finer M5 mesh, {FINER_LEVEL[0]} layers at size "

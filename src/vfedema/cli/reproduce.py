@@ -26,8 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--no-error-bars",
         action="store_true",
-        help="skip the reruns that give the error bars: the tissue cases at half their step, and the finer-mesh "
-        "reruns (together more than half the reproduction's time)",
+        help="skip the reruns that give the error bars: the tissue cases with the adaptive integrator "
+        "(<case>~tissue-step), and the finer-mesh reruns (together more than half the reproduction's time)",
     )
     p.add_argument(
         "--no-mesh-band",
