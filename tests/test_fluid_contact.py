@@ -43,6 +43,39 @@ def test_separation_moves_with_area_profile():
     assert seps[0] < seps[1] < seps[2]
 
 
+def test_crossing_separation_gives_the_continuous_profile_and_a_continuous_load():
+    """``fluid.separation = "crossing"`` (the paper's a/a_min > 1.2): the separation
+    node is the first node downstream of the minimum whose area exceeds 1.2 a_min, the
+    nodes before it carry the Bernoulli pressure of their area, the flow is the nearest
+    rule's. The Bernoulli pressure at 1.2 a_min is p_sup, so as the area profile slides
+    along the channel the nodal pressures change continuously (the largest change per
+    slide step halves with the step), where the nearest rule's jump by a node's share
+    of the pressure difference (their largest change stays)."""
+    fp = FluidParameters(separation="crossing")
+    s = np.linspace(0, 1, 41)
+    area = 0.02 + 0.1 * (s - 0.41) ** 2  # 1.2 a_min lies between two nodes
+    st, near = bernoulli(area[None, :], PSUB, fp), bernoulli(area[None, :], PSUB, FP)
+    assert st.q[0] == near.q[0] and st.i_min[0] == near.i_min[0]
+    a_sep = 1.2 * area.min()
+    j = int(np.flatnonzero((np.arange(s.size) > st.i_min[0]) & (area > a_sep))[0])
+    assert st.i_sep[0] == j and area[j - 1] <= a_sep < area[j]
+    up = np.arange(s.size) < j
+    np.testing.assert_allclose(st.p[0, up], PSUB - 0.5 * FP.rho_air * st.q[0] ** 2 / area[up] ** 2, rtol=1e-12)
+    np.testing.assert_allclose(st.p[0, ~up], FP.p_sup)
+    # the Bernoulli pressure at the jet area is p_sup
+    assert PSUB - 0.5 * FP.rho_air * (st.q[0] / a_sep) ** 2 == pytest.approx(FP.p_sup, abs=1e-9 * PSUB)
+    jumps = {}
+    for rule, params in (("crossing", fp), ("nearest", FP)):
+        for n in (200, 400):
+            centres = np.linspace(0.4, 0.5, n)  # the minimum slides across four nodes
+            p = [bernoulli((0.02 + 0.1 * (s - c) ** 2)[None, :], PSUB, params).p[0] for c in centres]
+            jumps[rule, n] = np.max(np.abs(np.diff(p, axis=0)))
+    assert jumps["crossing", 400] < 0.6 * jumps["crossing", 200]
+    assert jumps["nearest", 400] > 0.9 * jumps["nearest", 200] > 0.03 * PSUB
+    with pytest.raises(ValueError, match="fluid.separation"):
+        FluidParameters(separation="smooth")
+
+
 def test_vectorised_over_planes_matches_single():
     rng = np.random.default_rng(0)
     area = rng.uniform(0.006, 0.1, (5, 32))

@@ -9,6 +9,16 @@ whose area is closest to a_sep (the first such node on ties). Flow rate per unit
 (cm^2/s): q = a_sep sqrt(2 (p_sub - p_sup) / rho_air); pressure
 p = p_sub - rho_air q^2 / (2 a^2) upstream of the separation node and p_sup from it on.
 All functions are vectorised over planes: arrays (n_planes, n_surf).
+
+With ``fluid.separation = "crossing"`` the separation node is instead the first node
+downstream of the minimum whose area exceeds a_sep: the paper's words (separation at
+s_sep where a(s)/a_min > 1.2, Sec. II A 1), where the nearest-node rule above is the
+research code's, which produced the published results. The Bernoulli pressure at the
+area a_sep is p_sup (q = a_sep sqrt(2 dp / rho)), so the nodal pressures are those of
+the continuous profile (Bernoulli up to the point where a = a_sep, p_sup beyond it) and
+change continuously as that point passes a node, where the nearest-node rule switches a
+node of area a between Bernoulli and p_sup half-way between nodes, a jump of
+(p_sub - p_sup) ((a_sep / a)^2 - 1).
 """
 
 from __future__ import annotations
@@ -58,11 +68,15 @@ def channel_area_of(x, ydof, y0, y_mid, area_floor, out):
             out[k, j] = max(2.0 * (y_mid - y), area_floor)
 
 
+SEPARATIONS = ("nearest", "crossing")
+
+
 @njit(cache=True)
-def _separate(area, r_sep, i_min, a_sep, i_sep):
+def _separate(area, r_sep, crossing, i_min, a_sep, i_sep):
     """i_min, a_sep, i_sep <- each plane's minimum node, jet area r_sep a_min (cm) and
     separation node: the node at or downstream of the minimum whose area is closest to
-    a_sep, the first one on ties (as numpy's argmin)."""
+    a_sep, the first one on ties (as numpy's argmin); with ``crossing``, the first node
+    downstream of the minimum whose area exceeds a_sep, where there is one."""
     for k in range(area.shape[0]):
         row = area[k]
         m = 0
@@ -72,6 +86,13 @@ def _separate(area, r_sep, i_min, a_sep, i_sep):
         i_min[k] = m
         a = r_sep * row[m]
         a_sep[k] = a
+        if crossing:
+            j = m + 1
+            while j < row.size and row[j] <= a:
+                j += 1
+            if j < row.size:
+                i_sep[k] = j
+                continue
         best, miss = m, abs(row[m] - a)
         for j in range(m + 1, row.size):
             d = abs(row[j] - a)
@@ -94,20 +115,23 @@ def _surface_pressure(area, q, i_sep, p_up, p_down, rho, p):
                 p[k, j] = p_down
 
 
-def separation(area: np.ndarray, r_sep: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def separation(area: np.ndarray, r_sep: float, rule: str = "nearest") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(i_min, a_sep, i_sep) of channels ``area`` (n_planes, n_surf) cm: the minimum's
-    node, the jet area a_sep = r_sep a_min (cm) and the separation node (compiled)."""
+    node, the jet area a_sep = r_sep a_min (cm) and the separation node by ``rule``
+    ("nearest" | "crossing", :data:`SEPARATIONS`; compiled)."""
+    if rule not in SEPARATIONS:
+        raise ParameterError(f"fluid.separation = {rule!r} must be one of {list(SEPARATIONS)}")
     area = np.ascontiguousarray(area, dtype=float)
     n_planes = area.shape[0]
     i_min, i_sep, a_sep = np.empty(n_planes, np.int64), np.empty(n_planes, np.int64), np.empty(n_planes)
-    _separate(area, float(r_sep), i_min, a_sep, i_sep)
+    _separate(area, float(r_sep), rule == "crossing", i_min, a_sep, i_sep)
     return i_min, a_sep, i_sep
 
 
 def bernoulli(area: np.ndarray, p_sub: float, fp: FluidParameters) -> FlowState:
     """Bernoulli flow with area-ratio separation for channels ``area`` (n_planes, n_surf)."""
     area = np.ascontiguousarray(np.atleast_2d(area), dtype=float)
-    i_min, a_sep, i_sep = separation(area, fp.r_sep)
+    i_min, a_sep, i_sep = separation(area, fp.r_sep, fp.separation)
     dp = p_sub - fp.p_sup
     if dp < 0:
         raise ParameterError(f"subglottal pressure {p_sub} dyn/cm^2 is below the supraglottal {fp.p_sup}")
@@ -174,7 +198,7 @@ def bernoulli_tract(
     (a reversed flow, near closure) the same pressure law with q < 0 (a reversed jet's
     separation on the inferior side is not modelled)."""
     area = np.ascontiguousarray(np.atleast_2d(area), dtype=float)
-    i_min, a_sep, i_sep = separation(area, fp.r_sep)
+    i_min, a_sep, i_sep = separation(area, fp.r_sep, fp.separation)
     a_jet = float(total_flow(a_sep, z_planes))
     u = float(coupled_flow(a_jet, p_s0 - p_e0, z_s + z_e, fp.rho_air))
     q = a_sep * (u / a_jet)

@@ -35,6 +35,11 @@ class FluidParameters:
     """[dyn/cm^2] Supraglottal pressure p_sep of eq. (5): the surface pressure from the separation node on."""
     r_sep: float = 1.2
     """[1] Separation ratio: the flow separates where the area has grown to r_sep times its minimum (1.2, Sec. II A)."""
+    separation: str = "nearest"
+    """[-] "nearest" | "crossing": the separation node is the node downstream of the minimum whose area is nearest
+    r_sep a_min (the research code's rule, behind the published results), or the first one whose area exceeds it
+    (the paper's words, a/a_min > r_sep), which makes the nodal pressures those of the continuous Bernoulli profile
+    and the load continuous in time (:mod:`vfedema.voicing.fluid`)."""
     area_floor: float = 0.006
     """[cm] Smallest channel area per unit depth, a = max(2 (y_mid - y), area_floor), at closure (0.006 = 2 x 0.003)."""
     half_gap: float = 0.03
@@ -45,6 +50,8 @@ class FluidParameters:
             raise ParameterError(f"fluid.rho_air = {self.rho_air} must be > 0 (g/cm^3)")
         if not self.r_sep >= 1.0:
             raise ParameterError(f"fluid.r_sep = {self.r_sep} must be >= 1")
+        if self.separation not in ("nearest", "crossing"):
+            raise ParameterError(f"fluid.separation = {self.separation!r} must be 'nearest' or 'crossing'")
         if not self.area_floor > 0:
             raise ParameterError(f"fluid.area_floor = {self.area_floor} must be > 0 (cm)")
         if not self.half_gap > 0:
