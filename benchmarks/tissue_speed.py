@@ -5,7 +5,8 @@
 Runs (or resumes) ``vfedema tissue PRESET`` and prints the wall time, tissue steps,
 voicing runs per step and the swelling/compensation results at the end and at tissue
 time ``--at`` (default 0.15 h, where the paper reports its fast case), against the
-issue's target for the fast viscous-dissipation case (to 0.16 h in <= 15 min).
+targets (``paper-vd-fast`` to 0.16 h in <= 45 s, issue 30; ``reference-vd-fast`` in
+<= 15 min), with the machine probe (``machine_probe.py``) before and after.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from vfedema.io import TissueStore, tissue_file
 from vfedema.tissue.compensation import CompensationError
 from vfedema.tissue.statistics import statistics_at, swelling_statistics
 
-TARGET_S = {"paper-vd-fast": 15 * 60.0, "reference-vd-fast": 15 * 60.0}
+TARGET_S = {"paper-vd-fast": 45.0, "reference-vd-fast": 15 * 60.0}
 
 
 def main() -> None:
@@ -33,8 +34,11 @@ def main() -> None:
     ap.add_argument("--at", type=float, default=0.15, help="tissue time (h) to report the results at")
     ap.add_argument("--set", action="append", default=[])
     args = ap.parse_args()
+    from machine_probe import report  # benchmarks/, on the path of a script run from there
+
     vfedema.enable_x64()
     out = args.out or Path("runs") / f"bench-{args.preset}"
+    report("before")
     t0 = time.perf_counter()
     stopped = ""
     try:
@@ -43,6 +47,7 @@ def main() -> None:
     except CompensationError as exc:  # the steps so far are kept; report them
         stopped = str(exc)
     wall = time.perf_counter() - t0
+    report("after")
     d = TissueStore(tissue_file(out)).read_all()
     if stopped:
         print(f"STOPPED before the final time: {stopped[:400]}")
