@@ -20,8 +20,9 @@ from __future__ import annotations
 import argparse
 
 from vfedema import enable_x64
-from vfedema.config import apply_overrides, config_from_toml
+from vfedema.config import apply_overrides, config_from_toml, voicing_settings
 from vfedema.io import TissueStore
+from vfedema.mesh.from_config import mesh_from_config
 from vfedema.tissue.evaluator import VoicingEvaluator
 
 
@@ -39,7 +40,8 @@ def main() -> None:
     evs = {}
     for v in variants:
         sets = [o for o in v.split(",") if o]
-        evs[v] = VoicingEvaluator(apply_overrides(stored, sets))
+        cfg = apply_overrides(stored, sets)
+        evs[v] = VoicingEvaluator(voicing_settings(cfg, series=True), mesh_from_config(cfg.mesh), swelling=cfg.swelling)
     first, before = store.read_step(steps[0]), store.read_step(steps[0] - 1)
     for ev in evs.values():  # compiles and warms the caches outside the timings
         ev.run(first.mu, first.psub_pa, before.end)
