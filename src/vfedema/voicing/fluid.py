@@ -12,7 +12,7 @@ All functions are vectorised over planes: arrays (n_planes, n_surf).
 
 With ``fluid.separation = "crossing"`` the separation node is instead the first node
 downstream of the minimum whose area exceeds a_sep: the paper's words (separation at
-s_sep where a(s)/a_min > 1.2, Sec. II A 1), where the nearest-node rule above is the
+s_sep where a(s)/a_min > 1.2, Sec. II A), where the nearest-node rule above is the
 research code's, which produced the published results. The Bernoulli pressure at the
 area a_sep is p_sup (q = a_sep sqrt(2 dp / rho)), so the nodal pressures are those of
 the continuous profile (Bernoulli up to the point where a = a_sep, p_sup beyond it) and
@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 
 from ..errors import ParameterError
-from .settings import FluidParameters
+from .settings import SEPARATIONS, FluidParameters
 
 
 @dataclass(frozen=True)
@@ -66,9 +66,6 @@ def channel_area_of(x, ydof, y0, y_mid, area_floor, out):
             d = ydof[k, j]
             y = y0[k, j] + x[d] if d >= 0 else y0[k, j]
             out[k, j] = max(2.0 * (y_mid - y), area_floor)
-
-
-SEPARATIONS = ("nearest", "crossing")
 
 
 @njit(cache=True)
@@ -118,7 +115,7 @@ def _surface_pressure(area, q, i_sep, p_up, p_down, rho, p):
 def separation(area: np.ndarray, r_sep: float, rule: str = "nearest") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(i_min, a_sep, i_sep) of channels ``area`` (n_planes, n_surf) cm: the minimum's
     node, the jet area a_sep = r_sep a_min (cm) and the separation node by ``rule``
-    ("nearest" | "crossing", :data:`SEPARATIONS`; compiled)."""
+    ("nearest" | "crossing", ``SEPARATIONS``; compiled)."""
     if rule not in SEPARATIONS:
         raise ParameterError(f"fluid.separation = {rule!r} must be one of {list(SEPARATIONS)}")
     area = np.ascontiguousarray(area, dtype=float)

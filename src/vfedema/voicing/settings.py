@@ -23,6 +23,10 @@ BETA_RANGE = (0.25, 0.5)
 GAMMA_RANGE = (0.5, 1.0)
 
 
+# fluid.separation: the rules that place the separation node (:mod:`vfedema.voicing.fluid`)
+SEPARATIONS = ("nearest", "crossing")
+
+
 @dataclass(frozen=True)
 class FluidParameters:
     """The quasi-steady 1D Bernoulli flow of each coronal node plane (paper eqs. 5-6,
@@ -50,8 +54,8 @@ class FluidParameters:
             raise ParameterError(f"fluid.rho_air = {self.rho_air} must be > 0 (g/cm^3)")
         if not self.r_sep >= 1.0:
             raise ParameterError(f"fluid.r_sep = {self.r_sep} must be >= 1")
-        if self.separation not in ("nearest", "crossing"):
-            raise ParameterError(f"fluid.separation = {self.separation!r} must be 'nearest' or 'crossing'")
+        if self.separation not in SEPARATIONS:
+            raise ParameterError(f"fluid.separation = {self.separation!r} must be one of {list(SEPARATIONS)}")
         if not self.area_floor > 0:
             raise ParameterError(f"fluid.area_floor = {self.area_floor} must be > 0 (cm)")
         if not self.half_gap > 0:
