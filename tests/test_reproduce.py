@@ -261,8 +261,10 @@ def test_tissue_step_cases_and_numerical_bands():
     assert rp.tissue_step_band(30.0, 30.5) == pytest.approx(0.5)
     with pytest.raises(ValueError, match="rerun"):
         rp.tissue_step_band(30.0, 30.5, "quarter")
-    euler, adaptive = {"case": by_name["paper-vd-fast"]}, {"case": h}
-    assert rp._rerun_kind(euler, adaptive) == "adaptive" and rp._rerun_kind(adaptive, {"case": ad}) == "half"
+    euler, adaptive, tighter = (
+        {"integrator": load_config(c.preset, c.overrides).tissue.integrator} for c in (by_name["paper-vd-fast"], h, ad)
+    )
+    assert rp._rerun_kind(euler, adaptive) == "adaptive" and rp._rerun_kind(adaptive, tighter) == "half"
     assert rp.verdict(30.0, 31.0, 0.5, 0.6) == "inside" and rp.verdict(30.0, 32.0, 0.5, 0.6) == "outside: the model's"
     assert rp.verdict(None, 32.0, 0.5, 0.6) == "—" and rp.verdict(30.0, 32.0, 0.5, None) == "—"
     growth = {"measures": {"viscous_dissipation": {"K_fast": 1e-5, "uncertainty": {"K_fast": {"uncertainty": 2e-6}}}}}

@@ -497,7 +497,8 @@ def _fmt(v) -> str:
 
 
 def _contexts(out_dir: Path, cases: tuple[Case, ...]) -> dict[str, dict]:
-    """Per case: its record, wall time, and what its measures are computed from."""
+    """Per case: its record, wall time, what its measures are computed from, its mesh's
+    size and its tissue integrator (from its configuration, read once)."""
     from .io import TissueStore, tissue_file
 
     ctxs = {}
@@ -515,7 +516,9 @@ def _contexts(out_dir: Path, cases: tuple[Case, ...]) -> dict[str, dict]:
         if store.exists() and store.n_steps():
             ctx["d"] = store.read_all()
         if ctx.keys() - {"case", "dir"}:
-            ctx["tets"], ctx["h_cm"] = _mesh_of(case, d, sizes)
+            cfg = _case_config(case, d)
+            ctx["tets"], ctx["h_cm"] = _mesh_of(cfg.mesh, sizes)
+            ctx["integrator"] = cfg.tissue.integrator
             ctxs[case.name] = ctx
     return ctxs
 
@@ -529,13 +532,12 @@ def _case_config(case: Case, case_dir: Path | None = None):
     return load_config(case.preset, case.overrides)
 
 
-def _mesh_of(case: Case, case_dir: Path, sizes: dict) -> tuple[int, float]:
-    """(tets, h = (mean tet volume)^(1/3) in cm) of ``case``'s mesh, generated once per
-    mesh configuration (``sizes``: the cache)."""
+def _mesh_of(settings, sizes: dict) -> tuple[int, float]:
+    """(tets, h = (mean tet volume)^(1/3) in cm) of the mesh of the ``[mesh]`` options
+    ``settings``, generated once per mesh configuration (``sizes``: the cache)."""
     from .mesh.core import mesh_size
     from .mesh.from_config import mesh_from_config
 
-    settings = _case_config(case, case_dir).mesh
     if settings not in sizes:
         mesh = mesh_from_config(settings)
         sizes[settings] = (mesh.n_cells, mesh_size(mesh))
@@ -581,9 +583,9 @@ def tissue_step_band(v: float, v_rerun: float, rerun: str = "adaptive") -> float
 
 def _rerun_kind(ctx: dict, rerun: dict) -> str:
     """ "adaptive" where ``ctx``'s case ran the Euler rule and its rerun the adaptive
-    integrator, else "half" (:func:`tissue_step_band`)."""
-    integ = [_case_config(c["case"], c.get("dir")).tissue.integrator if "case" in c else "" for c in (ctx, rerun)]
-    return "adaptive" if integ == ["euler", "adaptive"] else "half"
+    integrator (their ``integrator``, :func:`_contexts`), else "half"
+    (:func:`tissue_step_band`)."""
+    return "adaptive" if (ctx.get("integrator"), rerun.get("integrator")) == ("euler", "adaptive") else "half"
 
 
 def mesh_band(v: float, v_fine: float, h: float, h_fine: float) -> float:
