@@ -40,8 +40,6 @@ from .tissue.ode import K_FROM
 
 log = logging.getLogger(__name__)
 
-ADAPTIVE_KEYS = ADAPTIVE_ONLY  # read by the adaptive integrator only (vfedema.reads)
-
 
 def tissue_run_settings(cfg: Config) -> TissueRunSettings:
     """The typed settings a tissue run of ``cfg`` computes with."""
@@ -135,7 +133,7 @@ def growth_report_and_K(cfg: Config, out_dir: Path, executor: Executor | None) -
 def check_resume(store, cfg: Config) -> None:
     """A stored tissue run resumes only with its own configuration, but for the keys
     ``RESUME_SAFE_KEYS`` (and, for a run with the Euler rule, those
-    only the adaptive integrator reads: ``ADAPTIVE_KEYS``); those changes are
+    only the adaptive integrator reads: ``vfedema.reads.ADAPTIVE_ONLY``); those changes are
     recorded in the store."""
     attrs = store.attrs()
     if "config" not in attrs:
@@ -148,7 +146,7 @@ def check_resume(store, cfg: Config) -> None:
         ) from exc
     diffs = config_differences(stored, cfg)
     if stored.tissue.integrator == cfg.tissue.integrator == "euler":  # keys only the adaptive integrator reads
-        diffs = [d for d in diffs if d[0] not in ADAPTIVE_KEYS]
+        diffs = [d for d in diffs if d[0] not in ADAPTIVE_ONLY]
     bad = [d for d in diffs if d[0] not in RESUME_SAFE_KEYS]
     if bad:
         lines = "; ".join(f"{k}: stored {old!r}, now {new!r}" for k, old, new in bad)
