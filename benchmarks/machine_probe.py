@@ -18,7 +18,7 @@ def element_force_ms() -> float:
     from vfedema import enable_x64
     from vfedema.config import load_config, voicing_settings
     from vfedema.mesh.from_config import mesh_from_config
-    from vfedema.solid import Discretization, SolidModel, cell_fields
+    from vfedema.solid import Discretization, SolidModel, cell_fields, kernels
 
     enable_x64()
     cfg = load_config("paper")
@@ -27,12 +27,16 @@ def element_force_ms() -> float:
     model = SolidModel(Discretization.build(mesh), cell_fields(mesh, params, np.ones(mesh.n_cells)), params)
     x = 1e-3 * np.random.default_rng(0).standard_normal(model.n)
     out = np.zeros(model.n)
-    model.elastic_residual(x, out=out)  # compiled, caches warm
+    # the element-by-element loop, a fixed workload: the run's own (in blocks of tets since
+    # the probe was first used) would change what the probe's figures mean
+    d = model.disc
+    args = (x, model.edof, d.dN, d.vol, model.lam, model.g, *model.swell, out, kernels.threads())
+    kernels.elastic_force_threads(*args)  # compiled, caches warm
     times = []
     for _ in range(5):
         t = time.perf_counter()
         for _ in range(100):
-            model.elastic_residual(x, out=out)
+            kernels.elastic_force_threads(*args)
         times.append((time.perf_counter() - t) / 100 * 1e3)
     return float(np.median(times))
 

@@ -43,6 +43,38 @@ def test_elastic_and_pressure_forces_match_jax(swollen_block):
     assert np.allclose(out - 1.0, model.elastic_residual(x), rtol=0, atol=1e-12 * np.abs(out).max())
 
 
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_blocked_loops_equal_the_element_by_element_ones(swollen_block, threads):
+    """The SVK law's loops in blocks of tets (vectorised) give the element-by-element
+    loops' forces and damage rates: to the bit on one thread (same operations, same
+    order of the sums), to round-off on several (the partial sums split elsewhere); the
+    mesh's 216 tets leave the last block part padding, and its fixed dofs read zero."""
+    from vfedema.solid import kernels
+
+    mesh, disc, model, rng = swollen_block
+    if model.law != "svk":
+        assert model.blocks is None  # the other law keeps the element-by-element loops
+        return
+    assert mesh.n_cells % kernels.BLOCK != 0 and np.any(model.edof < 0)
+    x = 0.02 * rng.standard_normal(model.n)
+    v = 5.0 * rng.standard_normal(model.n)
+    d = disc
+    args = (x, model.edof, d.dN, d.vol, model.lam, model.g, *model.swell)
+    start = rng.standard_normal(model.n)  # the forces are added to what out holds
+    ref, blocked = start.copy(), start.copy()
+    kernels.elastic_force(*args, ref)
+    kernels.elastic_force_blocks(x, *model.blocks, blocked, threads)
+    if threads == 1:
+        assert np.array_equal(blocked, ref)
+    else:
+        assert np.allclose(blocked, ref, rtol=0, atol=1e-13 * np.abs(ref).max())
+    n = mesh.n_cells
+    vd, ser, vd_b, ser_b = np.zeros(n), np.zeros(n), np.ones(n), np.ones(n)
+    kernels.damage_rates(x, v, model.edof, d.dN, model.lam, model.g, *model.swell, model.eta, 0, vd, ser, 1)
+    kernels.damage_rates_blocks(x, v, *model.blocks, vd_b, ser_b, threads)
+    assert np.array_equal(vd_b, vd + 1.0) and np.array_equal(ser_b, ser + 1.0)  # added to what they hold
+
+
 @pytest.mark.parametrize("ser_form", ["paper", "reference-code"])
 def test_damage_and_det_match_reference(swollen_block, ser_form):
     from vfedema.solid import kernels

@@ -247,6 +247,9 @@ def pressure_force(x, edof, tris, X, p, out):
     y = np.empty((3, 3))
     n = np.empty(3)
     for t in range(tris.shape[0]):
+        s = p[tris[t, 0]] + p[tris[t, 1]] + p[tris[t, 2]]
+        if s == 0.0 and p[tris[t, 0]] == 0.0 and p[tris[t, 1]] == 0.0:
+            continue  # no pressure on it (a quarter of the paper fold's medial surface, downstream of separation)
         _gather(x, edof, t, 3, ue)
         for a in range(3):
             for i in range(3):
@@ -256,7 +259,6 @@ def pressure_force(x, edof, tris, X, p, out):
         n[0] = 0.5 * (e11 * e22 - e12 * e21)
         n[1] = 0.5 * (e12 * e20 - e10 * e22)
         n[2] = 0.5 * (e10 * e21 - e11 * e20)
-        s = p[tris[t, 0]] + p[tris[t, 1]] + p[tris[t, 2]]
         for a in range(3):
             w = (s + p[tris[t, a]]) / 12.0
             for i in range(3):
@@ -381,3 +383,238 @@ def min_det_f(x, edof, dN):
         )
         best = min(best, det)
     return best
+
+
+# --- the SVK element loops in blocks of tets (vectorised) ------------------------------
+#
+# Element by element, the loops above spend about half their time on the arithmetic of
+# F, S and P, which LLVM does not vectorise there (gathers, branches and many arrays).
+# Here the tets go in blocks of BLOCK: a block's displacements are gathered into a small
+# scratch (fixed dofs and padding read a zero slot at index n_free), the arithmetic runs
+# over the block's lanes reading the scratch and the block's own slice of the per-tet
+# data at constant offsets, so that it vectorises (AVX-512 where there is), and the
+# forces are scattered back tet by tet, in the order of :func:`elastic_force` (which the
+# result equals to the bit on one thread). Measured on the paper mesh
+# (docs/validation/numerics-notes.md, "The element loop in blocks"): 0.15 against
+# 0.25 ms a call on one thread, 0.09 against 0.13-0.18 ms on two.
+
+BLOCK = 32  # tets per block (32, 64 and 128 measured; 32 the fastest)
+# rows of the per-tet block data: dN (4 x 3, node-major), vol, lam, G, sa, sb, sc, eta
+_VOL, _LAM, _G, _SA, _SB, _SC, _ETA = 12, 13, 14, 15, 16, 17, 18
+BLOCK_ROWS = 19
+
+
+def element_blocks(edof, dN, vol, lam, g, sa, sb, sc, eta, n_free: int) -> tuple[np.ndarray, np.ndarray]:
+    """(edb, data): the element dofs ``edof`` (n_el, 12) and per-tet data in blocks of
+    ``BLOCK`` tets, row-major within a block (block b, row k, lane j at
+    (b * rows + k) * BLOCK + j): ``edb`` int32 with fixed dofs and the padding of the
+    last block at ``n_free`` (a zero slot), ``data`` float64 with the ``BLOCK_ROWS`` rows
+    dN (node-major), vol (cm^3), lam, G (dyn/cm^2), the swelling constants sa, sb, sc
+    (:func:`swelling_constants`) and eta (poise), zero in the padding."""
+    n_el = edof.shape[0]
+    nb = -(-n_el // BLOCK)
+    pad = nb * BLOCK
+    ed = np.full((12, pad), n_free, dtype=np.int32)
+    ed[:, :n_el] = np.where(edof >= 0, edof, n_free).T
+    rows = np.zeros((BLOCK_ROWS, pad))
+    rows[:12, :n_el] = np.asarray(dN, dtype=float).reshape(n_el, 12).T
+    for k, a in zip((_VOL, _LAM, _G, _SA, _SB, _SC, _ETA), (vol, lam, g, sa, sb, sc, eta), strict=True):
+        rows[k, :n_el] = np.broadcast_to(np.asarray(a, dtype=float), (n_el,))
+
+    def blocked(a):
+        return np.ascontiguousarray(a.reshape(a.shape[0], nb, BLOCK).transpose(1, 0, 2)).ravel()
+
+    return blocked(ed), blocked(rows)
+
+
+@njit(cache=True, inline="always")
+def _gather_block(x, e, W, base):
+    """W[base + k] <- x[e[k]] for the block's 12 * BLOCK element dofs."""
+    for k in range(12 * BLOCK):
+        W[base + k] = x[e[k]]
+
+
+@njit(cache=True, inline="always")
+def _gradient_rows(W, r, D, j, B):
+    """The 9 entries (row-major) of grad w of lane ``j`` from the block scratch rows
+    r ... r + 11 (node-major values of w) and the block's dN in ``D``."""
+    ax, ay, az = W[(r + 0) * B + j], W[(r + 1) * B + j], W[(r + 2) * B + j]
+    bx, by, bz = W[(r + 3) * B + j], W[(r + 4) * B + j], W[(r + 5) * B + j]
+    cx, cy, cz = W[(r + 6) * B + j], W[(r + 7) * B + j], W[(r + 8) * B + j]
+    ex, ey, ez = W[(r + 9) * B + j], W[(r + 10) * B + j], W[(r + 11) * B + j]
+    d00, d01, d02 = D[0 * B + j], D[1 * B + j], D[2 * B + j]
+    d10, d11, d12 = D[3 * B + j], D[4 * B + j], D[5 * B + j]
+    d20, d21, d22 = D[6 * B + j], D[7 * B + j], D[8 * B + j]
+    d30, d31, d32 = D[9 * B + j], D[10 * B + j], D[11 * B + j]
+    return (
+        ax * d00 + bx * d10 + cx * d20 + ex * d30,
+        ax * d01 + bx * d11 + cx * d21 + ex * d31,
+        ax * d02 + bx * d12 + cx * d22 + ex * d32,
+        ay * d00 + by * d10 + cy * d20 + ey * d30,
+        ay * d01 + by * d11 + cy * d21 + ey * d31,
+        ay * d02 + by * d12 + cy * d22 + ey * d32,
+        az * d00 + bz * d10 + cz * d20 + ez * d30,
+        az * d01 + bz * d11 + cz * d21 + ez * d31,
+        az * d02 + bz * d12 + cz * d22 + ez * d32,
+    )
+
+
+@njit(cache=True, inline="always")
+def _svk_block(W, D):
+    """The block's element forces (rows 12-23 of the scratch ``W``) from its gathered
+    displacements (rows 0-11) and data ``D``: the arithmetic of :func:`_svk_range`, lane
+    by lane, in the same order of operations."""
+    B = BLOCK
+    for j in range(B):
+        H00, H01, H02, H10, H11, H12, H20, H21, H22 = _gradient_rows(W, 0, D, j, B)
+        d00, d01, d02 = D[0 * B + j], D[1 * B + j], D[2 * B + j]
+        d10, d11, d12 = D[3 * B + j], D[4 * B + j], D[5 * B + j]
+        d20, d21, d22 = D[6 * B + j], D[7 * B + j], D[8 * B + j]
+        d30, d31, d32 = D[9 * B + j], D[10 * B + j], D[11 * B + j]
+        F00, F11, F22 = 1.0 + H00, 1.0 + H11, 1.0 + H22
+        S00, S11, S22, S01, S02, S12 = _svk_stress(
+            F00,
+            H01,
+            H02,
+            H10,
+            F11,
+            H12,
+            H20,
+            H21,
+            F22,
+            D[_LAM * B + j],
+            D[_G * B + j],
+            D[_SA * B + j],
+            D[_SB * B + j],
+            D[_SC * B + j],
+        )
+        w = D[_VOL * B + j]
+        P00 = w * (F00 * S00 + H01 * S01 + H02 * S02)
+        P01 = w * (F00 * S01 + H01 * S11 + H02 * S12)
+        P02 = w * (F00 * S02 + H01 * S12 + H02 * S22)
+        P10 = w * (H10 * S00 + F11 * S01 + H12 * S02)
+        P11 = w * (H10 * S01 + F11 * S11 + H12 * S12)
+        P12 = w * (H10 * S02 + F11 * S12 + H12 * S22)
+        P20 = w * (H20 * S00 + H21 * S01 + F22 * S02)
+        P21 = w * (H20 * S01 + H21 * S11 + F22 * S12)
+        P22 = w * (H20 * S02 + H21 * S12 + F22 * S22)
+        W[12 * B + j] = P00 * d00 + P01 * d01 + P02 * d02
+        W[13 * B + j] = P10 * d00 + P11 * d01 + P12 * d02
+        W[14 * B + j] = P20 * d00 + P21 * d01 + P22 * d02
+        W[15 * B + j] = P00 * d10 + P01 * d11 + P02 * d12
+        W[16 * B + j] = P10 * d10 + P11 * d11 + P12 * d12
+        W[17 * B + j] = P20 * d10 + P21 * d11 + P22 * d12
+        W[18 * B + j] = P00 * d20 + P01 * d21 + P02 * d22
+        W[19 * B + j] = P10 * d20 + P11 * d21 + P12 * d22
+        W[20 * B + j] = P20 * d20 + P21 * d21 + P22 * d22
+        W[21 * B + j] = P00 * d30 + P01 * d31 + P02 * d32
+        W[22 * B + j] = P10 * d30 + P11 * d31 + P12 * d32
+        W[23 * B + j] = P20 * d30 + P21 * d31 + P22 * d32
+
+
+@njit(cache=True, inline="always")
+def _svk_blocks(xp, edb, data, b0, b1, out):
+    """out (n_free + 1,) += the element forces of blocks b0 ... b1 - 1 (the last entry
+    takes what fixed dofs and padding would get)."""
+    B = BLOCK
+    W = np.empty(24 * B)
+    for b in range(b0, b1):
+        e = edb[b * 12 * B : (b + 1) * 12 * B]
+        _gather_block(xp, e, W, 0)
+        _svk_block(W, data[b * BLOCK_ROWS * B : (b + 1) * BLOCK_ROWS * B])
+        for j in range(B):  # tet by tet, as elastic_force adds them
+            for k in range(12):
+                out[e[k * B + j]] += W[(12 + k) * B + j]
+
+
+@njit(cache=True, inline="always")
+def _padded(x):
+    """x with a zero appended (the slot of fixed dofs and padding)."""
+    xp = np.empty(x.size + 1)
+    xp[: x.size] = x
+    xp[x.size] = 0.0
+    return xp
+
+
+@njit(cache=True, parallel=True)
+def elastic_force_blocks(x, edb, data, out, n_chunks):
+    """:func:`elastic_force` of the SVK law (0) on the blocks of :func:`element_blocks`:
+    add the internal force (dyn) of every tet to ``out`` (n_free,), on ``n_chunks``
+    threads (each over its own range of blocks into its own buffer)."""
+    xp = _padded(x)
+    nb = edb.size // (12 * BLOCK)
+    if n_chunks <= 1:  # into out itself (padded), as elastic_force adds
+        buf = _padded(out)
+        _svk_blocks(xp, edb, data, 0, nb, buf)
+        out[:] = buf[: x.size]
+        return
+    bufs = np.zeros((n_chunks, x.size + 1))
+    for c in prange(n_chunks):
+        _svk_blocks(xp, edb, data, c * nb // n_chunks, (c + 1) * nb // n_chunks, bufs[c])
+    for c in range(n_chunks):
+        out += bufs[c, : x.size]
+
+
+@njit(cache=True, inline="always")
+def _svk_damage_block(W, D):
+    """The block's viscous dissipation and positive strain energy rate (rows 24 and 25
+    of ``W``) from its gathered displacements (rows 0-11) and velocities (12-23): the
+    arithmetic of :func:`_svk_damage_range`, lane by lane."""
+    B = BLOCK
+    for j in range(B):
+        H00, H01, H02, H10, H11, H12, H20, H21, H22 = _gradient_rows(W, 0, D, j, B)
+        G00, G01, G02, G10, G11, G12, G20, G21, G22 = _gradient_rows(W, 12, D, j, B)
+        F00, F11, F22 = 1.0 + H00, 1.0 + H11, 1.0 + H22
+        S00, S11, S22, S01, S02, S12 = _svk_stress(
+            F00,
+            H01,
+            H02,
+            H10,
+            F11,
+            H12,
+            H20,
+            H21,
+            F22,
+            D[_LAM * B + j],
+            D[_G * B + j],
+            D[_SA * B + j],
+            D[_SB * B + j],
+            D[_SC * B + j],
+        )
+        e01, e02, e12 = 0.5 * (G01 + G10), 0.5 * (G02 + G20), 0.5 * (G12 + G21)
+        W[24 * B + j] = D[_ETA * B + j] * (
+            G00 * G00 + G11 * G11 + G22 * G22 + 2.0 * (e01 * e01 + e02 * e02 + e12 * e12)
+        )
+        A00 = F00 * G00 + H10 * G10 + H20 * G20
+        A11 = H01 * G01 + F11 * G11 + H21 * G21
+        A22 = H02 * G02 + H12 * G12 + F22 * G22
+        A01 = F00 * G01 + H10 * G11 + H20 * G21
+        A10 = H01 * G00 + F11 * G10 + H21 * G20
+        A02 = F00 * G02 + H10 * G12 + H20 * G22
+        A20 = H02 * G00 + H12 * G10 + F22 * G20
+        A12 = H01 * G02 + F11 * G12 + H21 * G22
+        A21 = H02 * G01 + H12 * G11 + F22 * G21
+        w = S00 * A00 + S11 * A11 + S22 * A22 + S01 * (A01 + A10) + S02 * (A02 + A20) + S12 * (A12 + A21)
+        W[25 * B + j] = max(w, 0.0)
+
+
+@njit(cache=True, parallel=True)
+def damage_rates_blocks(x, v, edb, data, vd, ser, n_chunks=1):
+    """:func:`damage_rates` of the SVK law and eq. (8) as printed (ser_form 0) on the
+    blocks of :func:`element_blocks`: add each tet's viscous dissipation to ``vd`` and
+    its positive strain energy rate to ``ser`` (erg cm^-3 s^-1), on ``n_chunks``
+    threads (disjoint blocks)."""
+    B = BLOCK
+    xp, vp = _padded(x), _padded(v)
+    nb = edb.size // (12 * B)
+    n_el = vd.size
+    for c in prange(n_chunks):
+        W = np.empty(26 * B)
+        for b in range(c * nb // n_chunks, (c + 1) * nb // n_chunks):
+            e = edb[b * 12 * B : (b + 1) * 12 * B]
+            _gather_block(xp, e, W, 0)
+            _gather_block(vp, e, W, 12 * B)
+            _svk_damage_block(W, data[b * BLOCK_ROWS * B : (b + 1) * BLOCK_ROWS * B])
+            for j in range(min(B, n_el - b * B)):
+                vd[b * B + j] += W[24 * B + j]
+                ser[b * B + j] += W[25 * B + j]

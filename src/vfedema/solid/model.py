@@ -96,6 +96,12 @@ class SolidModel:
         self.eta = np.ascontiguousarray(np.broadcast_to(fields.eta, (cells,)), dtype=float)
         self.law = params.law
         self.swell = kernels.swelling_constants(fields.mu, fields.m, params.law)
+        # the SVK law's element loops run in blocks of tets (vectorised): their layout
+        self.blocks = (
+            kernels.element_blocks(self.edof, disc.dN, disc.vol, self.lam, self.g, *self.swell[:3], self.eta, self.n)
+            if params.law == "svk"
+            else None
+        )
         pat = disc.pattern
         rho_eff = fields.rho * fields.mu if params.density_swelling else fields.rho
         self.M_data = pat.matrix_data("tet", forms.mass_matrix_elements(jnp.asarray(disc.vol), jnp.asarray(rho_eff)))
@@ -126,12 +132,17 @@ class SolidModel:
     # --- swelling hyperelastic solid, eq. (4) ----------------------------------------
     def elastic_residual(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Internal force int S : dE (dyn), (n_free,); added to ``out`` if given.
-        Compiled loop (:mod:`~vfedema.solid.kernels`), equal to
+        Compiled loop (:mod:`~vfedema.solid.kernels`; in blocks of tets for the SVK law,
+        :func:`~vfedema.solid.kernels.elastic_force_blocks`), equal to
         :meth:`elastic_residual_jax` to round-off."""
         out = np.zeros(self.n) if out is None else out
         d = self.disc
-        args = (np.ascontiguousarray(x, dtype=float), self.edof, d.dN, d.vol, self.lam, self.g, *self.swell, out)
+        x = np.ascontiguousarray(x, dtype=float)
         nt = kernels.threads()
+        if self.blocks is not None:
+            kernels.elastic_force_blocks(x, *self.blocks, out, nt)
+            return out
+        args = (x, self.edof, d.dN, d.vol, self.lam, self.g, *self.swell, out)
         if nt > 1:
             kernels.elastic_force_threads(*args, nt)
         else:

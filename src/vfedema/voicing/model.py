@@ -269,7 +269,7 @@ class VoicingModel:
             d, c = disc, self.contact
             self._kernel_args = (
                 (P.bptr, P.bind, self._K_lin, self._C, self._M, *self._Kepi),
-                (s.edof, d.dN, d.vol, s.lam, s.g, *s.swell),
+                (s.edof, d.dN, d.vol, s.lam, s.g, *s.swell, s.blocks),
                 (c.dofs, c.y0, float(c.y_c), float(c.k), *c._b_csr),
             )
 
@@ -376,16 +376,22 @@ class VoicingModel:
         vd = np.zeros(n) if vd is None else vd
         ser = np.zeros(n) if ser is None else ser
         s = self.solid
+        x = np.ascontiguousarray(x, dtype=float)
+        v = np.ascontiguousarray(v, dtype=float)
+        form = SER_FORMS[self.settings.damage.ser_form]
+        if s.blocks is not None and form == 0:  # the SVK law and eq. (8) as printed: in blocks of tets
+            kernels.damage_rates_blocks(x, v, *s.blocks, vd, ser, kernels.threads())
+            return vd, ser
         kernels.damage_rates(
-            np.ascontiguousarray(x, dtype=float),
-            np.ascontiguousarray(v, dtype=float),
+            x,
+            v,
             s.edof,
             self.disc.dN,
             s.lam,
             s.g,
             *s.swell,
             s.eta,
-            SER_FORMS[self.settings.damage.ser_form],
+            form,
             vd,
             ser,
             kernels.threads(),

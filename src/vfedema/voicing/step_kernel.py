@@ -10,7 +10,8 @@ one call:
   and K_epi (its blocks) at the Newmark v, a of x (as
   :meth:`~vfedema.linalg.spmv.SharedPattern.matvec_sum_add`); at a later point the
   last one plus K_lin (x - x_last);
-* the elastic forces of eq. (4) (:func:`~vfedema.solid.kernels.elastic_force_threads`),
+* the elastic forces of eq. (4) (:func:`~vfedema.solid.kernels.elastic_force_blocks` for
+  the SVK law, else :func:`~vfedema.solid.kernels.elastic_force_threads`),
   the follower pressure (:func:`~vfedema.solid.kernels.pressure_force`) and the contact
   forces (:func:`~vfedema.voicing.contact.add_contact_forces`).
 
@@ -24,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from ..linalg.spmv import _block_matvec_add, _block_matvec_sum_add
-from ..solid.kernels import elastic_force, elastic_force_threads, pressure_force
+from ..solid.kernels import elastic_force, elastic_force_blocks, elastic_force_threads, pressure_force
 from .contact import add_contact_forces
 from .newmark import newmark_kinematics
 
@@ -34,7 +35,8 @@ def residual_into(x, first, x_last, lin, lin_args, state, solid_args, pressure_a
     """r <- R(x) (dyn); ``lin`` <- the linear part at x (in: at ``x_last`` unless
     ``first``). ``lin_args`` = (bptr, bind, K_lin, C, m, sptr, sind, K_epi) of the
     block products, ``state`` = (u, v, a, dt, beta, gamma) the step's start,
-    ``solid_args`` = (edof, dN, vol, lam, g, sa, sb, sc, law), ``pressure_args`` =
+    ``solid_args`` = (edof, dN, vol, lam, g, sa, sb, sc, law, blocks) with ``blocks`` the
+    SVK law's :func:`~vfedema.solid.kernels.element_blocks` (else None), ``pressure_args`` =
     (tri_edof, tris, X, p_nodal), ``contact_args`` = (dofs, y0, y_c, k, bptr, bind, bval)."""
     bptr, bind, K_lin, C, m, sptr, sind, K_epi = lin_args
     n = x.size
@@ -47,8 +49,11 @@ def residual_into(x, first, x_last, lin, lin_args, state, solid_args, pressure_a
     else:
         _block_matvec_add(bptr, bind, K_lin, x - x_last, lin, n_chunks)
     r[:] = lin
-    edof, dN, vol, lam, g, sa, sb, sc, law = solid_args
-    if n_chunks > 1:
+    edof, dN, vol, lam, g, sa, sb, sc, law, blocks = solid_args
+    if blocks is not None:  # the SVK law, in blocks of tets
+        edb, data = blocks
+        elastic_force_blocks(x, edb, data, r, n_chunks)
+    elif n_chunks > 1:
         elastic_force_threads(x, edof, dN, vol, lam, g, sa, sb, sc, law, r, n_chunks)
     else:
         elastic_force(x, edof, dN, vol, lam, g, sa, sb, sc, law, r)
