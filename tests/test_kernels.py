@@ -69,10 +69,12 @@ def test_blocked_loops_equal_the_element_by_element_ones(swollen_block, threads)
     else:
         assert np.allclose(blocked, ref, rtol=0, atol=1e-13 * np.abs(ref).max())
     n = mesh.n_cells
-    vd, ser, vd_b, ser_b = np.zeros(n), np.zeros(n), np.ones(n), np.ones(n)
-    kernels.damage_rates(x, v, model.edof, d.dN, model.lam, model.g, *model.swell, model.eta, 0, vd, ser, 1)
-    kernels.damage_rates_blocks(x, v, *model.blocks, vd_b, ser_b, threads)
-    assert np.array_equal(vd_b, vd + 1.0) and np.array_equal(ser_b, ser + 1.0)  # added to what they hold
+    for form in (0, 1):  # eq. (8) as printed, the research code's form
+        vd, ser, vd_b, ser_b = np.zeros(n), np.zeros(n), np.ones(n), np.ones(n)
+        kernels.damage_rates(x, v, model.edof, d.dN, model.lam, model.g, *model.swell, model.eta, form, vd, ser, 1)
+        kernels.damage_rates_blocks(x, v, *model.blocks, form, vd_b, ser_b, threads)
+        assert np.array_equal(vd_b, vd + 1.0) and np.array_equal(ser_b, ser + 1.0)  # added to what they hold
+        assert np.any(ser == 0) and np.any(ser > 0)
 
 
 @pytest.mark.parametrize("ser_form", ["paper", "reference-code"])

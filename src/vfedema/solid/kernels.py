@@ -598,12 +598,76 @@ def _svk_damage_block(W, D):
         W[25 * B + j] = max(w, 0.0)
 
 
+@njit(cache=True, inline="always")
+def _svk_stress_of_c(c00, c11, c22, c01, c02, c12, lam, g, sa, sb, sc):
+    """(S00, S11, S22, S01, S02, S12) of eq. (4) from C = F^T F, in the order of operations
+    of :func:`_stress` (law 0), which the research code's strain-energy-rate form uses."""
+    e00 = sa * (0.5 * (c00 - 1.0) + sb)
+    e11 = sa * (0.5 * (c11 - 1.0) + sb)
+    e22 = sa * (0.5 * (c22 - 1.0) + sb)
+    e01, e02, e12 = sa * 0.5 * c01, sa * 0.5 * c02, sa * 0.5 * c12
+    tr = e00 + e11 + e22
+    g2 = 2.0 * g
+    return (
+        sc * (g2 * e00 + lam * tr),
+        sc * (g2 * e11 + lam * tr),
+        sc * (g2 * e22 + lam * tr),
+        sc * (g2 * e01 + 0.0),
+        sc * (g2 * e02 + 0.0),
+        sc * (g2 * e12 + 0.0),
+    )
+
+
+@njit(cache=True, inline="always")
+def _gram(F00, F01, F02, F10, F11, F12, F20, F21, F22):
+    """(c00, c11, c22, c01, c02, c12) of C = F^T F, c_ij = F_0i F_0j + F_1i F_1j + F_2i F_2j."""
+    return (
+        F00 * F00 + F10 * F10 + F20 * F20,
+        F01 * F01 + F11 * F11 + F21 * F21,
+        F02 * F02 + F12 * F12 + F22 * F22,
+        F00 * F01 + F10 * F11 + F20 * F21,
+        F00 * F02 + F10 * F12 + F20 * F22,
+        F01 * F02 + F11 * F12 + F21 * F22,
+    )
+
+
+@njit(cache=True, inline="always")
+def _svk_damage_reference_block(W, D):
+    """:func:`_svk_damage_block` with the research code's strain-energy-rate form
+    (ser_form 1, :mod:`vfedema.voicing.damage`), [S(E(u)) : E(v) + S(E(v)) : E(u)]_+, in
+    the order of operations of :func:`_general_damage_range` (law 0)."""
+    B = BLOCK
+    for j in range(B):
+        H00, H01, H02, H10, H11, H12, H20, H21, H22 = _gradient_rows(W, 0, D, j, B)
+        G00, G01, G02, G10, G11, G12, G20, G21, G22 = _gradient_rows(W, 12, D, j, B)
+        lam, g, sa, sb, sc = D[_LAM * B + j], D[_G * B + j], D[_SA * B + j], D[_SB * B + j], D[_SC * B + j]
+        # eta |sym grad v|^2 over the nine entries, row by row
+        e01, e02, e12 = 0.5 * (G01 + G10), 0.5 * (G02 + G20), 0.5 * (G12 + G21)
+        e00, e11, e22 = 0.5 * (G00 + G00), 0.5 * (G11 + G11), 0.5 * (G22 + G22)
+        d = e00 * e00 + e01 * e01 + e02 * e02 + e01 * e01 + e11 * e11 + e12 * e12 + e02 * e02 + e12 * e12 + e22 * e22
+        W[24 * B + j] = D[_ETA * B + j] * d
+        # E(u) and S(E(u)); E(v) of I + grad v and S(E(v))
+        u00, u11, u22, u01, u02, u12 = _gram(H00 + 1.0, H01, H02, H10, H11 + 1.0, H12, H20, H21, H22 + 1.0)
+        v00, v11, v22, v01, v02, v12 = _gram(G00 + 1.0, G01, G02, G10, G11 + 1.0, G12, G20, G21, G22 + 1.0)
+        S00, S11, S22, S01, S02, S12 = _svk_stress_of_c(u00, u11, u22, u01, u02, u12, lam, g, sa, sb, sc)
+        T00, T11, T22, T01, T02, T12 = _svk_stress_of_c(v00, v11, v22, v01, v02, v12, lam, g, sa, sb, sc)
+        t00 = S00 * (0.5 * (v00 - 1.0)) + T00 * (0.5 * (u00 - 1.0))
+        t11 = S11 * (0.5 * (v11 - 1.0)) + T11 * (0.5 * (u11 - 1.0))
+        t22 = S22 * (0.5 * (v22 - 1.0)) + T22 * (0.5 * (u22 - 1.0))
+        t01 = S01 * (0.5 * (v01 - 0.0)) + T01 * (0.5 * (u01 - 0.0))
+        t02 = S02 * (0.5 * (v02 - 0.0)) + T02 * (0.5 * (u02 - 0.0))
+        t12 = S12 * (0.5 * (v12 - 0.0)) + T12 * (0.5 * (u12 - 0.0))
+        w = t00 + t01 + t02 + t01 + t11 + t12 + t02 + t12 + t22
+        W[25 * B + j] = max(w, 0.0)
+
+
 @njit(cache=True, parallel=True)
-def damage_rates_blocks(x, v, edb, data, vd, ser, n_chunks=1):
-    """:func:`damage_rates` of the SVK law and eq. (8) as printed (ser_form 0) on the
-    blocks of :func:`element_blocks`: add each tet's viscous dissipation to ``vd`` and
-    its positive strain energy rate to ``ser`` (erg cm^-3 s^-1), on ``n_chunks``
-    threads (disjoint blocks)."""
+def damage_rates_blocks(x, v, edb, data, ser_form, vd, ser, n_chunks=1):
+    """:func:`damage_rates` of the SVK law on the blocks of :func:`element_blocks`: add
+    each tet's viscous dissipation to ``vd`` and its positive strain energy rate (eq. 8
+    as printed, ``ser_form`` 0, or the research code's form, 1) to ``ser``
+    (erg cm^-3 s^-1), on ``n_chunks`` threads (disjoint blocks); equal to the
+    element-by-element loops to the bit."""
     B = BLOCK
     xp, vp = _padded(x), _padded(v)
     nb = edb.size // (12 * B)
@@ -614,7 +678,11 @@ def damage_rates_blocks(x, v, edb, data, vd, ser, n_chunks=1):
             e = edb[b * 12 * B : (b + 1) * 12 * B]
             _gather_block(xp, e, W, 0)
             _gather_block(vp, e, W, 12 * B)
-            _svk_damage_block(W, data[b * BLOCK_ROWS * B : (b + 1) * BLOCK_ROWS * B])
+            Db = data[b * BLOCK_ROWS * B : (b + 1) * BLOCK_ROWS * B]
+            if ser_form == 1:
+                _svk_damage_reference_block(W, Db)
+            else:
+                _svk_damage_block(W, Db)
             for j in range(min(B, n_el - b * B)):
                 vd[b * B + j] += W[24 * B + j]
                 ser[b * B + j] += W[25 * B + j]

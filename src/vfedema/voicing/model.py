@@ -379,8 +379,8 @@ class VoicingModel:
         x = np.ascontiguousarray(x, dtype=float)
         v = np.ascontiguousarray(v, dtype=float)
         form = SER_FORMS[self.settings.damage.ser_form]
-        if s.blocks is not None and form == 0:  # the SVK law and eq. (8) as printed: in blocks of tets
-            kernels.damage_rates_blocks(x, v, *s.blocks, vd, ser, kernels.threads())
+        if s.blocks is not None:  # the SVK law: in blocks of tets
+            kernels.damage_rates_blocks(x, v, *s.blocks, form, vd, ser, kernels.threads())
             return vd, ser
         kernels.damage_rates(
             x,
