@@ -1,5 +1,7 @@
 """How fast this machine is right now: one call of the paper fold's element force
-(ms, the median of 5 x 100 calls), the hot loop of every voicing run. On this
+(ms, the median of 5 x 100 calls), element by element as the voicing runs computed it
+until they took it in blocks of tets (a fixed workload, so that the figures of every
+session compare). On this
 project's 2-core machine it reads 0.21-0.25 ms when the machine is fast and 0.3-0.7
 ms when it is not, with nothing else running; the other benchmarks print it before
 and after their timings, so that a time comes with the state it was taken in:

@@ -115,15 +115,17 @@ def test_damage_and_det_match_reference(swollen_block, ser_form):
     assert kernels.min_det_f(x, model.edof, disc.dN) == pytest.approx(np.linalg.det(F).min(), rel=1e-12)
 
 
-def test_step_residual_equals_newmark_residual():
+@pytest.mark.parametrize("law", ["svk", "neo-hookean"])
+def test_step_residual_equals_newmark_residual(law):
     """The step residual is M a + C v + f(x) at the Newmark v, a of x: at its first point
     (the linear part in one pass) and at the later ones (the linear part updated by
-    K_lin (x - x_last)), the mass matrix stored as a scalar per block."""
+    K_lin (x - x_last)), the mass matrix stored as a scalar per block; for both laws (the
+    SVK law's element forces in blocks of tets, the other's element by element)."""
     from vfedema.config import load_config, voicing_settings
     from vfedema.mesh.from_config import mesh_from_config
     from vfedema.voicing.run import VoicingModel
 
-    cfg = load_config("coarse")
+    cfg = load_config("coarse", [f"solid.law={law}"])
     mesh = mesh_from_config(cfg.mesh)
     st = voicing_settings(cfg)
     rng = np.random.default_rng(5)
@@ -137,6 +139,7 @@ def test_step_residual_equals_newmark_residual():
     p = model.nodal_pressure(model.flow(x, 4000.0))
     ref = model.residual(x, v, a, p)
     assert model._M.ndim == 1 and model._kernel_args is not None  # the scalar-per-block mass, the compiled call
+    assert (model.solid.blocks is not None) == (law == "svk")
     x0 = x
     for compiled in (True, False):  # one compiled call, and the parts composed in Python
         if not compiled:

@@ -190,10 +190,10 @@ class StepResidual:
         ka = model._kernel_args
         if ka is not None:  # the compiled call: its arguments bound once per step
             nm, sol, d = model.settings.newmark, model.solid, model.disc
-            lin_args, solid_args, contact_args = ka
+            lin_args, solid_args, blocks, contact_args = ka
             state = (s.u, s.v, s.a, float(nm.dt), float(nm.beta), float(nm.gamma))
             pressure = (sol.tri_edof, d.p_tris, d.mesh.points, np.ascontiguousarray(p_nodal, dtype=float))
-            self._bound = (lin_args, state, solid_args, pressure, contact_args)
+            self._bound = (lin_args, state, solid_args, blocks, pressure, contact_args)
 
     def linear(self, x: np.ndarray) -> np.ndarray:
         """The linear part at ``x`` (dyn), a copy (the kept one is updated in place by
@@ -269,7 +269,8 @@ class VoicingModel:
             d, c = disc, self.contact
             self._kernel_args = (
                 (P.bptr, P.bind, self._K_lin, self._C, self._M, *self._Kepi),
-                (s.edof, d.dN, d.vol, s.lam, s.g, *s.swell, s.blocks),
+                (s.edof, d.dN, d.vol, s.lam, s.g, *s.swell),
+                s.blocks,
                 (c.dofs, c.y0, float(c.y_c), float(c.k), *c._b_csr),
             )
 

@@ -31,12 +31,13 @@ from .newmark import newmark_kinematics
 
 
 @njit(cache=True)
-def residual_into(x, first, x_last, lin, lin_args, state, solid_args, pressure_args, contact_args, n_chunks, r):
+def residual_into(x, first, x_last, lin, lin_args, state, solid_args, blocks, pressure_args, contact_args, n_chunks, r):
     """r <- R(x) (dyn); ``lin`` <- the linear part at x (in: at ``x_last`` unless
     ``first``). ``lin_args`` = (bptr, bind, K_lin, C, m, sptr, sind, K_epi) of the
     block products, ``state`` = (u, v, a, dt, beta, gamma) the step's start,
-    ``solid_args`` = (edof, dN, vol, lam, g, sa, sb, sc, law, blocks) with ``blocks`` the
-    SVK law's :func:`~vfedema.solid.kernels.element_blocks` (else None), ``pressure_args`` =
+    ``solid_args`` = (edof, dN, vol, lam, g, sa, sb, sc, law), ``blocks`` the SVK law's
+    :func:`~vfedema.solid.kernels.element_blocks` (else None: an argument, so that numba
+    compiles the call without the branch it does not take), ``pressure_args`` =
     (tri_edof, tris, X, p_nodal), ``contact_args`` = (dofs, y0, y_c, k, bptr, bind, bval)."""
     bptr, bind, K_lin, C, m, sptr, sind, K_epi = lin_args
     n = x.size
@@ -49,7 +50,7 @@ def residual_into(x, first, x_last, lin, lin_args, state, solid_args, pressure_a
     else:
         _block_matvec_add(bptr, bind, K_lin, x - x_last, lin, n_chunks)
     r[:] = lin
-    edof, dN, vol, lam, g, sa, sb, sc, law, blocks = solid_args
+    edof, dN, vol, lam, g, sa, sb, sc, law = solid_args
     if blocks is not None:  # the SVK law, in blocks of tets
         edb, data = blocks
         elastic_force_blocks(x, edb, data, r, n_chunks)
