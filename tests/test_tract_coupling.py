@@ -192,3 +192,39 @@ def test_a_coarse_voicing_run_with_a_narrow_vowel_stays_bounded(vowel):
     f = np.fft.rfftfreq(u.size, st.newmark.dt)
     assert power[f > 4000.0].sum() < 0.05 * power.sum()
     assert 100.0 < res.summary["f0_hz"] < 300.0
+
+
+@pytest.mark.parametrize(
+    ("supraglottal", "subglottal", "loss"),
+    [("a", "uniform", "perimeter"), ("i", "none", "perimeter"), ("none", "uniform", "none"), ("u", "uniform", "none")],
+)
+def test_the_compiled_tract_step_equals_the_composed_one_to_the_bit(supraglottal, subglottal, loss):
+    """:meth:`GlottalTracts.advance` (one compiled call a voicing step) gives the state
+    and output of :meth:`GlottalTracts.advance_composed` (propagate, the lip filter, the
+    lung source and the coupled flow called tick by tick) exactly, over 300 steps of a
+    glottis that opens and closes, with either tract alone, and with or without the loss
+    and its running means; the state it starts from is not changed."""
+    tp = TractParameters(supraglottal=supraglottal, subglottal=subglottal, loss=loss)
+    fp = FluidParameters()
+    g = GlottalTracts.build(tp, AcousticParameters(), DT, fp.p_sup, fp.rho_air)
+    a, b = g.at_rest(), g.at_rest()
+    for i in range(300):
+        a_jet = 1e-4 + 0.1 * max(np.sin(2 * np.pi * i / 80.0), 0.0)  # cm^2
+        prev, kept = a, [np.copy(w) for w in _wave_arrays(a)]
+        a, out_a = g.advance(a, a_jet, 8000.0)
+        b, out_b = g.advance_composed(b, a_jet, 8000.0)
+        assert all(np.array_equal(k, w) for k, w in zip(kept, _wave_arrays(prev), strict=True))  # not changed
+        assert out_a == out_b
+        for f in dataclasses.fields(a):
+            x, y = getattr(a, f.name), getattr(b, f.name)
+            if isinstance(x, tuple):
+                assert all(np.array_equal(p, q) for p, q in zip(x, y, strict=True)), f.name
+            else:
+                assert (x is None and y is None) or np.array_equal(x, y), f.name
+    assert out_a.u_lips != 0.0 or supraglottal == "none"
+
+
+def _wave_arrays(state) -> list:
+    """The arrays of a tract state: the waves and their running means, where there are."""
+    means = [m for pair in (state.means_e, state.means_s) if pair is not None for m in pair]
+    return [w for w in (state.fp_e, state.bm_e, state.fp_s, state.bm_s) if w is not None] + means

@@ -24,11 +24,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..fluid import coupled_flow
 from ..settings import AcousticParameters, TractParameters, TractState
 from .areas import AreaFunction, area_function, resample
 from .spectrum import formants
-from .waveguide import LipRadiation, Tube, lung_forward, propagate
+from .waveguide import LipRadiation, Tube, advance_ticks, lung_forward, propagate
 
 
 @dataclass(frozen=True)
@@ -111,7 +113,74 @@ class GlottalTracts:
     def advance(self, state: TractState, a_jet: float, p_lung: float) -> tuple[TractState, TractOutput]:
         """``substeps`` ticks through a glottis of jet area ``a_jet`` (cm^2) with the lung
         pressure ``p_lung`` (dyn/cm^2) held, the flow solved at each tick from the waves
-        arriving then: the state at the end of the step and its output."""
+        arriving then: the state at the end of the step and its output. In one compiled
+        call (:func:`~.waveguide.advance_ticks`), equal to :meth:`advance_composed` to the
+        bit (measured on the paper run with /a/ and the trachea: about 0.15 ms a step
+        less than the composed form's eight calls a step)."""
+        none = np.zeros(0)
+        e, sb = self.supra, self.sub
+        me, ms = state.means_e, state.means_s
+        supra = (
+            (
+                True,
+                state.fp_e,
+                state.bm_e,
+                *(me if me is not None else (none, none)),
+                me is not None,
+                e.r,
+                e.alpha,
+                float(e.beta),
+                self.z_sup,
+                float(e.impedance[-1]),
+            )
+            if e is not None
+            else (False, none, none, none, none, False, none, none, 0.0, 0.0, 1.0)
+        )
+        sub = (
+            (
+                True,
+                state.fp_s,
+                state.bm_s,
+                *(ms if ms is not None else (none, none)),
+                ms is not None,
+                sb.r,
+                sb.alpha,
+                float(sb.beta),
+                self.z_sub,
+            )
+            if sb is not None
+            else (False, none, none, none, none, False, none, none, 0.0, 0.0)
+        )
+        lp = self.lips
+        lips = (lp.n0, lp.n1, lp.d0, lp.d1) if lp is not None else (1.0, 0.0, 1.0, 0.0)
+        fe, be, mfe, mbe, lf, lb, fs, bs, mfs, mbs, p_mouth, u_lips = advance_ticks(
+            int(self.substeps),
+            float(a_jet),
+            float(p_lung),
+            float(self.p_sup),
+            float(self.rho_air),
+            supra,
+            (*lips, float(state.lip_f), float(state.lip_b)),
+            sub,
+            float(self.lung_reflection),
+        )
+        new = TractState(
+            fe if e is not None else None,
+            be if e is not None else None,
+            float(lf),
+            float(lb),
+            fs if sb is not None else None,
+            bs if sb is not None else None,
+            (mfe, mbe) if me is not None else None,
+            (mfs, mbs) if ms is not None else None,
+        )
+        return new, TractOutput(float(p_mouth), float(u_lips))
+
+    def advance_composed(self, state: TractState, a_jet: float, p_lung: float) -> tuple[TractState, TractOutput]:
+        """:meth:`advance` composed in Python from :func:`~.waveguide.propagate`,
+        :meth:`~.waveguide.LipRadiation.reflect`, :func:`~.waveguide.lung_forward` and
+        :func:`~vfedema.voicing.fluid.coupled_flow` (the reference its compiled form is
+        tested against)."""
         fe, be, lf, lb, fs, bs = state.fp_e, state.bm_e, state.lip_f, state.lip_b, state.fp_s, state.bm_s
         me, ms = state.means_e, state.means_s
         z_s, z_e, z = self.z_sub, self.z_sup, self.z_sub + self.z_sup

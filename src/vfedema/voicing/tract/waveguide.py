@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 # cm: the section length the loss coefficient is given for (c / (2 x 44.1 kHz), c = 350 m/s)
 LOSS_REFERENCE_DX = 0.396825
@@ -183,3 +184,61 @@ def lung_forward(p_lung: float, b: float, reflection: float) -> float:
     Z (1 + r_L) / (1 - r_L), so at zero flow the pressure there is p_lung; r_L = -1 is an
     ideal pressure release (p = p_lung), Titze's LeTalker takes r_L = -0.8."""
     return 0.5 * (1.0 - reflection) * p_lung + reflection * b
+
+
+@njit(cache=True)
+def _tick(fp, bm, f_in, b_in, r, alpha, beta, mf, mb, with_means):
+    """:func:`propagate` compiled: the new (fp, bm); ``mf``, ``mb`` (the running means,
+    if ``with_means``) updated in place."""
+    n = fp.size
+    f_new = np.empty(n)
+    b_new = np.empty(n)
+    f_new[0] = f_in
+    for k in range(n - 1):
+        psi = r[k] * (fp[k] - bm[k + 1])
+        f_new[k + 1] = fp[k] + psi
+        b_new[k] = bm[k + 1] + psi
+    b_new[n - 1] = b_in
+    for k in range(n):
+        if with_means:
+            mf[k] = mf[k] + beta * (f_new[k] - mf[k])
+            mb[k] = mb[k] + beta * (b_new[k] - mb[k])
+            f_new[k] = mf[k] + alpha[k] * (f_new[k] - mf[k])
+            b_new[k] = mb[k] + alpha[k] * (b_new[k] - mb[k])
+        else:
+            f_new[k] = f_new[k] * alpha[k]
+            b_new[k] = b_new[k] * alpha[k]
+    return f_new, b_new
+
+
+@njit(cache=True)
+def advance_ticks(ticks, a_jet, p_lung, p_sup, rho_air, supra, lips, sub, lung_reflection):
+    """The tracts' ``ticks`` ticks of one voicing step in one call, as
+    :meth:`~vfedema.voicing.tract.system.GlottalTracts.advance` composes them from
+    :func:`propagate`, :meth:`LipRadiation.reflect`, :func:`lung_forward` and
+    :func:`~vfedema.voicing.fluid.coupled_flow` (the same operations in the same order):
+    ``supra`` = (on, fp, bm, mf, mb, with_means, r, alpha, beta, z_glottis, z_lips),
+    ``sub`` = (on, fp, bm, mf, mb, with_means, r, alpha, beta, z_glottis), ``lips`` =
+    (n0, n1, d0, d1, f_prev, b_prev); the arrays are not changed. Returns (fe, be, mfe,
+    mbe, lip_f, lip_b, fs, bs, mfs, mbs, p_mouth, u_lips)."""
+    on_e, fe, be, mfe, mbe, means_e, r_e, al_e, beta_e, z_e, z_lips = supra
+    on_s, fs, bs, mfs, mbs, means_s, r_s, al_s, beta_s, z_s = sub
+    n0, n1, d0, d1, lf, lb = lips
+    mfe, mbe, mfs, mbs = mfe.copy(), mbe.copy(), mfs.copy(), mbs.copy()
+    z = z_s + z_e
+    p_mouth = u_lips = 0.0
+    for _ in range(ticks):
+        p_s0 = 2.0 * fs[-1] if on_s else p_lung
+        p_e0 = p_sup + (2.0 * be[0] if on_e else 0.0)
+        dp = p_s0 - p_e0
+        u = 2.0 * dp / (z + np.sqrt(z * z + 2.0 * rho_air * abs(dp) / (a_jet * a_jet)))
+        if on_e:
+            b_lip = (n0 * fe[-1] + n1 * lf - d1 * lb) / d0
+            lf, lb = fe[-1], b_lip
+            p_mouth = lf + lb
+            u_lips = (lf - lb) / z_lips
+            fe, be = _tick(fe, be, be[0] + z_e * u, b_lip, r_e, al_e, beta_e, mfe, mbe, means_e)
+        if on_s:
+            f_lung = 0.5 * (1.0 - lung_reflection) * p_lung + lung_reflection * bs[0]
+            fs, bs = _tick(fs, bs, f_lung, fs[-1] - z_s * u, r_s, al_s, beta_s, mfs, mbs, means_s)
+    return fe, be, mfe, mbe, lf, lb, fs, bs, mfs, mbs, p_mouth, u_lips
