@@ -395,7 +395,7 @@ def min_det_f(x, edof, dN):
 # data at constant offsets, so that it vectorises (AVX-512 where there is), and the
 # forces are scattered back tet by tet, in the order of :func:`elastic_force` (which the
 # result equals to the bit on one thread). Measured on the paper mesh
-# (docs/validation/numerics-notes.md, "The element loop in blocks"): 0.15 against
+# (docs/validation/numerics-notes.md, "Where a voicing step's time goes"): 0.15 against
 # 0.25 ms a call on one thread, 0.09 against 0.13-0.18 ms on two.
 
 BLOCK = 32  # tets per block (32, 64 and 128 measured; 32 the fastest)
