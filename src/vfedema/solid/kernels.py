@@ -460,6 +460,13 @@ def _gradient_rows(W, r, D, j, B):
 
 
 @njit(cache=True, inline="always")
+def _lane_law(D, j, B):
+    """(lam, G, sa, sb, sc) of lane ``j`` of the block data ``D``: the constants of
+    eq. (4)'s stress (:func:`_svk_stress`)."""
+    return D[_LAM * B + j], D[_G * B + j], D[_SA * B + j], D[_SB * B + j], D[_SC * B + j]
+
+
+@njit(cache=True, inline="always")
 def _svk_block(W, D):
     """The block's element forces (rows 12-23 of the scratch ``W``) from its gathered
     displacements (rows 0-11) and data ``D``: the arithmetic of :func:`_svk_range`, lane
@@ -472,22 +479,8 @@ def _svk_block(W, D):
         d20, d21, d22 = D[6 * B + j], D[7 * B + j], D[8 * B + j]
         d30, d31, d32 = D[9 * B + j], D[10 * B + j], D[11 * B + j]
         F00, F11, F22 = 1.0 + H00, 1.0 + H11, 1.0 + H22
-        S00, S11, S22, S01, S02, S12 = _svk_stress(
-            F00,
-            H01,
-            H02,
-            H10,
-            F11,
-            H12,
-            H20,
-            H21,
-            F22,
-            D[_LAM * B + j],
-            D[_G * B + j],
-            D[_SA * B + j],
-            D[_SB * B + j],
-            D[_SC * B + j],
-        )
+        lam, g, sa, sb, sc = _lane_law(D, j, B)
+        S00, S11, S22, S01, S02, S12 = _svk_stress(F00, H01, H02, H10, F11, H12, H20, H21, F22, lam, g, sa, sb, sc)
         w = D[_VOL * B + j]
         P00 = w * (F00 * S00 + H01 * S01 + H02 * S02)
         P01 = w * (F00 * S01 + H01 * S11 + H02 * S12)
@@ -565,22 +558,8 @@ def _svk_damage_block(W, D):
         H00, H01, H02, H10, H11, H12, H20, H21, H22 = _gradient_rows(W, 0, D, j, B)
         G00, G01, G02, G10, G11, G12, G20, G21, G22 = _gradient_rows(W, 12, D, j, B)
         F00, F11, F22 = 1.0 + H00, 1.0 + H11, 1.0 + H22
-        S00, S11, S22, S01, S02, S12 = _svk_stress(
-            F00,
-            H01,
-            H02,
-            H10,
-            F11,
-            H12,
-            H20,
-            H21,
-            F22,
-            D[_LAM * B + j],
-            D[_G * B + j],
-            D[_SA * B + j],
-            D[_SB * B + j],
-            D[_SC * B + j],
-        )
+        lam, g, sa, sb, sc = _lane_law(D, j, B)
+        S00, S11, S22, S01, S02, S12 = _svk_stress(F00, H01, H02, H10, F11, H12, H20, H21, F22, lam, g, sa, sb, sc)
         e01, e02, e12 = 0.5 * (G01 + G10), 0.5 * (G02 + G20), 0.5 * (G12 + G21)
         W[24 * B + j] = D[_ETA * B + j] * (
             G00 * G00 + G11 * G11 + G22 * G22 + 2.0 * (e01 * e01 + e02 * e02 + e12 * e12)
@@ -640,7 +619,7 @@ def _svk_damage_reference_block(W, D):
     for j in range(B):
         H00, H01, H02, H10, H11, H12, H20, H21, H22 = _gradient_rows(W, 0, D, j, B)
         G00, G01, G02, G10, G11, G12, G20, G21, G22 = _gradient_rows(W, 12, D, j, B)
-        lam, g, sa, sb, sc = D[_LAM * B + j], D[_G * B + j], D[_SA * B + j], D[_SB * B + j], D[_SC * B + j]
+        lam, g, sa, sb, sc = _lane_law(D, j, B)
         # eta |sym grad v|^2 over the nine entries, row by row
         e01, e02, e12 = 0.5 * (G01 + G10), 0.5 * (G02 + G20), 0.5 * (G12 + G21)
         e00, e11, e22 = 0.5 * (G00 + G00), 0.5 * (G11 + G11), 0.5 * (G22 + G22)
