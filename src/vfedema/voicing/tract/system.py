@@ -22,6 +22,7 @@ page.)
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,6 +111,23 @@ class GlottalTracts:
         p_e0 = self.p_sup + (2.0 * float(state.bm_e[0]) if self.supra is not None else 0.0)
         return p_s0, p_e0
 
+    @functools.cached_property
+    def _kernel_tubes(self) -> tuple:
+        """What :func:`~.waveguide.advance_ticks` needs of the tubes and lips, fixed for
+        the run, built once: per tube (r, alpha, beta, Z at the glottis) (and Z at the
+        lips for the supraglottal one), zeros where there is none; the lip filter's
+        (n0, n1, d0, d1)."""
+        none = np.zeros(0)
+        e, sb, lp = self.supra, self.sub, self.lips
+        supra = (
+            (e.r, e.alpha, float(e.beta), self.z_sup, float(e.impedance[-1]))
+            if e is not None
+            else (none, none, 0.0, 0.0, 1.0)
+        )
+        sub = (sb.r, sb.alpha, float(sb.beta), self.z_sub) if sb is not None else (none, none, 0.0, 0.0)
+        lips = (lp.n0, lp.n1, lp.d0, lp.d1) if lp is not None else (1.0, 0.0, 1.0, 0.0)
+        return supra, sub, lips
+
     def advance(self, state: TractState, a_jet: float, p_lung: float) -> tuple[TractState, TractOutput]:
         """``substeps`` ticks through a glottis of jet area ``a_jet`` (cm^2) with the lung
         pressure ``p_lung`` (dyn/cm^2) held, the flow solved at each tick from the waves
@@ -117,51 +135,20 @@ class GlottalTracts:
         call (:func:`~.waveguide.advance_ticks`), equal to :meth:`advance_composed` to the
         bit (measured on the paper run with /a/ and the trachea: about 0.15 ms a step
         less than the composed form's eight calls a step)."""
-        none = np.zeros(0)
         e, sb = self.supra, self.sub
         me, ms = state.means_e, state.means_s
-        supra = (
-            (
-                True,
-                state.fp_e,
-                state.bm_e,
-                *(me if me is not None else (none, none)),
-                me is not None,
-                e.r,
-                e.alpha,
-                float(e.beta),
-                self.z_sup,
-                float(e.impedance[-1]),
-            )
-            if e is not None
-            else (False, none, none, none, none, False, none, none, 0.0, 0.0, 1.0)
-        )
-        sub = (
-            (
-                True,
-                state.fp_s,
-                state.bm_s,
-                *(ms if ms is not None else (none, none)),
-                ms is not None,
-                sb.r,
-                sb.alpha,
-                float(sb.beta),
-                self.z_sub,
-            )
-            if sb is not None
-            else (False, none, none, none, none, False, none, none, 0.0, 0.0)
-        )
-        lp = self.lips
-        lips = (lp.n0, lp.n1, lp.d0, lp.d1) if lp is not None else (1.0, 0.0, 1.0, 0.0)
+        supra_tube, sub_tube, lips = self._kernel_tubes
         fe, be, mfe, mbe, lf, lb, fs, bs, mfs, mbs, p_mouth, u_lips = advance_ticks(
             int(self.substeps),
             float(a_jet),
             float(p_lung),
             float(self.p_sup),
             float(self.rho_air),
-            supra,
+            _kernel_waves(e, state.fp_e, state.bm_e, me),
+            supra_tube,
             (*lips, float(state.lip_f), float(state.lip_b)),
-            sub,
+            _kernel_waves(sb, state.fp_s, state.bm_s, ms),
+            sub_tube,
             float(self.lung_reflection),
         )
         new = TractState(
@@ -208,6 +195,16 @@ class GlottalTracts:
         if self.supra is None:
             return []
         return formants(self.supra, self.lips, self.tick, n)
+
+
+def _kernel_waves(tube: Tube | None, fp, bm, means) -> tuple:
+    """A tube's waves for :func:`~.waveguide.advance_ticks`: (on, fp, bm, m_f, m_b,
+    with_means), empty arrays where there is no tube or no running means."""
+    none = np.zeros(0)
+    if tube is None:
+        return False, none, none, none, none, False
+    mf, mb = means if means is not None else (none, none)
+    return True, fp, bm, mf, mb, means is not None
 
 
 def _described(af: AreaFunction, tube: Tube) -> str:

@@ -212,17 +212,19 @@ def _tick(fp, bm, f_in, b_in, r, alpha, beta, mf, mb, with_means):
 
 
 @njit(cache=True)
-def advance_ticks(ticks, a_jet, p_lung, p_sup, rho_air, supra, lips, sub, lung_reflection):
+def advance_ticks(ticks, a_jet, p_lung, p_sup, rho_air, supra, supra_tube, lips, sub, sub_tube, lung_reflection):
     """The tracts' ``ticks`` ticks of one voicing step in one call, as
     :meth:`~vfedema.voicing.tract.system.GlottalTracts.advance` composes them from
     :func:`propagate`, :meth:`LipRadiation.reflect`, :func:`lung_forward` and
     :func:`~vfedema.voicing.fluid.coupled_flow` (the same operations in the same order):
-    ``supra`` = (on, fp, bm, mf, mb, with_means, r, alpha, beta, z_glottis, z_lips),
-    ``sub`` = (on, fp, bm, mf, mb, with_means, r, alpha, beta, z_glottis), ``lips`` =
-    (n0, n1, d0, d1, f_prev, b_prev); the arrays are not changed. Returns (fe, be, mfe,
-    mbe, lip_f, lip_b, fs, bs, mfs, mbs, p_mouth, u_lips)."""
-    on_e, fe, be, mfe, mbe, means_e, r_e, al_e, beta_e, z_e, z_lips = supra
-    on_s, fs, bs, mfs, mbs, means_s, r_s, al_s, beta_s, z_s = sub
+    the waves ``supra``, ``sub`` = (on, fp, bm, mf, mb, with_means), the tubes
+    ``supra_tube`` = (r, alpha, beta, z_glottis, z_lips) and ``sub_tube`` = (r, alpha, beta,
+    z_glottis), ``lips`` = (n0, n1, d0, d1, f_prev, b_prev); the arrays are not changed.
+    Returns (fe, be, mfe, mbe, lip_f, lip_b, fs, bs, mfs, mbs, p_mouth, u_lips)."""
+    on_e, fe, be, mfe, mbe, means_e = supra
+    r_e, al_e, beta_e, z_e, z_lips = supra_tube
+    on_s, fs, bs, mfs, mbs, means_s = sub
+    r_s, al_s, beta_s, z_s = sub_tube
     n0, n1, d0, d1, lf, lb = lips
     mfe, mbe, mfs, mbs = mfe.copy(), mbe.copy(), mfs.copy(), mbs.copy()
     z = z_s + z_e
